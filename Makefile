@@ -1,0 +1,44 @@
+# Entry points. Every target that can start ROS keeps discovery on loopback and
+# uses a random domain, so nothing leaves this machine (see DESIGN.md, network rule).
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := help
+
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+ifndef ROS_DOMAIN_ID
+ROS_DOMAIN_ID := $(shell shuf -i 1-100 -n 1)
+endif
+export ROS_DOMAIN_ID
+# Keep BLAS/torch from oversubscribing the two cores when several processes run.
+export OMP_NUM_THREADS ?= 1
+
+ENV := source scripts/env.sh
+PYTEST_ARGS ?=
+
+.PHONY: help bootstrap build lint test quick benchmarks clean
+
+help:
+	@echo 'make quick       bootstrap, then run the main job (see README)'
+	@echo 'make test        bootstrap, build, lint, every test'
+	@echo 'make benchmarks  speed and learning benchmarks (writes benchmarks/results/)'
+	@echo 'make bootstrap   create .venv, install requirements.txt, colcon build'
+
+bootstrap:
+	@scripts/bootstrap
+
+build: bootstrap
+
+lint: bootstrap
+	@$(ENV) && flake8 src test benchmarks && echo 'lint: ok'
+
+test: lint
+	@$(ENV) && python -m pytest $(PYTEST_ARGS)
+
+quick: bootstrap
+	@$(ENV) && scripts/quick
+
+benchmarks: bootstrap
+	@$(ENV) && for b in benchmarks/*.py; do python "$$b"; done
+
+clean:
+	rm -rf build install log

@@ -1,0 +1,1 @@
+"""Demonstrations as rosbag2 files: record, read into datasets, replay, inspect."""

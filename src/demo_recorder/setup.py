@@ -1,0 +1,40 @@
+"""ament_python package: rosbag2 demonstrations: record, read, replay, inspect."""
+import glob
+import os
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'demo_recorder'
+
+
+def share_tree(src_dir: str) -> list:
+    """Map every file under ``src_dir`` to ``share/<pkg>/<same relative dir>``."""
+    entries = {}
+    for path in glob.glob(os.path.join(src_dir, '**', '*'), recursive=True):
+        if os.path.isfile(path):
+            entries.setdefault(os.path.join('share', PACKAGE, os.path.dirname(path)), []).append(path)
+    return sorted(entries.items())
+
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+    ] + share_tree('config'),
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='LOGO robot-learning maintainers',
+    maintainer_email='maintainers@logo-robot-learning.org',
+    description='Record, read, replay and inspect rosbag2 demonstrations.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'record = demo_recorder.record_node:main',
+            'replay = demo_recorder.replay_node:main',
+            'inspect = demo_recorder.inspect_cli:main',
+        ],
+    },
+)

@@ -1,0 +1,1 @@
+"""TurtleBot3 Burger simulators: the paper's kinematic model and a PyBullet physics world."""
