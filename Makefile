@@ -29,7 +29,7 @@ bootstrap:
 build: bootstrap
 
 lint: bootstrap
-	@$(ENV) && flake8 src test benchmarks && echo 'lint: ok'
+	@$(ENV) && flake8 src test benchmarks conftest.py && echo 'lint: ok'
 
 test: lint
 	@$(ENV) && python -m pytest $(PYTEST_ARGS)

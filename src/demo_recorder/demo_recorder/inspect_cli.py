@@ -1,11 +1,14 @@
-"""``ros2 run demo_recorder inspect``: summarise a bag (filled by later work)."""
+"""``ros2 run demo_recorder inspect``: summarise a bag ."""
 import argparse
 import sys
 from typing import List, Optional
 
 
 def build_parser() -> argparse.ArgumentParser:
-    return argparse.ArgumentParser(prog='ros2 run demo_recorder inspect', description='Show storage, duration, topics, types and counts of a rosbag2, plus a demonstration summary.')
+    return argparse.ArgumentParser(
+        prog='ros2 run demo_recorder inspect',
+        description='Show storage, duration, topics, types and counts of a rosbag2, '
+                    'plus a demonstration summary.')
 
 
 def main(args: Optional[List[str]] = None) -> int:

@@ -1,11 +1,13 @@
-"""``ros2 run demo_recorder record``: record demonstrations into a rosbag2 (filled by later work)."""
+"""``ros2 run demo_recorder record``: record demonstrations into a rosbag2 ."""
 import argparse
 import sys
 from typing import List, Optional
 
 
 def build_parser() -> argparse.ArgumentParser:
-    return argparse.ArgumentParser(prog='ros2 run demo_recorder record', description='Record odom, scan, cmd_vel and goal_pose into a rosbag2 (MCAP or sqlite3).')
+    return argparse.ArgumentParser(
+        prog='ros2 run demo_recorder record',
+        description='Record odom, scan, cmd_vel and goal_pose into a rosbag2 (MCAP or sqlite3).')
 
 
 def main(args: Optional[List[str]] = None) -> int:

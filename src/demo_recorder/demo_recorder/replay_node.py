@@ -1,11 +1,13 @@
-"""``ros2 run demo_recorder replay``: replay a bag onto topics (filled by later work)."""
+"""``ros2 run demo_recorder replay``: replay a bag onto topics ."""
 import argparse
 import sys
 from typing import List, Optional
 
 
 def build_parser() -> argparse.ArgumentParser:
-    return argparse.ArgumentParser(prog='ros2 run demo_recorder replay', description='Publish the messages of a rosbag2 with their original timing.')
+    return argparse.ArgumentParser(
+        prog='ros2 run demo_recorder replay',
+        description='Publish the messages of a rosbag2 with their original timing.')
 
 
 def main(args: Optional[List[str]] = None) -> int:

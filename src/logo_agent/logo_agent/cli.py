@@ -1,11 +1,13 @@
-"""``logo``: the plain command-line interface (filled by later work)."""
+"""``logo``: the plain command-line interface ."""
 import argparse
 import sys
 from typing import List, Optional
 
 
 def build_parser() -> argparse.ArgumentParser:
-    return argparse.ArgumentParser(prog='logo', description='LOGO training, evaluation, experiments and benchmarks without a ROS graph.')
+    return argparse.ArgumentParser(
+        prog='logo',
+        description='LOGO training, evaluation, experiments and benchmarks without a ROS graph.')
 
 
 def main(args: Optional[List[str]] = None) -> int:

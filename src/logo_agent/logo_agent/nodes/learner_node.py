@@ -1,11 +1,13 @@
-"""``ros2 run logo_agent learner``: the learner node (filled by later work)."""
+"""``ros2 run logo_agent learner``: the learner node ."""
 import argparse
 import sys
 from typing import List, Optional
 
 
 def build_parser() -> argparse.ArgumentParser:
-    return argparse.ArgumentParser(prog='ros2 run logo_agent learner', description='Train a LOGO policy from a config, in-process or over ROS topics.')
+    return argparse.ArgumentParser(
+        prog='ros2 run logo_agent learner',
+        description='Train a LOGO policy from a config, in-process or over ROS topics.')
 
 
 def main(args: Optional[List[str]] = None) -> int:

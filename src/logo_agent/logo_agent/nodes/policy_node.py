@@ -1,11 +1,13 @@
-"""``ros2 run logo_agent policy``: deploy a trained policy (filled by later work)."""
+"""``ros2 run logo_agent policy``: deploy a trained policy ."""
 import argparse
 import sys
 from typing import List, Optional
 
 
 def build_parser() -> argparse.ArgumentParser:
-    return argparse.ArgumentParser(prog='ros2 run logo_agent policy', description='Drive a robot with a trained policy: odom, scan, goal_pose in; cmd_vel out.')
+    return argparse.ArgumentParser(
+        prog='ros2 run logo_agent policy',
+        description='Drive a robot with a trained policy: odom, scan, goal_pose in; cmd_vel out.')
 
 
 def main(args: Optional[List[str]] = None) -> int:
