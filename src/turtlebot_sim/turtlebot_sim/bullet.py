@@ -1,0 +1,313 @@
+"""PyBullet physics world with one TurtleBot3 Burger: diff drive, LDS-01 lidar, collisions."""
+import logging
+import math
+from operator import itemgetter
+from pathlib import Path
+from typing import Any, List, Optional, Union
+
+import numpy as np
+import pybullet
+
+from turtlebot_sim.types import (
+    as_poses, load_robot_config, RobotConfig, sanitize_commands, SimState, wrap_angle)
+from turtlebot_sim.worlds import load_world, World
+
+LOGGER = logging.getLogger(__name__)
+
+#: The Burger URDF shipped with the package.
+URDF_PATH = Path(__file__).resolve().parent / 'urdf' / 'burger.urdf'
+
+#: Default physics step [s]. 1/120 s (12 substeps per 0.1 s control period) keeps the drive
+#: and turn errors near 1% while running ~2x faster than 1/240 s (see README, "Physics step").
+DEFAULT_PHYSICS_TIMESTEP = 1.0 / 120.0
+
+_WHEEL_JOINTS = ('wheel_left_joint', 'wheel_right_joint')
+_CASTER_LINK = 'caster_back_link'
+# rayTestBatch rows are (objectUniqueId, linkIndex, hitFraction, hitPosition, hitNormal).
+_FIRST = itemgetter(0)
+_THIRD = itemgetter(2)
+
+
+class BulletSim:
+    """A TurtleBot3 Burger on a flat floor with static boxes and cylinders, in PyBullet.
+
+    One owned PyBullet client per instance (DIRECT, or GUI with ``gui=True``), every call
+    passes its ``physicsClientId``; ``close()`` disconnects.
+
+    Action space: ``commands`` (1, 2) float = (v [m/s], omega [rad/s]) in base_footprint,
+    clamped to |v| <= 0.22 m/s and |omega| <= 2.84 rad/s (robot config); a NaN/inf stops the
+    robot. The command is ramped at most ``max_linear_acceleration`` (2 m/s^2) and
+    ``max_angular_acceleration`` (12 rad/s^2) per physics step and turned into wheel speeds
+    w_l,r = (v -+ omega * separation / 2) / radius, held by velocity motors limited to
+    ``max_wheel_torque`` (1.4 N m). The robot moves by wheel-ground friction (wheels mu = 1,
+    caster frictionless), so it can slip, push, get stuck and tip like a real one.
+
+    Observation (:class:`~turtlebot_sim.types.SimState`, N = 1):
+        pose: (1, 3) x, y [m], yaw [rad] of base_footprint in the odom frame. The odom frame is
+            the world frame (Gazebo's ``odometry_source: world``): ground truth, no drift.
+        twist: (1, 2) measured forward speed v [m/s] of base_footprint and yaw rate omega
+            [rad/s].
+        scan: (1, 360) LDS-01 ranges [m] when ``lidar=True``: beam i at i degrees CCW from
+            base_scan +x, base_scan at (-0.032, 0, 0.172) m in base_link (0.010 m above
+            base_footprint); one ``rayTestBatch`` of rays from range_min (0.12 m) to range_max
+            (3.5 m); ``inf`` where nothing is hit (REP-117); Gaussian noise of
+            ``lidar_noise_std`` [m] on hits, clipped to [range_min, range_max]. None without
+            lidar.
+        collision: (1,) bool, a contact point between the robot and any obstacle at any physics
+            step of the control period.
+        time: simulated seconds since reset.
+
+    Timing: each ``step`` runs round(control_period / physics_timestep) physics steps (12 at
+    the defaults 0.1 s and 1/120 s); the sensors are read after the last one.
+
+    Starting state: ``reset()`` rebuilds the world from scratch (so a reset run is bit-identical
+    to a fresh one) and places the robot at rest at ``poses`` or the start pose (``start_pose``,
+    else the world's, default (0, 0, pi/2): origin heading +y).
+
+    Determinism: same seed, same commands, same trajectory and scans (single-threaded ray
+    casts, deterministic overlapping pairs).
+
+    Args:
+        world: a world name in config/worlds/ (``empty``, ``obstacle``, ``cluttered``), a YAML
+            path or a World.
+        control_period: seconds per ``step``.
+        lidar: simulate the LDS-01.
+        lidar_noise_std: range noise [m] (0 = exact).
+        seed: seed of the lidar noise (reset(seed=...) reseeds).
+        gui: open the PyBullet GUI instead of DIRECT.
+        robot: robot name in config/robot/, a YAML path or a RobotConfig.
+        physics_timestep: PyBullet fixed time step [s].
+        solver_iterations: constraint solver iterations per physics step.
+        start_pose: default reset pose (x, y, yaw).
+    """
+
+    num_robots = 1
+
+    def __init__(self, world: Union[str, World] = 'empty', control_period: float = 0.1,
+                 lidar: bool = True, lidar_noise_std: float = 0.01, seed: Optional[int] = 0,
+                 gui: bool = False, robot: Union[str, RobotConfig] = 'burger',
+                 physics_timestep: float = DEFAULT_PHYSICS_TIMESTEP,
+                 solver_iterations: int = 50, start_pose: Optional[Any] = None) -> None:
+        for name, value in (('control_period', control_period),
+                            ('physics_timestep', physics_timestep)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError('%s must be a positive number of seconds, got %r'
+                                 % (name, value))
+        if not (math.isfinite(lidar_noise_std) and lidar_noise_std >= 0):
+            raise ValueError('lidar_noise_std must be >= 0 m, got %r' % (lidar_noise_std,))
+        if not isinstance(solver_iterations, int) or solver_iterations < 1:
+            raise ValueError('solver_iterations must be a positive integer, got %r'
+                             % (solver_iterations,))
+        self.world = world if isinstance(world, World) else load_world(world)
+        self.robot = robot if isinstance(robot, RobotConfig) else load_robot_config(robot)
+        self.control_period = float(control_period)
+        self.physics_timestep = float(physics_timestep)
+        self.substeps = max(1, int(round(self.control_period / self.physics_timestep)))
+        if abs(self.substeps * self.physics_timestep - self.control_period) > 1e-9:
+            LOGGER.warning('control_period %.6g s is not a multiple of physics_timestep %.6g s: '
+                           'each step simulates %d physics steps = %.6g s', control_period,
+                           physics_timestep, self.substeps, self.substeps * physics_timestep)
+        self.solver_iterations = solver_iterations
+        self.lidar = bool(lidar)
+        self.lidar_noise_std = float(lidar_noise_std)
+        self.start_pose = tuple(self.world.start_pose if start_pose is None else start_pose)
+        self._seed = seed
+        self._rng = np.random.default_rng(seed)
+        self._limits = self.robot.command_limits
+        lidar_cfg = self.robot.lidar
+        angles = lidar_cfg.angles
+        self._beam_dirs = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], 1)
+        self._scan_offset = np.asarray(self.robot.base_scan_offset)
+        self._footprint_z = self.robot.base_footprint_to_base_link_z
+        self._client = pybullet.connect(pybullet.GUI if gui else pybullet.DIRECT)
+        if self._client < 0:
+            raise RuntimeError('cannot connect to PyBullet (%s)' % ('GUI' if gui else 'DIRECT'))
+        self._robot_id = -1
+        self._obstacle_ids: List[int] = []
+        self._state: Optional[SimState] = None
+        self._build()
+        self._place(as_poses(None, 1, self.start_pose)[0])
+        self._state = self._observe(collision=False)
+
+    # -- construction -----------------------------------------------------------------------
+    def _build(self) -> None:
+        """(Re)create the whole world: floor, obstacles, robot."""
+        cid = self._client
+        pybullet.resetSimulation(physicsClientId=cid)
+        pybullet.setGravity(0, 0, -9.81, physicsClientId=cid)
+        pybullet.setPhysicsEngineParameter(
+            fixedTimeStep=self.physics_timestep, numSolverIterations=self.solver_iterations,
+            deterministicOverlappingPairs=1, physicsClientId=cid)
+        plane = pybullet.createCollisionShape(pybullet.GEOM_PLANE, physicsClientId=cid)
+        self._plane_id = pybullet.createMultiBody(0, plane, physicsClientId=cid)
+        pybullet.changeDynamics(self._plane_id, -1, lateralFriction=1.0, physicsClientId=cid)
+        self._obstacle_ids = []
+        for obstacle in self.world.obstacles:
+            if obstacle.kind == 'cylinder':
+                shape = pybullet.createCollisionShape(
+                    pybullet.GEOM_CYLINDER, radius=obstacle.radius, height=obstacle.height,
+                    physicsClientId=cid)
+            else:
+                shape = pybullet.createCollisionShape(
+                    pybullet.GEOM_BOX, halfExtents=[s / 2.0 for s in obstacle.size],
+                    physicsClientId=cid)
+            body = pybullet.createMultiBody(
+                0, shape, basePosition=[obstacle.position[0], obstacle.position[1],
+                                        obstacle.height / 2.0],
+                baseOrientation=pybullet.getQuaternionFromEuler([0, 0, obstacle.yaw]),
+                physicsClientId=cid)
+            self._obstacle_ids.append(body)
+        self._obstacle_set = frozenset(self._obstacle_ids)
+        x, y, yaw = self.start_pose
+        self._robot_id = pybullet.loadURDF(
+            str(URDF_PATH), [x, y, self._footprint_z],
+            pybullet.getQuaternionFromEuler([0, 0, yaw]),
+            flags=pybullet.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
+        names = {}
+        for j in range(pybullet.getNumJoints(self._robot_id, physicsClientId=cid)):
+            info = pybullet.getJointInfo(self._robot_id, j, physicsClientId=cid)
+            names[info[1].decode()] = j
+            names[info[12].decode()] = j
+        self._wheels = [names[n] for n in _WHEEL_JOINTS]
+        for link in [-1] + list(range(len(names) // 2)):
+            pybullet.changeDynamics(self._robot_id, link, lateralFriction=1.0,
+                                    spinningFriction=0.0, rollingFriction=0.0,
+                                    linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
+        pybullet.changeDynamics(self._robot_id, names[_CASTER_LINK], lateralFriction=0.0,
+                                physicsClientId=cid)
+        # Centre of mass of base_link in its frame: PyBullet poses the base by its COM.
+        self._com_offset = np.asarray(
+            pybullet.getDynamicsInfo(self._robot_id, -1, physicsClientId=cid)[3])
+
+    def _place(self, pose: np.ndarray) -> None:
+        """Put the robot at rest at pose (x, y, yaw) of base_footprint."""
+        cid = self._client
+        x, y, yaw = (float(v) for v in pose)
+        quat = pybullet.getQuaternionFromEuler([0, 0, yaw])
+        c, s = math.cos(yaw), math.sin(yaw)
+        ox, oy, oz = self._com_offset
+        com = [x + c * ox - s * oy, y + s * ox + c * oy, self._footprint_z + oz]
+        pybullet.resetBasePositionAndOrientation(self._robot_id, com, quat,
+                                                 physicsClientId=cid)
+        pybullet.resetBaseVelocity(self._robot_id, [0, 0, 0], [0, 0, 0], physicsClientId=cid)
+        for j in self._wheels:
+            pybullet.resetJointState(self._robot_id, j, 0.0, 0.0, physicsClientId=cid)
+        self._target = np.zeros(2)
+        self._apply_wheels(self._target)
+        self._time = 0.0
+
+    # -- interface --------------------------------------------------------------------------
+    def reset(self, poses: Optional[np.ndarray] = None, seed: Optional[int] = None) -> SimState:
+        """Rebuild the world, place the robot at ``poses`` (1, 3) or the start pose."""
+        if seed is not None:
+            self._seed = seed
+        self._rng = np.random.default_rng(self._seed)
+        pose = as_poses(poses, 1, self.start_pose)[0]
+        self._build()
+        self._place(pose)
+        self._state = self._observe(collision=False)
+        return self._state
+
+    def step(self, commands: np.ndarray) -> SimState:
+        """Advance one control period with commands (1, 2) = (v [m/s], omega [rad/s])."""
+        cmd, _ = sanitize_commands(commands, 1, self._limits)
+        goal = cmd[0]
+        cid = self._client
+        dt = self.physics_timestep
+        max_step = np.array([self.robot.max_linear_acceleration,
+                             self.robot.max_angular_acceleration]) * dt
+        check_contacts = bool(self._obstacle_ids)
+        collided = False
+        target = self._target
+        for _ in range(self.substeps):
+            if not np.array_equal(target, goal):
+                target = target + np.clip(goal - target, -max_step, max_step)
+                self._apply_wheels(target)
+            pybullet.stepSimulation(physicsClientId=cid)
+            if check_contacts and not collided:
+                collided = self._touching_obstacle()
+        self._target = target
+        self._time += self.substeps * dt
+        self._state = self._observe(collision=collided)
+        return self._state
+
+    def close(self) -> None:
+        """Disconnect the PyBullet client (idempotent)."""
+        if self._client >= 0:
+            try:
+                pybullet.disconnect(physicsClientId=self._client)
+            except pybullet.error:
+                pass
+            self._client = -1
+
+    def __enter__(self) -> 'BulletSim':
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # noqa: B902  (interpreter shutdown)
+            pass
+
+    @property
+    def state(self) -> Optional[SimState]:
+        """The last state returned by reset or step."""
+        return self._state
+
+    @property
+    def physics_client(self) -> int:
+        """The PyBullet client id (for debugging and GUI tweaks)."""
+        return self._client
+
+    # -- internals --------------------------------------------------------------------------
+    def _apply_wheels(self, command: np.ndarray) -> None:
+        v, omega = float(command[0]), float(command[1])
+        half = self.robot.wheel_separation / 2.0
+        radius = self.robot.wheel_radius
+        torque = self.robot.max_wheel_torque
+        pybullet.setJointMotorControlArray(
+            self._robot_id, self._wheels, pybullet.VELOCITY_CONTROL,
+            targetVelocities=[(v - omega * half) / radius, (v + omega * half) / radius],
+            forces=[torque, torque], physicsClientId=self._client)
+
+    def _touching_obstacle(self) -> bool:
+        contacts = pybullet.getContactPoints(bodyA=self._robot_id, physicsClientId=self._client)
+        obstacles = self._obstacle_set
+        return any(c[2] in obstacles for c in contacts)
+
+    def _observe(self, collision: bool) -> SimState:
+        cid = self._client
+        com, quat = pybullet.getBasePositionAndOrientation(self._robot_id, physicsClientId=cid)
+        lin, ang = pybullet.getBaseVelocity(self._robot_id, physicsClientId=cid)
+        rot = np.array(pybullet.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        lever = -rot @ self._com_offset                   # COM -> base_link origin, world
+        origin = np.asarray(com) + lever
+        ang = np.asarray(ang)
+        vel = np.asarray(lin) + np.cross(ang, lever)
+        yaw = math.atan2(rot[1, 0], rot[0, 0])
+        heading = rot[:, 0]
+        twist = np.array([[float(vel @ heading), float(ang @ rot[:, 2])]])
+        pose = np.array([[origin[0], origin[1], float(wrap_angle(yaw))]])
+        scan = self._scan(origin, rot) if self.lidar else None
+        return SimState(pose=pose, twist=twist, scan=scan,
+                        collision=np.array([collision]), time=self._time)
+
+    def _scan(self, origin: np.ndarray, rot: np.ndarray) -> np.ndarray:
+        lidar = self.robot.lidar
+        sensor = origin + rot @ self._scan_offset
+        dirs = self._beam_dirs @ rot.T
+        starts = sensor + lidar.range_min * dirs
+        ends = sensor + lidar.range_max * dirs
+        hits = pybullet.rayTestBatch(starts, ends, physicsClientId=self._client)
+        count = len(hits)
+        hit_ids = np.fromiter(map(_FIRST, hits), np.int64, count=count)
+        fraction = np.fromiter(map(_THIRD, hits), np.float64, count=count)
+        ranges = lidar.range_min + fraction * (lidar.range_max - lidar.range_min)
+        if self.lidar_noise_std > 0:
+            ranges = np.clip(ranges + self._rng.normal(0.0, self.lidar_noise_std, ranges.shape),
+                             lidar.range_min, lidar.range_max)
+        ranges[hit_ids < 0] = np.inf
+        return ranges[None]

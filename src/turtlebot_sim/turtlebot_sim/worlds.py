@@ -1,0 +1,168 @@
+"""Simulator worlds from YAML: a flat floor with boxes and cylinders.
+
+File format (``config/worlds/<name>.yaml``)::
+
+    name: obstacle                      # optional, defaults to the file stem
+    description: one line               # optional
+    start_pose: [0.0, 0.0, 1.5708]      # optional, x [m], y [m], yaw [rad]
+    obstacles:                          # optional list, world (= odom) frame
+      - {type: cylinder, position: [x, y], radius: r, height: h}
+      - {type: box, position: [x, y], size: [sx, sy, sz], yaw: 0.0}
+
+Obstacles stand on the floor (z = 0). Errors name the file and the key, e.g.
+``config/worlds/bad.yaml: obstacles[1].radius must be a positive number, got -1``.
+"""
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any, List, Mapping, Optional, Tuple
+
+from turtlebot_sim.types import config_dir, ConfigError, DEFAULT_START_POSE, read_yaml
+
+WORLD_KEYS = ('name', 'description', 'start_pose', 'obstacles')
+OBSTACLE_KEYS = {
+    'cylinder': ('type', 'position', 'radius', 'height'),
+    'box': ('type', 'position', 'size', 'yaw'),
+}
+
+
+class WorldError(ConfigError):
+    """A world file is missing or malformed; the message names the file and the key."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Obstacle:
+    """A static obstacle standing on the floor.
+
+    Attributes:
+        kind: 'cylinder' or 'box'.
+        position: (x, y) [m] of its centre in the world (odom) frame.
+        radius: cylinder radius [m] (0 for boxes).
+        size: box extents (sx, sy, sz) [m]; for cylinders (2r, 2r, height).
+        yaw: box rotation about z [rad] (0 for cylinders).
+    """
+
+    kind: str
+    position: Tuple[float, float]
+    size: Tuple[float, float, float]
+    radius: float = 0.0
+    yaw: float = 0.0
+
+    @property
+    def height(self) -> float:
+        return self.size[2]
+
+
+@dataclasses.dataclass(frozen=True)
+class World:
+    """A loaded world: name, start pose and obstacles."""
+
+    name: str
+    start_pose: Tuple[float, float, float] = DEFAULT_START_POSE
+    obstacles: Tuple[Obstacle, ...] = ()
+    description: str = ''
+    source: str = '<builtin>'
+
+
+def _number(value: Any, where: str, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise WorldError('%s must be a finite number, got %r' % (where, value))
+    if positive and value <= 0:
+        raise WorldError('%s must be a positive number, got %r' % (where, value))
+    return float(value)
+
+
+def _vector(value: Any, length: int, where: str, positive: bool = False) -> Tuple[float, ...]:
+    if not isinstance(value, (list, tuple)) or len(value) != length:
+        raise WorldError('%s must be a list of %d numbers, got %r' % (where, length, value))
+    return tuple(_number(v, '%s[%d]' % (where, i), positive) for i, v in enumerate(value))
+
+
+def _obstacle(entry: Any, where: str) -> Obstacle:
+    if not isinstance(entry, Mapping):
+        raise WorldError('%s must be a mapping with a type, got %r' % (where, entry))
+    kind = entry.get('type')
+    if kind not in OBSTACLE_KEYS:
+        raise WorldError('%s.type must be one of %s, got %r'
+                         % (where, ', '.join(sorted(OBSTACLE_KEYS)), kind))
+    for key in entry:
+        if key not in OBSTACLE_KEYS[kind]:
+            raise WorldError('%s: unknown key %r for a %s (known: %s)'
+                             % (where, key, kind, ', '.join(OBSTACLE_KEYS[kind])))
+    if 'position' not in entry:
+        raise WorldError('%s.position is missing ([x, y] in metres)' % where)
+    position = _vector(entry['position'], 2, where + '.position')
+    if kind == 'cylinder':
+        for key in ('radius', 'height'):
+            if key not in entry:
+                raise WorldError('%s.%s is missing (metres)' % (where, key))
+        radius = _number(entry['radius'], where + '.radius', positive=True)
+        height = _number(entry['height'], where + '.height', positive=True)
+        return Obstacle('cylinder', position, (2 * radius, 2 * radius, height), radius=radius)
+    if 'size' not in entry:
+        raise WorldError('%s.size is missing ([sx, sy, sz] in metres)' % where)
+    size = _vector(entry['size'], 3, where + '.size', positive=True)
+    yaw = _number(entry.get('yaw', 0.0), where + '.yaw')
+    return Obstacle('box', position, size, yaw=yaw)
+
+
+def world_from_mapping(data: Any, source: str, default_name: str = 'world') -> World:
+    """Validate a parsed world mapping; errors are prefixed with ``source``."""
+    try:
+        if data is None:
+            data = {}
+        if not isinstance(data, Mapping):
+            raise WorldError('the top level must be a mapping with keys %s, got %s'
+                             % (', '.join(WORLD_KEYS), type(data).__name__))
+        for key in data:
+            if key not in WORLD_KEYS:
+                raise WorldError('unknown key %r (known: %s)' % (key, ', '.join(WORLD_KEYS)))
+        name = data.get('name', default_name)
+        if not isinstance(name, str) or not name:
+            raise WorldError('name must be a non-empty string, got %r' % (name,))
+        description = data.get('description', '')
+        if not isinstance(description, str):
+            raise WorldError('description must be a string, got %r' % (description,))
+        start = DEFAULT_START_POSE
+        if data.get('start_pose') is not None:
+            start = _vector(data['start_pose'], 3, 'start_pose')
+        raw = data.get('obstacles') or []
+        if not isinstance(raw, list):
+            raise WorldError('obstacles must be a list, got %s' % type(raw).__name__)
+        obstacles = tuple(_obstacle(e, 'obstacles[%d]' % i) for i, e in enumerate(raw))
+    except WorldError as error:
+        raise WorldError('%s: %s' % (source, error)) from None
+    return World(name=name, start_pose=tuple(start), obstacles=obstacles,
+                 description=description, source=source)
+
+
+def world_path(name_or_path: str) -> Path:
+    """Resolve a world name (``empty``, ``obstacle``, ``cluttered``) or a YAML path."""
+    path = Path(name_or_path)
+    if path.suffix in ('.yaml', '.yml') or path.parent != Path('.'):
+        return path
+    return config_dir() / 'worlds' / ('%s.yaml' % name_or_path)
+
+
+def available_worlds() -> List[str]:
+    """Names of the worlds shipped in config/worlds/."""
+    return sorted(p.stem for p in (config_dir() / 'worlds').glob('*.yaml'))
+
+
+def load_world(name_or_path: Optional[str] = 'empty') -> World:
+    """Load a world by name or path; a missing or malformed file raises WorldError."""
+    if name_or_path is None or name_or_path == '':
+        name_or_path = 'empty'
+    path = world_path(str(name_or_path))
+    if not path.is_file():
+        hint = ''
+        try:
+            hint = ' (known worlds: %s)' % ', '.join(available_worlds())
+        except ConfigError:
+            pass
+        raise WorldError('world %r: no such file %s%s' % (str(name_or_path), path, hint))
+    try:
+        data = read_yaml(path)
+    except ConfigError as error:
+        raise WorldError(str(error)) from None
+    return world_from_mapping(data, str(path), default_name=path.stem)
