@@ -10,6 +10,10 @@ burger:
   max_linear_acceleration: 2.0   # m/s^2
   max_angular_acceleration: 12.0 # rad/s^2
   max_wheel_torque: 1.4          # N m, XL430-W250 stall torque at 12 V
+  # rad/s; 2.84 rad/s on the spot needs 2.84 * 0.08 / 0.033 = 6.88. A (v, omega) needing more
+  # is scaled down as a whole (curvature kept): like the real robot, v = 0.22 and omega = 2.84
+  # cannot both be reached at once.
+  max_wheel_velocity: 6.9
   footprint_radius: 0.105        # m, circle that contains the base (kinematic collisions)
   base_mass: 0.8257              # kg (turtlebot3_burger.urdf base_link)
   base_footprint_to_base_link_z: 0.010   # m

@@ -38,15 +38,18 @@ class BulletSim:
     clamped to |v| <= 0.22 m/s and |omega| <= 2.84 rad/s (robot config); a NaN/inf stops the
     robot. The command is ramped at most ``max_linear_acceleration`` (2 m/s^2) and
     ``max_angular_acceleration`` (12 rad/s^2) per physics step and turned into wheel speeds
-    w_l,r = (v -+ omega * separation / 2) / radius, held by velocity motors limited to
-    ``max_wheel_torque`` (1.4 N m). The robot moves by wheel-ground friction (wheels mu = 1,
-    caster frictionless), so it can slip, push, get stuck and tip like a real one.
+    w_l,r = (v -+ omega * separation / 2) / radius, scaled down together if one exceeds
+    ``max_wheel_velocity`` (6.9 rad/s: v and omega cannot both be at their limits, as on the
+    real robot), held by velocity motors limited to ``max_wheel_torque`` (1.4 N m). The robot
+    moves by wheel-ground friction (wheels mu = 1, caster frictionless), so it can slip, push,
+    get stuck and tip like a real one.
 
     Observation (:class:`~turtlebot_sim.types.SimState`, N = 1):
         pose: (1, 3) x, y [m], yaw [rad] of base_footprint in the odom frame. The odom frame is
             the world frame (Gazebo's ``odometry_source: world``): ground truth, no drift.
         twist: (1, 2) measured forward speed v [m/s] of base_footprint and yaw rate omega
-            [rad/s].
+            [rad/s], averaged over the control period (as wheel odometry measures them); zero
+            after reset.
         scan: (1, 360) LDS-01 ranges [m] when ``lidar=True``: beam i at i degrees CCW from
             base_scan +x, base_scan at (-0.032, 0, 0.172) m in base_link (0.010 m above
             base_footprint); one ``rayTestBatch`` of rays from range_min (0.12 m) to range_max
@@ -228,7 +231,7 @@ class BulletSim:
                 collided = self._touching_obstacle()
         self._target = target
         self._time += self.substeps * dt
-        self._state = self._observe(collision=collided)
+        self._state = self._observe(collision=collided, previous=self._state.pose[0])
         return self._state
 
     def close(self) -> None:
@@ -268,9 +271,14 @@ class BulletSim:
         half = self.robot.wheel_separation / 2.0
         radius = self.robot.wheel_radius
         torque = self.robot.max_wheel_torque
+        left, right = (v - omega * half) / radius, (v + omega * half) / radius
+        fastest = max(abs(left), abs(right))
+        if fastest > self.robot.max_wheel_velocity:
+            scale = self.robot.max_wheel_velocity / fastest
+            left, right = left * scale, right * scale
         pybullet.setJointMotorControlArray(
             self._robot_id, self._wheels, pybullet.VELOCITY_CONTROL,
-            targetVelocities=[(v - omega * half) / radius, (v + omega * half) / radius],
+            targetVelocities=[left, right],
             forces=[torque, torque], physicsClientId=self._client)
 
     def _touching_obstacle(self) -> bool:
@@ -278,19 +286,24 @@ class BulletSim:
         obstacles = self._obstacle_set
         return any(c[2] in obstacles for c in contacts)
 
-    def _observe(self, collision: bool) -> SimState:
+    def _observe(self, collision: bool, previous: Optional[np.ndarray] = None) -> SimState:
         cid = self._client
         com, quat = pybullet.getBasePositionAndOrientation(self._robot_id, physicsClientId=cid)
-        lin, ang = pybullet.getBaseVelocity(self._robot_id, physicsClientId=cid)
         rot = np.array(pybullet.getMatrixFromQuaternion(quat)).reshape(3, 3)
-        lever = -rot @ self._com_offset                   # COM -> base_link origin, world
-        origin = np.asarray(com) + lever
-        ang = np.asarray(ang)
-        vel = np.asarray(lin) + np.cross(ang, lever)
-        yaw = math.atan2(rot[1, 0], rot[0, 0])
-        heading = rot[:, 0]
-        twist = np.array([[float(vel @ heading), float(ang @ rot[:, 2])]])
-        pose = np.array([[origin[0], origin[1], float(wrap_angle(yaw))]])
+        origin = np.asarray(com) - rot @ self._com_offset
+        yaw = float(wrap_angle(math.atan2(rot[1, 0], rot[0, 0])))
+        pose = np.array([[origin[0], origin[1], yaw]])
+        if previous is None:
+            twist = np.zeros((1, 2))
+        else:
+            # Mean velocity over the control period, as wheel odometry measures it (the
+            # instantaneous body rate of a skid-steering contact jitters by a few percent).
+            turn = float(wrap_angle(yaw - previous[2]))
+            mid = previous[2] + turn / 2.0
+            dx, dy = origin[0] - previous[0], origin[1] - previous[1]
+            period = self.substeps * self.physics_timestep
+            twist = np.array([[(dx * math.cos(mid) + dy * math.sin(mid)) / period,
+                               turn / period]])
         scan = self._scan(origin, rot) if self.lidar else None
         return SimState(pose=pose, twist=twist, scan=scan,
                         collision=np.array([collision]), time=self._time)

@@ -139,6 +139,9 @@ class RobotConfig:
     max_angular_acceleration: float = 12.0
     #: Torque limit of each wheel motor [N m].
     max_wheel_torque: float = 1.4
+    #: Wheel speed limit [rad/s] (physics sim): a command needing more is scaled down as a
+    #: whole (its curvature kept), so v and omega cannot both be at their limits at once.
+    max_wheel_velocity: float = 6.9
     #: Radius of the circle that contains the base [m] (kinematic collision checks).
     footprint_radius: float = 0.105
     #: Mass of base_link [kg] (informative; the URDF carries the masses).
@@ -152,7 +155,8 @@ class RobotConfig:
     def __post_init__(self) -> None:
         for field in ('wheel_radius', 'wheel_separation', 'max_linear_velocity',
                       'max_angular_velocity', 'max_linear_acceleration',
-                      'max_angular_acceleration', 'max_wheel_torque', 'footprint_radius',
+                      'max_angular_acceleration', 'max_wheel_torque', 'max_wheel_velocity',
+                      'footprint_radius',
                       'base_mass'):
             _positive(field, getattr(self, field))
         offset = tuple(self.base_scan_offset)

@@ -1,0 +1,123 @@
+"""Configuration of the sim node and its command checks (pure: no rclpy).
+
+The node reads these fields as ROS parameters of node ``turtlebot_sim`` (config/sim.yaml in
+``turtlebot_sim: ros__parameters:`` form); this module validates them and decides what to do
+with each received cmd_vel, so both are unit-testable without a ROS graph.
+"""
+import dataclasses
+import math
+from typing import Optional, Sequence, Tuple
+
+import numpy as np
+
+from turtlebot_sim.types import ConfigError
+
+MODES = ('realtime', 'lockstep')
+
+
+@dataclasses.dataclass(frozen=True)
+class SimNodeConfig:
+    """Parameters of ``ros2 run turtlebot_sim sim`` (node name ``turtlebot_sim``)."""
+
+    #: 'realtime' (wall-clock paced, like Gazebo) or 'lockstep' (one control period per cmd_vel).
+    mode: str = 'realtime'
+    #: Simulated seconds per received cmd_vel in lockstep mode.
+    control_period: float = 0.1
+    #: World name in config/worlds/ or a YAML path.
+    world: str = 'empty'
+    #: Robot name in config/robot/ or a YAML path.
+    robot: str = 'burger'
+    #: Subscribe geometry_msgs/TwistStamped (Jazzy TurtleBot3 bringup) instead of Twist.
+    cmd_vel_stamped: bool = False
+    #: realtime: stop the robot when the last command is older than this [s].
+    cmd_timeout: float = 0.5
+    #: Simulate the LDS-01 and publish scan.
+    lidar: bool = True
+    #: Lidar range noise standard deviation [m].
+    lidar_noise_std: float = 0.01
+    #: Seed of the lidar noise and of randomised start poses.
+    seed: int = 0
+    #: Start pose (x [m], y [m], yaw [rad]); empty = the world's start pose.
+    start_pose: Tuple[float, ...] = ()
+    #: Draw the start pose uniformly within +-start_randomization around start_pose on reset.
+    randomize_start: bool = False
+    #: Half-widths (dx [m], dy [m], dyaw [rad]) of the randomised start.
+    start_randomization: Tuple[float, float, float] = (0.1, 0.1, 0.3)
+    #: realtime: odom rate [Hz] (= the physics control rate in realtime mode).
+    odom_rate: float = 30.0
+    #: realtime: scan rate [Hz] (LDS-01: 5 Hz).
+    scan_rate: float = 5.0
+    #: Publish sim time on /clock (one sim per ROS domain should own it).
+    publish_clock: bool = True
+    #: lockstep: with no command for this long [s, wall], republish the last odom/scan/clock
+    #: (same stamps) so a client that missed them (best-effort QoS) still gets the state.
+    idle_republish_period: float = 1.0
+    #: Reject commands with |v| or |omega| above this multiple of the Burger limits (the
+    #: robot stops); commands between the limit and this are clamped.
+    reject_factor: float = 10.0
+    #: PyBullet physics step [s] and solver iterations.
+    physics_timestep: float = 1.0 / 120.0
+    solver_iterations: int = 50
+    #: Frame ids (prefix them in multi-robot setups that share one TF tree).
+    odom_frame: str = 'odom'
+    base_frame: str = 'base_footprint'
+    scan_frame: str = 'base_scan'
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ConfigError('mode must be one of %s, got %r' % (', '.join(MODES), self.mode))
+        for key in ('control_period', 'cmd_timeout', 'odom_rate', 'scan_rate',
+                    'idle_republish_period', 'reject_factor', 'physics_timestep'):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value) or value <= 0:
+                raise ConfigError('%s must be a positive number, got %r' % (key, value))
+        if self.reject_factor < 1:
+            raise ConfigError('reject_factor must be >= 1, got %r' % (self.reject_factor,))
+        if not (math.isfinite(self.lidar_noise_std) and self.lidar_noise_std >= 0):
+            raise ConfigError('lidar_noise_std must be >= 0, got %r' % (self.lidar_noise_std,))
+        if not isinstance(self.solver_iterations, int) or self.solver_iterations < 1:
+            raise ConfigError('solver_iterations must be a positive integer, got %r'
+                              % (self.solver_iterations,))
+        start = tuple(float(v) for v in self.start_pose)
+        if len(start) not in (0, 3) or not all(math.isfinite(v) for v in start):
+            raise ConfigError('start_pose must be [] or [x, y, yaw], got %r'
+                              % (list(self.start_pose),))
+        object.__setattr__(self, 'start_pose', start)
+        spread = tuple(float(v) for v in self.start_randomization)
+        if len(spread) != 3 or not all(math.isfinite(v) and v >= 0 for v in spread):
+            raise ConfigError('start_randomization must be [dx, dy, dyaw] >= 0, got %r'
+                              % (list(self.start_randomization),))
+        object.__setattr__(self, 'start_randomization', spread)
+        for key in ('world', 'robot', 'odom_frame', 'base_frame', 'scan_frame'):
+            if not isinstance(getattr(self, key), str) or not getattr(self, key):
+                raise ConfigError('%s must be a non-empty string' % key)
+
+    @property
+    def realtime_period(self) -> float:
+        """Physics control period in realtime mode [s]: one step per odom message."""
+        return 1.0 / self.odom_rate
+
+
+def check_command(linear: Sequence[float], angular: Sequence[float], limits: np.ndarray,
+                  reject_factor: float) -> Tuple[np.ndarray, Optional[str]]:
+    """Decide what a cmd_vel does: (command (2,) to apply, reason it was rejected or None).
+
+    Only linear.x and angular.z drive a differential-drive robot; the other components are
+    ignored (as Gazebo's diff-drive plugin does), unless they are NaN/inf. A command with any
+    non-finite component, or |v| / |omega| above ``reject_factor`` times the limits, is
+    rejected: the robot stops. Otherwise v and omega are clamped to the limits.
+    """
+    names = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z')
+    values = tuple(linear) + tuple(angular)
+    for name, value in zip(names, values):
+        if not math.isfinite(value):
+            return np.zeros(2), '%s is %r (not finite)' % (name, value)
+    v, omega = float(linear[0]), float(angular[2])
+    if abs(v) > reject_factor * limits[0]:
+        return np.zeros(2), ('linear.x = %g m/s is absurd (more than %g x the %g m/s limit)'
+                             % (v, reject_factor, limits[0]))
+    if abs(omega) > reject_factor * limits[1]:
+        return np.zeros(2), ('angular.z = %g rad/s is absurd (more than %g x the %g rad/s '
+                             'limit)' % (omega, reject_factor, limits[1]))
+    return np.clip(np.array([v, omega]), -limits, limits), None
