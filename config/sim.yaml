@@ -23,6 +23,7 @@ turtlebot_sim:
     reject_factor: 10.0         # commands beyond 10x the limits are rejected (robot stops)
     physics_timestep: 0.008333333333333333   # s (1/120: 12 physics steps per 0.1 s)
     solver_iterations: 50
+    solver: dantzig             # PyBullet constraint solver: dantzig (MLCP) | pgs
     odom_frame: odom
     base_frame: base_footprint
     scan_frame: base_scan

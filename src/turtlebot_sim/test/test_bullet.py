@@ -31,8 +31,9 @@ def test_start_pose_and_drive_one_metre(empty_sim: BulletSim) -> None:
     state = run(empty_sim, [0.2, 0.0], 20)
     assert state.time == pytest.approx(5.5)
     dx, dy = state.pose[0, :2] - start.pose[0, :2]
-    assert dy == pytest.approx(1.0, rel=0.05)
-    assert abs(dx) < 0.05
+    # Acceptance is 5%; the physics does far better, so guard against regressions at 1%.
+    assert dy == pytest.approx(1.0, rel=0.01)
+    assert abs(dx) < 0.01
     assert abs(state.twist[0, 0]) < 0.01
 
 
@@ -40,7 +41,7 @@ def test_turn_pi(empty_sim: BulletSim) -> None:
     start = empty_sim.reset()
     state = run(empty_sim, [0.0, 1.0], 31)   # 3.1 s of 1 rad/s; then stop
     turned = (state.pose[0, 2] - start.pose[0, 2]) % (2 * math.pi)
-    assert turned == pytest.approx(3.1, rel=0.05)
+    assert turned == pytest.approx(3.1, rel=0.01)
     assert np.linalg.norm(state.pose[0, :2]) < 0.02   # turns on the spot
 
 
@@ -135,7 +136,8 @@ def test_determinism() -> None:
     c = rollout(seed=6)
     np.testing.assert_array_equal(a[0], c[0])          # noise does not change physics
     assert not np.array_equal(a[1], c[1])             # but the scans differ
-    assert np.abs(a[0][-1, 0, :2]).max() > 0.05       # the robot moved
+    path = np.linalg.norm(np.diff(a[0][:, 0, :2], axis=0), axis=1).sum()
+    assert path > 0.2                                  # the robot moved
 
 
 def test_bad_arguments() -> None:

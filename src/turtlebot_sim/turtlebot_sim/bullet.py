@@ -1,9 +1,13 @@
 """PyBullet physics world with one TurtleBot3 Burger: diff drive, LDS-01 lidar, collisions."""
+import contextlib
+import ctypes
 import logging
 import math
 from operator import itemgetter
+import os
 from pathlib import Path
-from typing import Any, List, Optional, Union
+import sys
+from typing import Any, Iterator, List, Optional, Union
 
 import numpy as np
 import pybullet
@@ -18,14 +22,37 @@ LOGGER = logging.getLogger(__name__)
 URDF_PATH = Path(__file__).resolve().parent / 'urdf' / 'burger.urdf'
 
 #: Default physics step [s]. 1/120 s (12 substeps per 0.1 s control period) keeps the drive
-#: and turn errors near 1% while running ~2x faster than 1/240 s (see README, "Physics step").
+#: and turn errors below 0.1% while running 2x faster than 1/240 s (README, "Physics step").
 DEFAULT_PHYSICS_TIMESTEP = 1.0 / 120.0
 
 _WHEEL_JOINTS = ('wheel_left_joint', 'wheel_right_joint')
 _CASTER_LINK = 'caster_back_link'
+_SOLVERS = {'dantzig': pybullet.CONSTRAINT_SOLVER_LCP_DANTZIG,
+            'pgs': pybullet.CONSTRAINT_SOLVER_LCP_SI}
 # rayTestBatch rows are (objectUniqueId, linkIndex, hitFraction, hitPosition, hitNormal).
 _FIRST = itemgetter(0)
 _THIRD = itemgetter(2)
+
+
+@contextlib.contextmanager
+def _quiet_c_stdout() -> Iterator[None]:
+    """Silence C-level writes to fd 1 (PyBullet prints a banner when the solver changes)."""
+    try:
+        sys.stdout.flush()
+        libc = ctypes.CDLL(None)
+        saved = os.dup(1)
+    except (OSError, ValueError, AttributeError):
+        yield
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        libc.fflush(None)
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
 
 
 class BulletSim:
@@ -80,7 +107,10 @@ class BulletSim:
         gui: open the PyBullet GUI instead of DIRECT.
         robot: robot name in config/robot/, a YAML path or a RobotConfig.
         physics_timestep: PyBullet fixed time step [s].
-        solver_iterations: constraint solver iterations per physics step.
+        solver_iterations: constraint solver iterations per physics step (PGS, and Dantzig's
+            fallback).
+        solver: ``dantzig`` (MLCP, default: exact drive and turn distances, fastest for this
+            small contact set) or ``pgs`` (PyBullet's default projected Gauss-Seidel).
         start_pose: default reset pose (x, y, yaw).
     """
 
@@ -90,7 +120,8 @@ class BulletSim:
                  lidar: bool = True, lidar_noise_std: float = 0.01, seed: Optional[int] = 0,
                  gui: bool = False, robot: Union[str, RobotConfig] = 'burger',
                  physics_timestep: float = DEFAULT_PHYSICS_TIMESTEP,
-                 solver_iterations: int = 50, start_pose: Optional[Any] = None) -> None:
+                 solver_iterations: int = 50, start_pose: Optional[Any] = None,
+                 solver: str = 'dantzig') -> None:
         for name, value in (('control_period', control_period),
                             ('physics_timestep', physics_timestep)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -101,6 +132,9 @@ class BulletSim:
         if not isinstance(solver_iterations, int) or solver_iterations < 1:
             raise ValueError('solver_iterations must be a positive integer, got %r'
                              % (solver_iterations,))
+        if solver not in _SOLVERS:
+            raise ValueError('solver must be one of %s, got %r' % (', '.join(_SOLVERS), solver))
+        self.solver = solver
         self.world = world if isinstance(world, World) else load_world(world)
         self.robot = robot if isinstance(robot, RobotConfig) else load_robot_config(robot)
         self.control_period = float(control_period)
@@ -141,6 +175,12 @@ class BulletSim:
         pybullet.setPhysicsEngineParameter(
             fixedTimeStep=self.physics_timestep, numSolverIterations=self.solver_iterations,
             deterministicOverlappingPairs=1, physicsClientId=cid)
+        if self.solver == 'dantzig':
+            # resetSimulation restores the default PGS solver: switch again on every build.
+            with _quiet_c_stdout():
+                pybullet.setPhysicsEngineParameter(
+                    constraintSolverType=_SOLVERS['dantzig'], globalCFM=1e-6,
+                    physicsClientId=cid)
         plane = pybullet.createCollisionShape(pybullet.GEOM_PLANE, physicsClientId=cid)
         self._plane_id = pybullet.createMultiBody(0, plane, physicsClientId=cid)
         pybullet.changeDynamics(self._plane_id, -1, lateralFriction=1.0, physicsClientId=cid)
@@ -165,17 +205,21 @@ class BulletSim:
         self._robot_id = pybullet.loadURDF(
             str(URDF_PATH), [x, y, self._footprint_z],
             pybullet.getQuaternionFromEuler([0, 0, yaw]),
-            flags=pybullet.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
+            flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_USE_IMPLICIT_CYLINDER,
+            physicsClientId=cid)
         names = {}
         for j in range(pybullet.getNumJoints(self._robot_id, physicsClientId=cid)):
             info = pybullet.getJointInfo(self._robot_id, j, physicsClientId=cid)
             names[info[1].decode()] = j
             names[info[12].decode()] = j
         self._wheels = [names[n] for n in _WHEEL_JOINTS]
+        # (Damping arguments apply to the base only: passing them for a link drops the call.)
+        pybullet.changeDynamics(self._robot_id, -1, linearDamping=0.0, angularDamping=0.0,
+                                physicsClientId=cid)
         for link in [-1] + list(range(len(names) // 2)):
             pybullet.changeDynamics(self._robot_id, link, lateralFriction=1.0,
                                     spinningFriction=0.0, rollingFriction=0.0,
-                                    linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
+                                    physicsClientId=cid)
         pybullet.changeDynamics(self._robot_id, names[_CASTER_LINK], lateralFriction=0.0,
                                 physicsClientId=cid)
         # Centre of mass of base_link in its frame: PyBullet poses the base by its COM.

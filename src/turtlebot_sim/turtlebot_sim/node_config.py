@@ -58,6 +58,8 @@ class SimNodeConfig:
     #: PyBullet physics step [s] and solver iterations.
     physics_timestep: float = 1.0 / 120.0
     solver_iterations: int = 50
+    #: PyBullet constraint solver: 'dantzig' (MLCP) or 'pgs'.
+    solver: str = 'dantzig'
     #: Frame ids (prefix them in multi-robot setups that share one TF tree).
     odom_frame: str = 'odom'
     base_frame: str = 'base_footprint'
@@ -89,6 +91,8 @@ class SimNodeConfig:
             raise ConfigError('start_randomization must be [dx, dy, dyaw] >= 0, got %r'
                               % (list(self.start_randomization),))
         object.__setattr__(self, 'start_randomization', spread)
+        if self.solver not in ('dantzig', 'pgs'):
+            raise ConfigError('solver must be dantzig or pgs, got %r' % (self.solver,))
         for key in ('world', 'robot', 'odom_frame', 'base_frame', 'scan_frame'):
             if not isinstance(getattr(self, key), str) or not getattr(self, key):
                 raise ConfigError('%s must be a non-empty string' % key)

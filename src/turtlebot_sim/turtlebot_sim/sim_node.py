@@ -142,7 +142,8 @@ class SimNode(Node):
         self.sim = BulletSim(world=cfg.world, control_period=period, lidar=cfg.lidar,
                              lidar_noise_std=cfg.lidar_noise_std, seed=cfg.seed,
                              robot=cfg.robot, physics_timestep=cfg.physics_timestep,
-                             solver_iterations=cfg.solver_iterations, start_pose=start)
+                             solver_iterations=cfg.solver_iterations, start_pose=start,
+                             solver=cfg.solver)
         self.period = self.sim.substeps * self.sim.physics_timestep
         self._rng = np.random.default_rng(cfg.seed)
         self._limits = self.sim.robot.command_limits
