@@ -152,3 +152,17 @@ def test_bad_arguments() -> None:
     finally:
         sim.close()
     sim.close()   # idempotent
+
+
+def test_box_collision_in_cluttered_world() -> None:
+    sim = BulletSim(world='cluttered', lidar=False)
+    try:
+        # Facing the east wall (inner face x = 2.0) from x = 1.6, nothing in between.
+        sim.reset(poses=np.array([[1.6, -0.2, 0.0]]))
+        flags = [bool(sim.step(np.array([[0.2, 0.0]])).collision[0]) for _ in range(40)]
+        first = flags.index(True)
+        # The front of the robot (0.038 m ahead of the axle) meets the wall at x = 1.962.
+        assert 1.962 - 0.03 < 1.6 + 0.02 * first < 1.962 + 0.03
+        assert sim.state.pose[0, 0] < 1.97
+    finally:
+        sim.close()

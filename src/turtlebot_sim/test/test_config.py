@@ -1,9 +1,10 @@
 """World and robot YAML loading: good files load, bad ones name the key and the file."""
 import math
 
+import numpy as np
 import pytest
 from turtlebot_sim.types import ConfigError, LidarConfig, load_robot_config, RobotConfig
-from turtlebot_sim.worlds import available_worlds, load_world, WorldError
+from turtlebot_sim.worlds import available_worlds, load_world, ObstacleField, WorldError
 
 
 def test_shipped_worlds_load() -> None:
@@ -76,3 +77,13 @@ def test_robot_config_validation(tmp_path) -> None:
     path.write_text('bot:\n  lidar: {num_beams: 0}\n')
     with pytest.raises(ConfigError, match='lidar.num_beams'):
         load_robot_config(str(path))
+
+
+def test_obstacle_field_clearance() -> None:
+    field = ObstacleField(load_world('cluttered').obstacles)
+    points = np.array([[0.0, 0.0], [1.9, -0.3], [0.3, 0.7]])
+    clearance = field.clearance(points)
+    assert clearance[1] == pytest.approx(0.1)          # east wall face at x = 2.0
+    assert clearance[2] == 0.0                         # inside a cylinder
+    assert 0.0 < clearance[0] < 1.0
+    assert np.isinf(ObstacleField(()).clearance(points)).all()

@@ -14,7 +14,7 @@ import pybullet
 
 from turtlebot_sim.types import (
     as_poses, load_robot_config, RobotConfig, sanitize_commands, SimState, wrap_angle)
-from turtlebot_sim.worlds import load_world, World
+from turtlebot_sim.worlds import load_world, ObstacleField, World
 
 LOGGER = logging.getLogger(__name__)
 
@@ -27,6 +27,11 @@ DEFAULT_PHYSICS_TIMESTEP = 1.0 / 120.0
 
 _WHEEL_JOINTS = ('wheel_left_joint', 'wheel_right_joint')
 _CASTER_LINK = 'caster_back_link'
+#: Farthest point of the robot's collision shapes from base_link's z axis [m] (base box corner
+#: at (-0.102, +-0.07)), plus a margin; beyond this plus one period's travel from every obstacle
+#: the per-physics-step contact query is skipped.
+_ROBOT_REACH = 0.13 + 0.02
+
 _SOLVERS = {'dantzig': pybullet.CONSTRAINT_SOLVER_LCP_DANTZIG,
             'pgs': pybullet.CONSTRAINT_SOLVER_LCP_SI}
 # rayTestBatch rows are (objectUniqueId, linkIndex, hitFraction, hitPosition, hitNormal).
@@ -201,6 +206,7 @@ class BulletSim:
                 physicsClientId=cid)
             self._obstacle_ids.append(body)
         self._obstacle_set = frozenset(self._obstacle_ids)
+        self._field = ObstacleField(self.world.obstacles)
         x, y, yaw = self.start_pose
         self._robot_id = pybullet.loadURDF(
             str(URDF_PATH), [x, y, self._footprint_z],
@@ -239,7 +245,7 @@ class BulletSim:
         pybullet.resetBaseVelocity(self._robot_id, [0, 0, 0], [0, 0, 0], physicsClientId=cid)
         for j in self._wheels:
             pybullet.resetJointState(self._robot_id, j, 0.0, 0.0, physicsClientId=cid)
-        self._target = np.zeros(2)
+        self._target = (0.0, 0.0)
         self._apply_wheels(self._target)
         self._time = 0.0
 
@@ -261,14 +267,20 @@ class BulletSim:
         goal = cmd[0]
         cid = self._client
         dt = self.physics_timestep
-        max_step = np.array([self.robot.max_linear_acceleration,
-                             self.robot.max_angular_acceleration]) * dt
-        check_contacts = bool(self._obstacle_ids)
+        max_step = (self.robot.max_linear_acceleration * dt,
+                    self.robot.max_angular_acceleration * dt)
+        check_contacts = False
+        if self._obstacle_ids:
+            travel = self.substeps * dt * (self.robot.max_linear_velocity + 0.1)
+            clearance = float(self._field.clearance(self._state.pose[:, :2])[0])
+            check_contacts = clearance < _ROBOT_REACH + travel
         collided = False
         target = self._target
+        goal_v, goal_w = float(goal[0]), float(goal[1])
         for _ in range(self.substeps):
-            if not np.array_equal(target, goal):
-                target = target + np.clip(goal - target, -max_step, max_step)
+            if target[0] != goal_v or target[1] != goal_w:
+                target = (target[0] + min(max(goal_v - target[0], -max_step[0]), max_step[0]),
+                          target[1] + min(max(goal_w - target[1], -max_step[1]), max_step[1]))
                 self._apply_wheels(target)
             pybullet.stepSimulation(physicsClientId=cid)
             if check_contacts and not collided:
@@ -310,7 +322,7 @@ class BulletSim:
         return self._client
 
     # -- internals --------------------------------------------------------------------------
-    def _apply_wheels(self, command: np.ndarray) -> None:
+    def _apply_wheels(self, command: Any) -> None:
         v, omega = float(command[0]), float(command[1])
         half = self.robot.wheel_separation / 2.0
         radius = self.robot.wheel_radius

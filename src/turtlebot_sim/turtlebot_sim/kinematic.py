@@ -6,7 +6,7 @@ import numpy as np
 
 from turtlebot_sim.types import (
     as_poses, load_robot_config, RobotConfig, sanitize_commands, SimState, wrap_angle)
-from turtlebot_sim.worlds import load_world, World
+from turtlebot_sim.worlds import load_world, ObstacleField, World
 
 
 class KinematicSim:
@@ -77,14 +77,11 @@ class KinematicSim:
         self._time = 0.0
 
     def _prepare_obstacles(self) -> None:
-        cyl = [o for o in self.world.obstacles if o.kind == 'cylinder']
-        box = [o for o in self.world.obstacles if o.kind == 'box']
-        self._cyl_xy = np.array([o.position for o in cyl]).reshape(-1, 2)
-        self._cyl_r = np.array([o.radius for o in cyl])
-        self._box_xy = np.array([o.position for o in box]).reshape(-1, 2)
-        self._box_half = np.array([o.size[:2] for o in box]).reshape(-1, 2) / 2.0
-        self._box_cos = np.cos([o.yaw for o in box])
-        self._box_sin = np.sin([o.yaw for o in box])
+        field = ObstacleField(self.world.obstacles)
+        self._field = field
+        self._cyl_xy, self._cyl_r = field.cyl_xy, field.cyl_r
+        self._box_xy, self._box_half = field.box_xy, field.box_half
+        self._box_cos, self._box_sin = field.box_cos, field.box_sin
 
     def reset(self, poses: Optional[np.ndarray] = None, seed: Optional[int] = None) -> SimState:
         """Place the robots at ``poses`` (N, 3) or the start pose, at rest, time 0."""
@@ -120,22 +117,9 @@ class KinematicSim:
                         collision=self._collision(), time=self._time)
 
     def _collision(self) -> np.ndarray:
-        hit = np.zeros(self.num_robots, dtype=bool)
-        if not self.world.obstacles:
-            return hit
-        xy = self._pose[:, :2]
-        radius = self.robot.footprint_radius
-        if len(self._cyl_r):
-            d = np.linalg.norm(xy[:, None, :] - self._cyl_xy[None], axis=2)
-            hit |= (d < self._cyl_r[None] + radius).any(axis=1)
-        if len(self._box_xy):
-            rel = xy[:, None, :] - self._box_xy[None]
-            lx = rel[..., 0] * self._box_cos + rel[..., 1] * self._box_sin
-            ly = -rel[..., 0] * self._box_sin + rel[..., 1] * self._box_cos
-            qx = np.maximum(np.abs(lx) - self._box_half[:, 0], 0.0)
-            qy = np.maximum(np.abs(ly) - self._box_half[:, 1], 0.0)
-            hit |= (np.hypot(qx, qy) < radius).any(axis=1)
-        return hit
+        if self._field.empty:
+            return np.zeros(self.num_robots, dtype=bool)
+        return self._field.clearance(self._pose[:, :2]) < self.robot.footprint_radius
 
     def _scan(self) -> np.ndarray:
         """Analytic 2D ray casts (N, beams) from base_scan against cylinders and boxes."""

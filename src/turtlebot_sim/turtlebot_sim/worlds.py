@@ -17,6 +17,8 @@ import math
 from pathlib import Path
 from typing import Any, List, Mapping, Optional, Tuple
 
+import numpy as np
+
 from turtlebot_sim.types import config_dir, ConfigError, DEFAULT_START_POSE, read_yaml
 
 WORLD_KEYS = ('name', 'description', 'start_pose', 'obstacles')
@@ -166,3 +168,34 @@ def load_world(name_or_path: Optional[str] = 'empty') -> World:
     except ConfigError as error:
         raise WorldError(str(error)) from None
     return world_from_mapping(data, str(path), default_name=path.stem)
+
+
+class ObstacleField:
+    """Vectorised 2D geometry of a world's obstacles (footprints on the floor)."""
+
+    def __init__(self, obstacles: Tuple[Obstacle, ...]) -> None:
+        cyl = [o for o in obstacles if o.kind == 'cylinder']
+        box = [o for o in obstacles if o.kind == 'box']
+        self.cyl_xy = np.array([o.position for o in cyl], dtype=np.float64).reshape(-1, 2)
+        self.cyl_r = np.array([o.radius for o in cyl], dtype=np.float64)
+        self.box_xy = np.array([o.position for o in box], dtype=np.float64).reshape(-1, 2)
+        self.box_half = np.array([o.size[:2] for o in box], dtype=np.float64).reshape(-1, 2) / 2
+        self.box_cos = np.cos([o.yaw for o in box])
+        self.box_sin = np.sin([o.yaw for o in box])
+        self.empty = not obstacles
+
+    def clearance(self, xy: np.ndarray) -> np.ndarray:
+        """(N,) distance [m] from each point (N, 2) to the nearest obstacle (0 inside one)."""
+        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        best = np.full(len(xy), np.inf)
+        if len(self.cyl_r):
+            d = np.linalg.norm(xy[:, None, :] - self.cyl_xy[None], axis=2) - self.cyl_r[None]
+            best = np.minimum(best, np.maximum(d, 0.0).min(axis=1))
+        if len(self.box_half):
+            rel = xy[:, None, :] - self.box_xy[None]
+            lx = rel[..., 0] * self.box_cos + rel[..., 1] * self.box_sin
+            ly = -rel[..., 0] * self.box_sin + rel[..., 1] * self.box_cos
+            qx = np.maximum(np.abs(lx) - self.box_half[:, 0], 0.0)
+            qy = np.maximum(np.abs(ly) - self.box_half[:, 1], 0.0)
+            best = np.minimum(best, np.hypot(qx, qy).min(axis=1))
+        return best
