@@ -13,7 +13,7 @@ and .md and prints a table.
 
 Usage (from the workspace root, after scripts/bootstrap; source scripts/env.sh)::
 
-    OMP_NUM_THREADS=1 nice -n 10 python benchmarks/sim_speed.py [--seconds 60] [--quick]
+    OMP_NUM_THREADS=1 nice -n 10 python benchmarks/sim_speed.py [--seconds 300] [--quick]
 """
 import argparse
 import json
@@ -57,6 +57,7 @@ def bench_bullet(lidar: bool, seconds: float, world: str = 'obstacle') -> Dict[s
     episode = 200                       # 20 s episodes, as in the paper's tasks
     sim.reset()
     reset_time = 0.0
+    cpu = time.process_time()
     start = time.perf_counter()
     for i in range(steps):
         if i and i % episode == 0:
@@ -65,10 +66,12 @@ def bench_bullet(lidar: bool, seconds: float, world: str = 'obstacle') -> Dict[s
             reset_time += time.perf_counter() - t
         sim.step(cmds[i][None])
     wall = time.perf_counter() - start
+    cpu = time.process_time() - cpu
     resets = (steps - 1) // episode
     sim.close()
     return {'world': world, 'lidar': lidar, 'steps': steps, 'sim_seconds': steps * PERIOD,
-            'wall_seconds': wall, 'rtf': steps * PERIOD / wall,
+            'wall_seconds': wall, 'rtf': steps * PERIOD / wall, 'cpu_seconds': cpu,
+            'rtf_cpu': steps * PERIOD / cpu,
             'rtf_without_resets': steps * PERIOD / (wall - reset_time),
             'resets': resets, 'reset_ms': 1e3 * reset_time / max(resets, 1),
             'substeps': sim.substeps, 'physics_timestep': sim.physics_timestep}
@@ -106,7 +109,7 @@ def bench_kinematic(num_robots: int, seconds: float) -> Dict[str, Any]:
     sim = KinematicSim(num_robots=num_robots, control_period=PERIOD)
     sim.reset()
     cmd = np.tile([[0.2, 0.5]], (num_robots, 1))
-    steps, start = 0, time.perf_counter()
+    steps, start, cpu = 0, time.perf_counter(), time.process_time()
     while True:
         for _ in range(1000):
             sim.step(cmd)
@@ -114,11 +117,14 @@ def bench_kinematic(num_robots: int, seconds: float) -> Dict[str, Any]:
         wall = time.perf_counter() - start
         if wall > seconds:
             break
+    cpu = time.process_time() - cpu
     return {'num_robots': num_robots, 'steps': steps, 'wall_seconds': wall,
-            'robot_steps_per_s': num_robots * steps / wall, 'steps_per_s': steps / wall}
+            'robot_steps_per_s': num_robots * steps / wall, 'steps_per_s': steps / wall,
+            'robot_steps_per_cpu_s': num_robots * steps / cpu}
 
 
 def bench_node(seconds: float) -> Dict[str, Any]:
+    import psutil
     import rclpy
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
@@ -161,6 +167,9 @@ def bench_node(seconds: float) -> Dict[str, Any]:
         msg = Twist()
         lost = 0
         latencies: List[float] = []
+        sim_proc = psutil.Process(proc.pid)
+        sim_cpu = sum(sim_proc.cpu_times()[:2])
+        cpu = time.process_time()
         start = time.perf_counter()
         for i in range(steps):
             last = latest['odom']
@@ -175,6 +184,8 @@ def bench_node(seconds: float) -> Dict[str, Any]:
                     break
             latencies.append(time.perf_counter() - t)
         wall = time.perf_counter() - start
+        cpu = time.process_time() - cpu
+        sim_cpu = sum(sim_proc.cpu_times()[:2]) - sim_cpu
     finally:
         executor.shutdown()
         node.destroy_node()
@@ -184,7 +195,9 @@ def bench_node(seconds: float) -> Dict[str, Any]:
         log.close()
     lat = np.array(latencies) * 1e3
     return {'steps': steps, 'sim_seconds': steps * PERIOD, 'wall_seconds': wall,
-            'rtf': steps * PERIOD / wall, 'round_trip_ms_median': float(np.median(lat)),
+            'rtf': steps * PERIOD / wall, 'client_cpu_seconds': cpu, 'sim_cpu_seconds': sim_cpu,
+            'rtf_cpu': steps * PERIOD / (cpu + sim_cpu),
+            'round_trip_ms_median': float(np.median(lat)),
             'round_trip_ms_p95': float(np.percentile(lat, 95)), 'timeouts': lost}
 
 
@@ -216,20 +229,26 @@ def table(result: Dict[str, Any]) -> str:
     r = result['results']
     rows = [
         ('BulletSim, 360-beam lidar, in-process', 'real-time factor', r['bullet_lidar']['rtf'],
-         TARGETS['bullet_lidar']),
+         r['bullet_lidar']['rtf_cpu'], TARGETS['bullet_lidar']),
         ('BulletSim, no lidar, in-process', 'real-time factor', r['bullet_no_lidar']['rtf'],
-         TARGETS['bullet_no_lidar']),
+         r['bullet_no_lidar']['rtf_cpu'], TARGETS['bullet_no_lidar']),
         ('sim node, lockstep, lidar, separate rclpy client', 'real-time factor',
-         r['node_lockstep']['rtf'], TARGETS['node_lockstep']),
-        ('KinematicSim N=1', 'robot-steps/s', r['kinematic_n1']['robot_steps_per_s'], None),
+         r['node_lockstep']['rtf'], r['node_lockstep']['rtf_cpu'], TARGETS['node_lockstep']),
+        ('KinematicSim N=1', 'robot-steps/s', r['kinematic_n1']['robot_steps_per_s'],
+         r['kinematic_n1']['robot_steps_per_cpu_s'], None),
         ('KinematicSim N=64', 'robot-steps/s', r['kinematic_n64']['robot_steps_per_s'],
-         TARGETS['kinematic_n64']),
+         r['kinematic_n64']['robot_steps_per_cpu_s'], TARGETS['kinematic_n64']),
     ]
-    lines = ['| benchmark | metric | measured | target | met |', '|---|---|---:|---:|---|']
-    for name, metric, value, target in rows:
-        fmt = '%.3g' % value if value >= 1e5 else '%.1f' % value
-        lines.append('| %s | %s | %s | %s | %s |' % (
-            name, metric, fmt, '-' if target is None else ('>= %g' % target),
+    lines = ['| benchmark | metric | wall clock | per CPU second | target | met (wall) |',
+             '|---|---|---:|---:|---:|---|']
+
+    def fmt(value: float) -> str:
+        return '%.3g' % value if value >= 1e5 else '%.1f' % value
+
+    for name, metric, value, per_cpu, target in rows:
+        lines.append('| %s | %s | %s | %s | %s | %s |' % (
+            name, metric, fmt(value), fmt(per_cpu),
+            '-' if target is None else ('>= %g' % target),
             '-' if target is None else ('yes' if value >= target else 'NO')))
     b = result['breakdown']
     lines.append('')
@@ -242,6 +261,9 @@ def table(result: Dict[str, Any]) -> str:
                                   r['node_lockstep']['round_trip_ms_median'],
                                   r['node_lockstep']['round_trip_ms_p95']))
     m = result['machine']
+    lines.append('Per CPU second: simulated seconds (or steps) per CPU second of the processes '
+                 'involved (sim + client for the node), which the other jobs on a shared '
+                 'machine disturb less than the wall clock.')
     lines.append('Machine: %s, %s cores, nice %s, load average before %s, after %s.' % (
         m['cpu'], m['cores'], m['niceness'],
         ' '.join('%.2f' % v for v in m['load_average_1_5_15']),
@@ -251,8 +273,8 @@ def table(result: Dict[str, Any]) -> str:
 
 def main(argv: List[str] = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--seconds', type=float, default=60.0,
-                        help='simulated seconds per BulletSim / node run (default 60)')
+    parser.add_argument('--seconds', type=float, default=300.0,
+                        help='simulated seconds per BulletSim / node run (default 300)')
     parser.add_argument('--quick', action='store_true', help='short runs (smoke test)')
     args = parser.parse_args(argv)
     seconds = 5.0 if args.quick else args.seconds

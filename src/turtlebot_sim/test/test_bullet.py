@@ -118,12 +118,22 @@ def rollout(seed: int, reset_twice: bool = False):
     try:
         commands = np.random.default_rng(7).uniform([-0.22, -2.84], [0.22, 2.84], (40, 2))
         if reset_twice:
-            sim.reset()
+            sim.reset(seed=seed + 1)
             for cmd in commands[:13]:
                 sim.step(cmd[None])
-        states = [sim.reset()] + [sim.step(cmd[None]) for cmd in commands]
+        states = [sim.reset(seed=seed)] + [sim.step(cmd[None]) for cmd in commands]
         return (np.array([s.pose for s in states]), np.array([s.scan for s in states]),
                 np.array([s.twist for s in states]))
+    finally:
+        sim.close()
+
+
+def test_noise_stream_continues_across_resets() -> None:
+    sim = BulletSim(world='cluttered', lidar=True, seed=2)
+    try:
+        first, second = sim.reset(seed=2).scan, sim.reset().scan
+        assert not np.array_equal(first, second)
+        np.testing.assert_array_equal(sim.reset(seed=2).scan, first)
     finally:
         sim.close()
 

@@ -99,8 +99,9 @@ class BulletSim:
     to a fresh one) and places the robot at rest at ``poses`` or the start pose (``start_pose``,
     else the world's, default (0, 0, pi/2): origin heading +y).
 
-    Determinism: same seed, same commands, same trajectory and scans (single-threaded ray
-    casts, deterministic overlapping pairs).
+    Determinism: the physics is deterministic (rebuilt on reset, single-threaded ray casts,
+    deterministic overlapping pairs); the lidar noise comes from a numpy Generator seeded by
+    ``seed`` and by ``reset(seed=...)``. Same seed, same commands: same trajectory and scans.
 
     Args:
         world: a world name in config/worlds/ (``empty``, ``obstacle``, ``cluttered``), a YAML
@@ -251,10 +252,14 @@ class BulletSim:
 
     # -- interface --------------------------------------------------------------------------
     def reset(self, poses: Optional[np.ndarray] = None, seed: Optional[int] = None) -> SimState:
-        """Rebuild the world, place the robot at ``poses`` (1, 3) or the start pose."""
+        """Rebuild the world, place the robot at ``poses`` (1, 3) or the start pose.
+
+        ``seed`` reseeds the lidar noise (as Gymnasium's ``reset(seed=...)``); without it the
+        noise stream continues from the previous episode.
+        """
         if seed is not None:
             self._seed = seed
-        self._rng = np.random.default_rng(self._seed)
+            self._rng = np.random.default_rng(seed)
         pose = as_poses(poses, 1, self.start_pose)[0]
         self._build()
         self._place(pose)

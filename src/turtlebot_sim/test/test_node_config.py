@@ -1,0 +1,48 @@
+"""Sim node parameters and the cmd_vel checks, without a ROS graph."""
+import math
+
+import numpy as np
+import pytest
+from turtlebot_sim.node_config import check_command, SimNodeConfig
+from turtlebot_sim.types import ConfigError
+
+LIMITS = np.array([0.22, 2.84])
+
+
+def test_defaults_and_realtime_period() -> None:
+    cfg = SimNodeConfig()
+    assert cfg.mode == 'realtime' and cfg.control_period == 0.1
+    assert cfg.realtime_period == pytest.approx(1 / 30)
+
+
+@pytest.mark.parametrize('kwargs, key', [
+    ({'mode': 'fast'}, 'mode'),
+    ({'control_period': 0.0}, 'control_period'),
+    ({'cmd_timeout': -1.0}, 'cmd_timeout'),
+    ({'lidar_noise_std': -0.1}, 'lidar_noise_std'),
+    ({'start_pose': (0.0, 1.0)}, 'start_pose'),
+    ({'start_randomization': (0.1, -0.1, 0.0)}, 'start_randomization'),
+    ({'reject_factor': 0.5}, 'reject_factor'),
+    ({'solver': 'magic'}, 'solver'),
+    ({'world': ''}, 'world'),
+])
+def test_bad_parameters_name_the_key(kwargs, key) -> None:
+    with pytest.raises(ConfigError, match=key):
+        SimNodeConfig(**kwargs)
+
+
+def test_command_checks() -> None:
+    cmd, reason = check_command((0.1, 0.0, 0.0), (0.0, 0.0, -0.5), LIMITS, 10.0)
+    np.testing.assert_allclose(cmd, [0.1, -0.5])
+    assert reason is None
+    cmd, reason = check_command((0.5, 0.0, 0.0), (0.0, 0.0, 5.0), LIMITS, 10.0)
+    np.testing.assert_allclose(cmd, [0.22, 2.84])
+    assert reason is None
+    for linear, angular, text in (((math.nan, 0, 0), (0, 0, 0), 'linear.x is nan'),
+                                  ((0, 0, 0), (0, 0, -math.inf), 'angular.z is -inf'),
+                                  ((0, math.inf, 0), (0, 0, 0), 'linear.y is inf'),
+                                  ((3.0, 0, 0), (0, 0, 0), 'linear.x = 3 m/s is absurd'),
+                                  ((0, 0, 0), (0, 0, 100.0), 'angular.z = 100 rad/s is absurd')):
+        cmd, reason = check_command(linear, angular, LIMITS, 10.0)
+        np.testing.assert_array_equal(cmd, [0.0, 0.0])
+        assert text in reason
