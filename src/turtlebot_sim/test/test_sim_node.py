@@ -375,3 +375,30 @@ def test_help_and_bad_parameters(tmp_path) -> None:
     assert 'Traceback' not in result.stderr
     result = run_cli('--ros-args', '-p', 'mode:=turbo')
     assert result.returncode == 2 and 'mode must be one of' in result.stderr
+
+
+def test_shipped_params_file_starts(tmp_path) -> None:
+    # The shipped file, with two values changed to see that it is applied.
+    text = (ROOT / 'config' / 'sim.yaml').read_text()
+    assert 'mode: realtime' in text and 'world: empty' in text
+    params = tmp_path / 'sim.yaml'
+    params.write_text(text.replace('mode: realtime', 'mode: lockstep')
+                      .replace('world: empty', 'world: cluttered'))
+    # `turtlebot_sim:` keys match the node at the root namespace (use `/**/turtlebot_sim:` to
+    # match it under any namespace); clock off so the module's sims keep the only /clock.
+    args = sim_command() + ['--ros-args', '--params-file', str(params),
+                            '-p', 'publish_clock:=false']
+    with open(tmp_path / 'params.log', 'w') as log:
+        child = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT,
+                                 env=dict(os.environ, RCUTILS_LOGGING_BUFFERED_STREAM='0'))
+        try:
+            deadline = time.monotonic() + 20
+            while 'sim ready' not in (tmp_path / 'params.log').read_text():
+                assert child.poll() is None, (tmp_path / 'params.log').read_text()
+                assert time.monotonic() < deadline, 'the sim did not start'
+                time.sleep(0.1)
+        finally:
+            child.terminate()
+            child.wait(timeout=10)
+    text = (tmp_path / 'params.log').read_text()
+    assert 'mode lockstep, world cluttered, step 0.1 s (12 x 0.008333 s physics)' in text
