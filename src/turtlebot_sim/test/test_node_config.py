@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 import pytest
-from turtlebot_sim.node_config import check_command, SimNodeConfig
+from turtlebot_sim.node_config import check_command, draw_start_pose, SimNodeConfig
 from turtlebot_sim.types import ConfigError
 
 LIMITS = np.array([0.22, 2.84])
@@ -46,3 +46,13 @@ def test_command_checks() -> None:
         cmd, reason = check_command(linear, angular, LIMITS, 10.0)
         np.testing.assert_array_equal(cmd, [0.0, 0.0])
         assert text in reason
+
+
+def test_randomised_start_pose() -> None:
+    start = (0.0, 0.0, math.pi / 2)
+    np.testing.assert_array_equal(draw_start_pose(start, (0.1, 0.1, 0.3), None), start)
+    rng = np.random.default_rng(0)
+    poses = np.array([draw_start_pose(start, (0.1, 0.2, 0.3), rng) for _ in range(200)])
+    offsets = poses - np.array(start)
+    assert (np.abs(offsets) <= [0.1, 0.2, 0.3]).all()
+    assert (offsets.std(axis=0) > [0.04, 0.08, 0.12]).all()

@@ -125,3 +125,14 @@ def check_command(linear: Sequence[float], angular: Sequence[float], limits: np.
         return np.zeros(2), ('angular.z = %g rad/s is absurd (more than %g x the %g rad/s '
                              'limit)' % (omega, reject_factor, limits[1]))
     return np.clip(np.array([v, omega]), -limits, limits), None
+
+
+def draw_start_pose(start: Sequence[float], spread: Sequence[float],
+                    rng: Optional[np.random.Generator]) -> np.ndarray:
+    """Return the reset pose: ``start`` or, with an rng, start + U(-spread, spread)."""
+    pose = np.asarray(start, dtype=np.float64).copy()
+    if rng is not None:
+        spread_arr = np.asarray(spread, dtype=np.float64)
+        pose = pose + rng.uniform(-spread_arr, spread_arr)
+        pose[2] = (pose[2] + math.pi) % (2.0 * math.pi) - math.pi
+    return pose

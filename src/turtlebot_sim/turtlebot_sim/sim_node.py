@@ -31,7 +31,7 @@ from typing import Any, Dict, List, Optional
 
 import numpy as np
 
-from turtlebot_sim.node_config import check_command, SimNodeConfig
+from turtlebot_sim.node_config import check_command, draw_start_pose, SimNodeConfig
 from turtlebot_sim.types import ConfigError, SimState
 
 NODE_NAME = 'turtlebot_sim'
@@ -232,10 +232,8 @@ class SimNode(Node):
     # -- simulation and publishing ----------------------------------------------------------
     def _reset_robot(self) -> SimState:
         cfg = self.config
-        pose = np.asarray(self.sim.start_pose, dtype=np.float64)
-        if cfg.randomize_start:
-            spread = np.asarray(cfg.start_randomization)
-            pose = pose + self._rng.uniform(-spread, spread)
+        pose = draw_start_pose(self.sim.start_pose, cfg.start_randomization,
+                               self._rng if cfg.randomize_start else None)
         return self.sim.reset(poses=pose[None])
 
     def _advance(self, scan: bool) -> None:
