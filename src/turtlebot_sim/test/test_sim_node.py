@@ -277,8 +277,11 @@ def test_obstacle_bearing_and_range(graph) -> None:
     for v, omega, steps in ((0.0, 0.0, 1), (0.0, 1.2, 8), (-0.15, 0.0, 6), (0.1, -0.8, 5)):
         odom = drive(robot, v, omega, steps, settle=2)
         assert robot.spin_until(lambda: stamp_ns(robot.scans[-1]) == stamp_ns(odom))
-        scan = np.array(robot.scans[-1].ranges)
-        assert robot.scans[-1].header.frame_id == 'base_scan'
+        msg = robot.scans[-1]
+        scan = np.array(msg.ranges)
+        assert msg.header.frame_id == 'base_scan' and len(scan) == 360
+        assert (msg.angle_min, msg.range_min, msg.range_max) == pytest.approx((0.0, 0.12, 3.5))
+        assert msg.angle_increment == pytest.approx(math.pi / 180)
         exact = kin.reset(poses=pose_of(odom)[None]).scan[0]
         assert abs(int(np.argmin(scan)) - int(np.argmin(exact))) <= 1      # bearing
         assert float(scan.min()) == pytest.approx(float(exact.min()), abs=0.03)   # range
