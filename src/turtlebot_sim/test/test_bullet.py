@@ -176,3 +176,19 @@ def test_box_collision_in_cluttered_world() -> None:
         assert sim.state.pose[0, 0] < 1.97
     finally:
         sim.close()
+
+
+def test_physics_agrees_with_kinematics_within_wheel_limits() -> None:
+    """For commands the wheels can follow, the two fidelities differ only by the ramp/slip."""
+    sim, kin = BulletSim(lidar=False), KinematicSim()
+    try:
+        for command in ([0.15, 0.5], [0.1, -1.5], [0.2, 0.2], [-0.1, 0.8]):
+            physics, ideal = sim.reset(), kin.reset()
+            for _ in range(30):
+                physics = sim.step(np.array([command]))
+                ideal = kin.step(np.array([command]))
+            assert np.linalg.norm(physics.pose[0, :2] - ideal.pose[0, :2]) < 0.03
+            yaw_error = (physics.pose[0, 2] - ideal.pose[0, 2] + math.pi) % (2 * math.pi) - math.pi
+            assert abs(yaw_error) < 0.12
+    finally:
+        sim.close()
