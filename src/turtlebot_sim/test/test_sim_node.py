@@ -328,6 +328,7 @@ def test_bad_commands_rejected_with_reason(graph) -> None:
 def test_realtime_stops_after_command_timeout(graph) -> None:
     robot = graph[0]['rt']
     start = pose_of(robot.reset())
+    stamp0, wall0 = robot.last_stamp, time.monotonic()
     count, scans = len(robot.odoms), len(robot.scans)
     t_end = time.monotonic() + 1.5
     while time.monotonic() < t_end:
@@ -343,6 +344,9 @@ def test_realtime_stops_after_command_timeout(graph) -> None:
     robot.spin_for(0.4)
     assert np.linalg.norm(pose_of(robot.odom)[:2] - stopped[:2]) < 0.002
     assert np.linalg.norm(stopped[:2] - start[:2]) > 0.15
+    # Paced by the wall clock: sim time never runs ahead of it (a loaded machine may lag).
+    sim_elapsed = (stamp_ns(robot.odom) - stamp0) * 1e-9
+    assert 0.5 < sim_elapsed <= time.monotonic() - wall0 + 0.1
 
 
 def test_two_namespaced_sims_without_cross_talk(graph) -> None:
