@@ -1,0 +1,194 @@
+"""PyBullet Burger: drive and turn accuracy, limits, lidar geometry, collisions, determinism."""
+import math
+
+import numpy as np
+import pytest
+from turtlebot_sim.bullet import BulletSim
+from turtlebot_sim.kinematic import KinematicSim
+
+
+def run(sim: BulletSim, command, steps: int, settle: int = 5):
+    """Hold a command for ``steps`` periods, then command zero for ``settle`` periods."""
+    for _ in range(steps):
+        state = sim.step(np.array([command]))
+    for _ in range(settle):
+        state = sim.step(np.zeros((1, 2)))
+    return state
+
+
+@pytest.fixture
+def empty_sim():
+    sim = BulletSim(world='empty', lidar=False)
+    yield sim
+    sim.close()
+
+
+def test_start_pose_and_drive_one_metre(empty_sim: BulletSim) -> None:
+    start = empty_sim.reset()
+    np.testing.assert_allclose(start.pose, [[0.0, 0.0, math.pi / 2]], atol=1e-6)
+    moving = run(empty_sim, [0.2, 0.0], 30, settle=0)
+    assert moving.twist[0, 0] == pytest.approx(0.2, rel=0.05)
+    state = run(empty_sim, [0.2, 0.0], 20)
+    assert state.time == pytest.approx(5.5)
+    dx, dy = state.pose[0, :2] - start.pose[0, :2]
+    # Acceptance is 5%; the physics does far better, so guard against regressions at 1%.
+    assert dy == pytest.approx(1.0, rel=0.01)
+    assert abs(dx) < 0.01
+    assert abs(state.twist[0, 0]) < 0.01
+
+
+def test_turn_pi(empty_sim: BulletSim) -> None:
+    start = empty_sim.reset()
+    state = run(empty_sim, [0.0, 1.0], 31)   # 3.1 s of 1 rad/s; then stop
+    turned = (state.pose[0, 2] - start.pose[0, 2]) % (2 * math.pi)
+    assert turned == pytest.approx(3.1, rel=0.01)
+    assert np.linalg.norm(state.pose[0, :2]) < 0.02   # turns on the spot
+
+
+def test_commands_are_clamped(empty_sim: BulletSim) -> None:
+    empty_sim.reset()
+    state = run(empty_sim, [1.0, 0.0], 20, settle=0)
+    assert state.twist[0, 0] == pytest.approx(0.22, rel=0.05)
+    state = run(empty_sim, [0.0, 50.0], 20, settle=0)
+    assert state.twist[0, 1] == pytest.approx(2.84, rel=0.05)
+
+
+def test_non_finite_command_stops(empty_sim: BulletSim) -> None:
+    empty_sim.reset()
+    run(empty_sim, [0.2, 0.0], 10, settle=0)
+    state = run(empty_sim, [np.nan, 0.0], 10, settle=0)
+    assert abs(state.twist[0, 0]) < 0.01
+
+
+def test_obstacle_in_scan_matches_geometry() -> None:
+    sim = BulletSim(world='obstacle', lidar=True, lidar_noise_std=0.0)
+    kin = KinematicSim(world='obstacle', lidar=True)
+    try:
+        for pose in ([0.0, 0.0, math.pi / 2], [0.6, 0.1, 2.0], [-0.5, 0.9, -0.4]):
+            scan = sim.reset(poses=np.array([pose])).scan[0]
+            exact = kin.reset(poses=np.array([pose])).scan[0]
+            # Bearing: the nearest beam is the analytic one (within the 1 degree beam step).
+            assert abs(int(np.argmin(scan)) - int(np.argmin(exact))) <= 1
+            finite = np.isfinite(exact) & np.isfinite(scan)
+            assert finite.sum() >= 10
+            np.testing.assert_allclose(scan[finite], exact[finite], atol=0.03)
+            assert np.array_equal(np.isinf(scan), np.isinf(exact)) or \
+                np.sum(np.isinf(scan) != np.isinf(exact)) <= 2    # grazing beams
+        start = sim.reset().scan[0]
+        assert start[0] == pytest.approx(0.5 + 0.032 - 0.1, abs=0.03)
+        assert np.isinf(start[90:270]).all()
+    finally:
+        sim.close()
+
+
+def test_lidar_noise_level() -> None:
+    sim = BulletSim(world='cluttered', lidar=True, lidar_noise_std=0.01, seed=1)
+    exact = BulletSim(world='cluttered', lidar=True, lidar_noise_std=0.0)
+    try:
+        pose = np.array([[0.0, 0.0, 0.3]])
+        noisy, clean = sim.reset(poses=pose).scan[0], exact.reset(poses=pose).scan[0]
+        assert np.isfinite(clean).all()      # walls all around
+        err = noisy - clean
+        assert 0.008 < err.std() < 0.012 and abs(err.mean()) < 0.003
+        assert noisy.min() >= 0.12 and noisy.max() <= 3.5
+    finally:
+        sim.close()
+        exact.close()
+
+
+def test_collision_reported() -> None:
+    sim = BulletSim(world='obstacle', lidar=False)
+    try:
+        sim.reset()
+        flags = [bool(sim.step(np.array([[0.2, 0.0]])).collision[0]) for _ in range(40)]
+        assert not any(flags[:8])        # 0.5 - 0.1 - ~0.07 m front: first contact ~1.6 s
+        assert any(flags)
+        first = flags.index(True)
+        assert 10 <= first <= 25
+        assert sim.state.pose[0, 1] < 0.5 - 0.1     # the obstacle blocks it
+        sim.reset()
+        flags = [bool(sim.step(np.array([[-0.2, 0.0]])).collision[0]) for _ in range(20)]
+        assert not any(flags)
+    finally:
+        sim.close()
+
+
+def rollout(seed: int, reset_twice: bool = False):
+    sim = BulletSim(world='cluttered', lidar=True, lidar_noise_std=0.01, seed=seed)
+    try:
+        commands = np.random.default_rng(7).uniform([-0.22, -2.84], [0.22, 2.84], (40, 2))
+        if reset_twice:
+            sim.reset(seed=seed + 1)
+            for cmd in commands[:13]:
+                sim.step(cmd[None])
+        states = [sim.reset(seed=seed)] + [sim.step(cmd[None]) for cmd in commands]
+        return (np.array([s.pose for s in states]), np.array([s.scan for s in states]),
+                np.array([s.twist for s in states]))
+    finally:
+        sim.close()
+
+
+def test_noise_stream_continues_across_resets() -> None:
+    sim = BulletSim(world='cluttered', lidar=True, seed=2)
+    try:
+        first, second = sim.reset(seed=2).scan, sim.reset().scan
+        assert not np.array_equal(first, second)
+        np.testing.assert_array_equal(sim.reset(seed=2).scan, first)
+    finally:
+        sim.close()
+
+
+def test_determinism() -> None:
+    a = rollout(seed=5)
+    b = rollout(seed=5, reset_twice=True)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+    c = rollout(seed=6)
+    np.testing.assert_array_equal(a[0], c[0])          # noise does not change physics
+    assert not np.array_equal(a[1], c[1])             # but the scans differ
+    path = np.linalg.norm(np.diff(a[0][:, 0, :2], axis=0), axis=1).sum()
+    assert path > 0.2                                  # the robot moved
+
+
+def test_bad_arguments() -> None:
+    with pytest.raises(ValueError, match='control_period'):
+        BulletSim(control_period=0.0)
+    with pytest.raises(ValueError, match='lidar_noise_std'):
+        BulletSim(lidar_noise_std=-1.0)
+    sim = BulletSim(lidar=False)
+    try:
+        with pytest.raises(ValueError, match=r'shape \(1, 2\)'):
+            sim.step(np.zeros((2, 2)))
+    finally:
+        sim.close()
+    sim.close()   # idempotent
+
+
+def test_box_collision_in_cluttered_world() -> None:
+    sim = BulletSim(world='cluttered', lidar=False)
+    try:
+        # Facing the east wall (inner face x = 2.0) from x = 1.6, nothing in between.
+        sim.reset(poses=np.array([[1.6, -0.2, 0.0]]))
+        flags = [bool(sim.step(np.array([[0.2, 0.0]])).collision[0]) for _ in range(40)]
+        first = flags.index(True)
+        # The front of the robot (0.038 m ahead of the axle) meets the wall at x = 1.962.
+        assert 1.962 - 0.03 < 1.6 + 0.02 * first < 1.962 + 0.03
+        assert sim.state.pose[0, 0] < 1.97
+    finally:
+        sim.close()
+
+
+def test_physics_agrees_with_kinematics_within_wheel_limits() -> None:
+    """For commands the wheels can follow, the two fidelities differ only by the ramp/slip."""
+    sim, kin = BulletSim(lidar=False), KinematicSim()
+    try:
+        for command in ([0.15, 0.5], [0.1, -1.5], [0.2, 0.2], [-0.1, 0.8]):
+            physics, ideal = sim.reset(), kin.reset()
+            for _ in range(30):
+                physics = sim.step(np.array([command]))
+                ideal = kin.step(np.array([command]))
+            assert np.linalg.norm(physics.pose[0, :2] - ideal.pose[0, :2]) < 0.03
+            yaw_error = (physics.pose[0, 2] - ideal.pose[0, 2] + math.pi) % (2 * math.pi) - math.pi
+            assert abs(yaw_error) < 0.12
+    finally:
+        sim.close()
