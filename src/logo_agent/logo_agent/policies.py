@@ -1,0 +1,169 @@
+"""Policy and value networks and running observation normalisation.
+
+The paper (appendix "Implementation Details") parameterises the policy and the value functions
+with a fully connected network of two hidden layers of 128 units and tanh activations.
+
+Policy network layout (the contract other code, e.g. a numpy forward pass, relies on)::
+
+    x = clip((obs - obs_rms.mean) / sqrt(obs_rms.var + 1e-8), -10, 10)
+    h1 = tanh(net.0.weight @ x + net.0.bias)
+    h2 = tanh(net.2.weight @ h1 + net.2.bias)
+    out = net.4.weight @ h2 + net.4.bias
+
+``state_dict`` keys: ``net.0.weight`` (128, obs_dim), ``net.0.bias`` (128,), ``net.2.weight``
+(128, 128), ``net.2.bias`` (128,), ``net.4.weight`` (out, 128), ``net.4.bias`` (out,), and for
+Box actions ``log_std`` (act_dim,). ``out`` is the logits of a categorical distribution over the
+``n`` discrete actions, or the mean of a diagonal Gaussian whose standard deviation is
+``exp(log_std)`` (state independent). The deterministic action is ``argmax(logits)`` or ``mean``.
+Observation normalisation is kept outside the network (``RunningMeanStd``) and stored next to it
+in checkpoints as ``obs_rms``.
+"""
+from typing import Dict, Optional, Sequence
+
+import numpy as np
+import torch
+from torch import nn
+
+OBS_CLIP = 10.0
+OBS_EPS = 1e-8
+
+
+class RunningMeanStd:
+    """Running mean and variance of observations (parallel algorithm of Chan et al.).
+
+    ``normalize`` maps an observation to ``clip((obs - mean) / sqrt(var + 1e-8), -10, 10)``.
+    """
+
+    def __init__(self, dim: int) -> None:
+        self.mean = np.zeros(dim, dtype=np.float64)
+        self.var = np.ones(dim, dtype=np.float64)
+        self.count = 1e-4
+
+    @property
+    def dim(self) -> int:
+        return int(self.mean.shape[0])
+
+    def update(self, batch: np.ndarray) -> None:
+        batch = np.asarray(batch, dtype=np.float64).reshape(-1, self.dim)
+        if batch.shape[0] == 0:
+            return
+        batch_mean = batch.mean(axis=0)
+        batch_var = batch.var(axis=0)
+        batch_count = batch.shape[0]
+        delta = batch_mean - self.mean
+        total = self.count + batch_count
+        new_mean = self.mean + delta * batch_count / total
+        m2 = self.var * self.count + batch_var * batch_count
+        m2 += np.square(delta) * self.count * batch_count / total
+        self.mean, self.var, self.count = new_mean, m2 / total, float(total)
+
+    def normalize(self, obs: np.ndarray) -> np.ndarray:
+        out = (np.asarray(obs, dtype=np.float64) - self.mean) / np.sqrt(self.var + OBS_EPS)
+        return np.clip(out, -OBS_CLIP, OBS_CLIP)
+
+    def state_dict(self) -> Dict[str, torch.Tensor]:
+        return {'mean': torch.as_tensor(self.mean.copy()), 'var': torch.as_tensor(self.var.copy()),
+                'count': torch.tensor(self.count, dtype=torch.float64)}
+
+    def load_state_dict(self, state: Dict[str, torch.Tensor]) -> None:
+        mean = np.asarray(state['mean'], dtype=np.float64).reshape(-1)
+        var = np.asarray(state['var'], dtype=np.float64).reshape(-1)
+        if mean.shape != (self.dim,) or var.shape != (self.dim,):
+            raise ValueError(f'obs_rms has dim {mean.shape[0]}, expected {self.dim}')
+        self.mean, self.var, self.count = mean, var, float(np.asarray(state['count']))
+
+
+def mlp(in_dim: int, out_dim: int, hidden: Sequence[int] = (128, 128),
+        activation: str = 'tanh') -> nn.Sequential:
+    """Linear/act/.../Linear; layer indices 0, 2, 4 for two hidden layers."""
+    acts = {'tanh': nn.Tanh, 'relu': nn.ReLU}
+    if activation not in acts:
+        raise ValueError(f'network.activation must be one of {sorted(acts)}, got {activation!r}')
+    layers = []
+    last = in_dim
+    for width in hidden:
+        layers += [nn.Linear(last, int(width)), acts[activation]()]
+        last = int(width)
+    layers.append(nn.Linear(last, out_dim))
+    return nn.Sequential(*layers)
+
+
+class Policy(nn.Module):
+    """Stochastic policy pi_theta(a|s): categorical (discrete) or diagonal Gaussian (box).
+
+    Input observations are already normalised. ``action_dim`` is ``n`` for discrete policies.
+    """
+
+    def __init__(self, obs_dim: int, action_dim: int, discrete: bool,
+                 hidden: Sequence[int] = (128, 128), activation: str = 'tanh',
+                 log_std_init: float = 0.0) -> None:
+        super().__init__()
+        self.obs_dim = int(obs_dim)
+        self.action_dim = int(action_dim)
+        self.discrete = bool(discrete)
+        self.hidden = [int(h) for h in hidden]
+        self.activation = activation
+        self.net = mlp(obs_dim, action_dim, hidden, activation)
+        # Small last layer: the initial policy is close to uniform / zero-mean (as in the
+        # PyTorch TRPO code base LOGO was built on).
+        with torch.no_grad():
+            self.net[-1].weight.mul_(0.1)
+            self.net[-1].bias.zero_()
+        if not self.discrete:
+            self.log_std = nn.Parameter(torch.full((action_dim,), float(log_std_init)))
+
+    def distribution(self, obs: torch.Tensor) -> torch.distributions.Distribution:
+        out = self.net(obs)
+        if self.discrete:
+            return torch.distributions.Categorical(logits=out)
+        return torch.distributions.Normal(out, self.log_std.exp().expand_as(out))
+
+    def log_prob(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """Return log pi(a|s), one value per sample (summed over action dims for the Gaussian)."""
+        dist = self.distribution(obs)
+        if self.discrete:
+            return dist.log_prob(actions.long().reshape(-1))
+        return dist.log_prob(actions).sum(-1)
+
+    def mean_action(self, obs: torch.Tensor) -> torch.Tensor:
+        out = self.net(obs)
+        return out.argmax(-1) if self.discrete else out
+
+    def sample(self, obs: torch.Tensor, deterministic: bool = False,
+               generator: Optional[torch.Generator] = None) -> torch.Tensor:
+        if deterministic:
+            return self.mean_action(obs)
+        out = self.net(obs)
+        if self.discrete:
+            return torch.multinomial(torch.softmax(out, -1), 1, generator=generator).squeeze(-1)
+        noise = torch.randn(out.shape, generator=generator, dtype=out.dtype)
+        return out + self.log_std.exp() * noise
+
+
+def kl_divergence(old: torch.distributions.Distribution,
+                  new: torch.distributions.Distribution) -> torch.Tensor:
+    """Per-sample KL(old || new), summed over the action dims of a Gaussian."""
+    kl = torch.distributions.kl_divergence(old, new)
+    return kl if kl.dim() == 1 else kl.sum(-1)
+
+
+def detach_distribution(dist: torch.distributions.Distribution
+                        ) -> torch.distributions.Distribution:
+    if isinstance(dist, torch.distributions.Categorical):
+        return torch.distributions.Categorical(logits=dist.logits.detach())
+    return torch.distributions.Normal(dist.loc.detach(), dist.scale.detach())
+
+
+class ValueNet(nn.Module):
+    """State-value function V(s) on normalised observations (same 128x128 tanh body)."""
+
+    def __init__(self, obs_dim: int, hidden: Sequence[int] = (128, 128),
+                 activation: str = 'tanh') -> None:
+        super().__init__()
+        self.net = mlp(obs_dim, 1, hidden, activation)
+        with torch.no_grad():
+            self.net[-1].weight.mul_(0.1)
+            self.net[-1].bias.zero_()
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.net(obs).squeeze(-1)
