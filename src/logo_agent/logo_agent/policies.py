@@ -135,7 +135,9 @@ class Policy(nn.Module):
             return self.mean_action(obs)
         out = self.net(obs)
         if self.discrete:
-            return torch.multinomial(torch.softmax(out, -1), 1, generator=generator).squeeze(-1)
+            probs = torch.softmax(out, -1).reshape(-1, out.shape[-1])
+            draw = torch.multinomial(probs, 1, generator=generator)
+            return draw.reshape(out.shape[:-1])
         noise = torch.randn(out.shape, generator=generator, dtype=out.dtype)
         return out + self.log_std.exp() * noise
 

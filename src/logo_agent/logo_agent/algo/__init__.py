@@ -1,0 +1,1 @@
+"""TRPO, LOGO and the baselines built on the same trust-region machinery."""

@@ -1,0 +1,178 @@
+"""LOGO's policy-guidance ingredients (paper, section 5 and appendix E, Algorithm 1).
+
+* ``Projection``: the censoring map o(s) of section 5.1, an index list into the observation.
+* ``BehaviorPolicyCost``: C(s, a) = log pi(a|s) - log pi_b(a|o(s)) for a known behavior policy
+  (Algorithm 1 line 5, with the projected input of section 5.1).
+* ``Discriminator``: B(s, a) in [0, 1] trained on demonstrations (label 1) vs the policy's
+  samples (label 0) by the GAN objective (eq. "descriminator"); C(s, a) = -log B(s, a)
+  (Algorithm 1 lines 7-8). Its input is (o(s), a), so censored demonstrations work.
+* ``DeltaSchedule``: the guidance trust region delta_k (appendix "Implementation Details").
+"""
+import dataclasses
+from typing import Dict, List, Optional, Sequence
+
+from logo_agent.policies import mlp, Policy, RunningMeanStd
+import numpy as np
+import torch
+from torch import nn
+
+
+class Projection:
+    """o(s): keep the observation entries ``indices`` (None keeps all)."""
+
+    def __init__(self, indices: Optional[Sequence[int]], obs_dim: int) -> None:
+        self.obs_dim = int(obs_dim)
+        if indices is None:
+            self.indices = list(range(self.obs_dim))
+        else:
+            self.indices = [int(i) for i in indices]
+            bad = [i for i in self.indices if not 0 <= i < self.obs_dim]
+            if bad or not self.indices:
+                raise ValueError(f'guidance.projection indices {bad or "[]"} are outside '
+                                 f'0..{self.obs_dim - 1} of the observation')
+        self._index = np.asarray(self.indices, dtype=np.int64)
+
+    @property
+    def dim(self) -> int:
+        return len(self.indices)
+
+    def __call__(self, obs):
+        if isinstance(obs, torch.Tensor):
+            return obs[..., torch.as_tensor(self._index)]
+        return np.asarray(obs)[..., self._index]
+
+
+class BehaviorPolicyCost:
+    """C(s, a) = log pi(a|s) - log pi_b(a|o(s)) with a known behavior policy pi_b.
+
+    ``pi_b`` sees the projected raw observation, normalised with its own checkpoint's running
+    statistics, exactly as it did when it was trained. Its log-probabilities are clipped below
+    at ``min_log_prob`` so that one impossible action cannot dominate the batch.
+    """
+
+    def __init__(self, behavior: Policy, behavior_rms: RunningMeanStd, projection: Projection,
+                 min_log_prob: float = -50.0) -> None:
+        if behavior_rms.dim != projection.dim:
+            raise ValueError(f'behavior policy observes {behavior_rms.dim} values but '
+                             f'guidance.projection keeps {projection.dim}')
+        self.behavior = behavior
+        self.rms = behavior_rms
+        self.projection = projection
+        self.min_log_prob = float(min_log_prob)
+
+    def behavior_log_prob(self, raw_obs: np.ndarray, actions: torch.Tensor) -> torch.Tensor:
+        dtype = next(self.behavior.parameters()).dtype
+        x = torch.as_tensor(self.rms.normalize(self.projection(raw_obs)), dtype=dtype)
+        with torch.no_grad():
+            logp = self.behavior.log_prob(x, actions.to(dtype))
+        return logp.clamp_min(self.min_log_prob)
+
+    def cost(self, policy_log_prob: torch.Tensor, raw_obs: np.ndarray,
+             actions: torch.Tensor) -> torch.Tensor:
+        blp = self.behavior_log_prob(raw_obs, actions).to(policy_log_prob.dtype)
+        return policy_log_prob.detach() - blp
+
+
+class Discriminator(nn.Module):
+    """B(o(s), a) = P(sample comes from the demonstrations); 128x128 tanh MLP + sigmoid.
+
+    Inputs: the projected observation normalised with the learner's running statistics (the
+    same transform for demonstrations and policy samples) and the action (one-hot when
+    discrete). Trained by Adam on the binary cross-entropy of eq. "descriminator".
+    """
+
+    def __init__(self, obs_dim: int, action_dim: int, discrete: bool,
+                 hidden: Sequence[int] = (128, 128), lr: float = 3e-4) -> None:
+        super().__init__()
+        self.discrete = discrete
+        self.action_dim = int(action_dim)
+        self.net = mlp(obs_dim + action_dim, 1, hidden, 'tanh')
+        self.optimizer = torch.optim.Adam(self.parameters(), lr=lr)
+
+    def _inputs(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        if self.discrete:
+            actions = nn.functional.one_hot(actions.long().reshape(-1), self.action_dim)
+        return torch.cat([obs, actions.to(obs.dtype).reshape(obs.shape[0], -1)], -1)
+
+    def logits(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        return self.net(self._inputs(obs, actions)).squeeze(-1)
+
+    def cost(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """C = -log B(s, a) = softplus(-logit), computed stably."""
+        with torch.no_grad():
+            return nn.functional.softplus(-self.logits(obs, actions))
+
+    def gail_reward(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """GAIL / POfD reward -log(1 - B(s, a)) = softplus(logit)."""
+        with torch.no_grad():
+            return nn.functional.softplus(self.logits(obs, actions))
+
+    def train_step(self, demo_obs: torch.Tensor, demo_actions: torch.Tensor,
+                   policy_obs: torch.Tensor, policy_actions: torch.Tensor,
+                   updates: int = 1) -> Dict[str, float]:
+        """Take ``updates`` full-batch Adam steps on the BCE; returns loss and accuracy."""
+        bce = nn.functional.binary_cross_entropy_with_logits
+        for _ in range(updates):
+            d = self.logits(demo_obs, demo_actions)
+            p = self.logits(policy_obs, policy_actions)
+            loss = bce(d, torch.ones_like(d)) + bce(p, torch.zeros_like(p))
+            self.optimizer.zero_grad()
+            loss.backward()
+            self.optimizer.step()
+        with torch.no_grad():
+            d = self.logits(demo_obs, demo_actions)
+            p = self.logits(policy_obs, policy_actions)
+            acc = 0.5 * ((d > 0).to(d.dtype).mean() + (p < 0).to(p.dtype).mean())
+        return {'loss': float(loss.item()), 'accuracy': float(acc.item())}
+
+
+@dataclasses.dataclass
+class DeltaSchedule:
+    """Guidance trust region delta_k (paper, appendix "Implementation Details").
+
+    Start at ``delta_0``; for the first ``k_delta`` iterations (k <= k_delta, k counted from 0
+    as in the authors' code) never decay; afterwards ``delta_k <- alpha delta_k`` whenever the
+    iteration's average return exceeds the mean of the previous ``window`` (10) iterations'
+    average returns. Once a decay would take delta_k below ``floor`` guidance stops for good
+    (delta_k = 0). ``step`` is called once per iteration after the batch is collected
+    (Algorithm 1 line 12), with NaN when no episode finished in the batch (no decay check, and
+    nothing enters the window).
+    """
+
+    delta_0: float
+    alpha: float
+    k_delta: int
+    floor: float = 5e-7
+    window: int = 10
+    delta: float = dataclasses.field(default=float('nan'))
+    iteration: int = 0
+    history: List[float] = dataclasses.field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if self.delta != self.delta:  # NaN: fresh schedule
+            self.delta = float(self.delta_0)
+
+    @property
+    def active(self) -> bool:
+        return self.delta > 0.0
+
+    def step(self, average_return: float) -> float:
+        k = self.iteration
+        finite = average_return == average_return
+        if finite and k > self.k_delta and self.active and self.history:
+            if average_return > float(np.mean(self.history[-self.window:])):
+                decayed = self.alpha * self.delta
+                self.delta = decayed if decayed >= self.floor else 0.0
+        if finite:
+            self.history.append(float(average_return))
+            self.history = self.history[-self.window:]
+        self.iteration += 1
+        return self.delta
+
+    def state_dict(self) -> Dict[str, object]:
+        return {'delta': self.delta, 'iteration': self.iteration, 'history': list(self.history)}
+
+    def load_state_dict(self, state: Dict[str, object]) -> None:
+        self.delta = float(state['delta'])
+        self.iteration = int(state['iteration'])
+        self.history = [float(x) for x in state['history']]

@@ -1,0 +1,236 @@
+"""Trust-region machinery shared by TRPO, LOGO and the baselines.
+
+Every LOGO iteration is two steps of this kind (paper, eq. "logo-update-equations"):
+``theta + sqrt(2 delta / (g^T F^-1 g)) F^-1 g``, with ``F^-1 g`` found by conjugate gradient
+on Fisher-vector products and a backtracking line search on the step. Pure torch helpers:
+
+* ``gae``: generalised advantage estimation that keeps ``terminated`` (no bootstrap) and
+  ``truncated`` / end-of-rollout (bootstrap with V(s_{t+1})) apart.
+* ``conjugate_gradient``: solves ``A x = b`` for SPD ``A`` given only ``v -> A v``.
+* ``fisher_vector_product``: ``F v`` with F the Hessian of the mean KL at the current
+  parameters, analytic (Jacobian^T M Jacobian, M the Fisher of the output distribution) or by
+  double back-propagation of the KL.
+* ``trust_region_step``: the natural-gradient step with a line search that accepts a step only
+  when the mean KL is within the bound AND the surrogate improves, and otherwise restores the
+  old parameters (the line search of the PyTorch TRPO code LOGO was built on checked the
+  surrogate ratio only).
+* ``fit_value``: L-BFGS regression of V(s) on returns with L2 regularisation.
+"""
+import math
+from typing import Callable, NamedTuple, Optional
+
+from logo_agent.policies import detach_distribution, kl_divergence, Policy
+import torch
+from torch import nn
+
+
+def flat_params(module: nn.Module) -> torch.Tensor:
+    return torch.cat([p.data.reshape(-1) for p in module.parameters()])
+
+
+def set_flat_params(module: nn.Module, flat: torch.Tensor) -> None:
+    offset = 0
+    for p in module.parameters():
+        n = p.numel()
+        p.data.copy_(flat[offset:offset + n].view_as(p))
+        offset += n
+
+
+def flat_grad(output: torch.Tensor, params, create_graph: bool = False,
+              retain_graph: Optional[bool] = None) -> torch.Tensor:
+    grads = torch.autograd.grad(output, list(params), create_graph=create_graph,
+                                retain_graph=retain_graph, allow_unused=True)
+    return torch.cat([(torch.zeros_like(p) if g is None else g).reshape(-1)
+                      for g, p in zip(grads, params)])
+
+
+def gae(rewards: torch.Tensor, values: torch.Tensor, next_values: torch.Tensor,
+        terminated: torch.Tensor, truncated: torch.Tensor, gamma: float, lam: float):
+    """Generalised advantage estimation over time-major arrays of shape (T, N).
+
+    ``next_values[t]`` is V(s_{t+1}) of the true successor (the final observation of an episode
+    that ended at t). ``terminated[t]``: s_{t+1} is terminal, so no bootstrap:
+    ``delta_t = r_t + gamma (1 - terminated_t) V(s_{t+1}) - V(s_t)``. ``truncated[t]``
+    (time limit) or the last row of the rollout: bootstrap with V(s_{t+1}) but do not carry the
+    advantage of the next (new) episode: ``A_t = delta_t + gamma lam (1 - done_t) A_{t+1}`` with
+    ``done = terminated | truncated``. Returns (advantages, returns = advantages + values).
+    """
+    not_term = 1.0 - terminated.to(values.dtype)
+    not_done = 1.0 - (terminated | truncated).to(values.dtype)
+    deltas = rewards + gamma * not_term * next_values - values
+    adv = torch.zeros_like(values)
+    last = torch.zeros_like(values[0])
+    for t in range(values.shape[0] - 1, -1, -1):
+        last = deltas[t] + gamma * lam * not_done[t] * last
+        adv[t] = last
+    return adv, adv + values
+
+
+def conjugate_gradient(avp: Callable[[torch.Tensor], torch.Tensor], b: torch.Tensor,
+                       iters: int = 10, residual_tol: float = 1e-10) -> torch.Tensor:
+    """Solve ``A x = b`` for symmetric positive definite A (Hestenes-Stiefel CG)."""
+    x = torch.zeros_like(b)
+    r = b.clone()
+    p = b.clone()
+    rr = torch.dot(r, r)
+    for _ in range(iters):
+        if rr < residual_tol:
+            break
+        ap = avp(p)
+        alpha = rr / torch.dot(p, ap)
+        x += alpha * p
+        r -= alpha * ap
+        rr_new = torch.dot(r, r)
+        p = r + (rr_new / rr) * p
+        rr = rr_new
+    return x
+
+
+def fisher_vector_product(policy: Policy, obs: torch.Tensor, damping: float = 0.0,
+                          method: str = 'analytic') -> Callable[[torch.Tensor], torch.Tensor]:
+    """Return ``v -> (F + damping I) v``, F the Hessian of mean_s KL(pi_old(s) || pi_theta(s)).
+
+    At theta = theta_old the Hessian of the mean KL equals the Fisher information matrix
+    ``E_s[J^T M J]``, J the Jacobian of the network output (logits or mean) w.r.t. theta and
+    M the Fisher of the output distribution: ``diag(p) - p p^T`` for a categorical,
+    ``diag(1 / sigma^2)`` for the Gaussian mean, and 2 per log-std entry.
+    ``method='hessian'`` differentiates the KL twice instead (slower, same value).
+    """
+    params = list(policy.parameters())
+    if method == 'hessian':
+        with torch.no_grad():
+            old = detach_distribution(policy.distribution(obs))
+        kl = kl_divergence(old, policy.distribution(obs)).mean()
+        grad_kl = flat_grad(kl, params, create_graph=True)
+
+        def hvp(v: torch.Tensor) -> torch.Tensor:
+            return flat_grad(torch.dot(grad_kl, v), params, retain_graph=True) + damping * v
+        return hvp
+    if method != 'analytic':
+        raise ValueError(f"fvp method must be 'analytic' or 'hessian', got {method!r}")
+    # Flat layout follows policy.parameters(): the module's own parameter (log_std) comes
+    # before the sub-module's (net.*), so locate every slice by identity.
+    net_params = list(policy.net.parameters())
+    names = [n for n, _ in policy.net.named_parameters()]
+    slices, offset = {}, 0
+    for p in params:
+        slices[id(p)] = slice(offset, offset + p.numel())
+        offset += p.numel()
+    n = obs.shape[0]
+    out = policy.net(obs)
+    with torch.no_grad():
+        if policy.discrete:
+            probs = torch.softmax(out, -1)
+        else:
+            inv_var = torch.exp(-2.0 * policy.log_std)
+
+    def net_fn(*ps):
+        return torch.func.functional_call(policy.net, dict(zip(names, ps)), (obs,))
+
+    primals = tuple(p.detach() for p in net_params)
+
+    def fvp(v: torch.Tensor) -> torch.Tensor:
+        tangents = tuple(v[slices[id(p)]].view_as(p) for p in net_params)
+        _, jv = torch.func.jvp(net_fn, primals, tangents)
+        if policy.discrete:
+            mjv = probs * jv - probs * (probs * jv).sum(-1, keepdim=True)
+        else:
+            mjv = jv * inv_var
+        grads = torch.autograd.grad((out * mjv.detach()).sum() / n, net_params,
+                                    retain_graph=True)
+        result = torch.empty_like(v)
+        for p, g in zip(net_params, grads):
+            result[slices[id(p)]] = g.reshape(-1)
+        if not policy.discrete:
+            idx = slices[id(policy.log_std)]
+            result[idx] = 2.0 * v[idx]
+        return result + damping * v
+    return fvp
+
+
+class StepInfo(NamedTuple):
+    accepted: bool
+    kl: float               # mean KL(pi_old || pi_new) of the accepted step (0 if rejected)
+    improvement: float      # surrogate(new) - surrogate(old) (0 if rejected)
+    step_fraction: float    # fraction of the full step taken (0 if rejected)
+
+
+def line_search(policy: Policy, full_step: torch.Tensor,
+                evaluate: Callable[[], tuple], max_kl: float, surrogate_old: float,
+                backtrack_iters: int = 10, backtrack_coeff: float = 0.8) -> StepInfo:
+    """Backtrack along ``full_step`` from the current parameters.
+
+    ``evaluate() -> (surrogate, mean_kl)`` at the policy's current parameters. A fraction is
+    accepted when ``mean_kl <= max_kl`` and ``surrogate > surrogate_old``. If none is, the old
+    parameters are restored exactly and ``accepted=False`` is returned.
+    """
+    old = flat_params(policy).clone()
+    for i in range(backtrack_iters):
+        frac = backtrack_coeff ** i
+        set_flat_params(policy, old + frac * full_step)
+        surrogate, kl = evaluate()
+        if math.isfinite(surrogate) and kl <= max_kl and surrogate > surrogate_old:
+            return StepInfo(True, kl, surrogate - surrogate_old, frac)
+    set_flat_params(policy, old)
+    return StepInfo(False, 0.0, 0.0, 0.0)
+
+
+def trust_region_step(policy: Policy, obs: torch.Tensor, actions: torch.Tensor,
+                      advantages: torch.Tensor, max_kl: float,
+                      sample_log_probs: Optional[torch.Tensor] = None,
+                      damping: float = 0.1, cg_iters: int = 10, backtrack_iters: int = 10,
+                      backtrack_coeff: float = 0.8, fvp_method: str = 'analytic') -> StepInfo:
+    """Maximise ``mean(pi_theta(a|s) / pi_sample(a|s) * A)`` s.t. mean KL(pi_cur || pi) <= max_kl.
+
+    ``sample_log_probs`` are log-probabilities of the policy that collected the samples (for the
+    guidance step on a reused batch that is pi_k while the trust region is around pi_{k+1/2});
+    by default the current policy. The step is ``sqrt(2 max_kl / (s^T F s)) s`` with
+    ``s = F^-1 g`` from ``conjugate_gradient`` (paper, eq. "logo-update-equations").
+    """
+    params = list(policy.parameters())
+    with torch.no_grad():
+        old_dist = detach_distribution(policy.distribution(obs))
+        if sample_log_probs is None:
+            sample_log_probs = policy.log_prob(obs, actions)
+
+    def surrogate_fn() -> torch.Tensor:
+        ratio = torch.exp(policy.log_prob(obs, actions) - sample_log_probs)
+        return (ratio * advantages).mean()
+
+    def evaluate() -> tuple:
+        with torch.no_grad():
+            surr = surrogate_fn().item()
+            kl = kl_divergence(old_dist, policy.distribution(obs)).mean().item()
+        return surr, kl
+
+    surrogate = surrogate_fn()
+    g = flat_grad(surrogate, params)
+    surrogate_old = surrogate.item()
+    if not torch.isfinite(g).all() or float(g.abs().max()) == 0.0:
+        return StepInfo(False, 0.0, 0.0, 0.0)
+    fvp = fisher_vector_product(policy, obs, damping, fvp_method)
+    step_dir = conjugate_gradient(fvp, g, cg_iters)
+    shs = torch.dot(step_dir, fvp(step_dir)).item()
+    if not math.isfinite(shs) or shs <= 0.0:
+        return StepInfo(False, 0.0, 0.0, 0.0)
+    full_step = math.sqrt(2.0 * max_kl / shs) * step_dir
+    return line_search(policy, full_step, evaluate, max_kl, surrogate_old,
+                       backtrack_iters, backtrack_coeff)
+
+
+def fit_value(value_net: nn.Module, obs: torch.Tensor, returns: torch.Tensor,
+              iters: int = 25, l2_reg: float = 1e-3) -> float:
+    """Regress V(s) on the returns by L-BFGS (as the authors' code does); returns the final MSE."""
+    opt = torch.optim.LBFGS(value_net.parameters(), max_iter=iters, history_size=10,
+                            line_search_fn='strong_wolfe')
+
+    def closure() -> torch.Tensor:
+        opt.zero_grad()
+        loss = (value_net(obs) - returns).pow(2).mean()
+        loss = loss + l2_reg * sum(p.pow(2).sum() for p in value_net.parameters())
+        loss.backward()
+        return loss
+
+    opt.step(closure)
+    with torch.no_grad():
+        return (value_net(obs) - returns).pow(2).mean().item()

@@ -1,0 +1,326 @@
+"""Frozen configuration dataclasses, filled from YAML (``config/experiments/*.yaml``).
+
+``load_config(path, overrides)`` reads a YAML file, applies ``key.sub=value`` overrides (values
+parsed as YAML), and builds ``ExperimentConfig``. An unknown key, a wrong type or an invalid
+value raises ``ConfigError`` whose one-line message names the key and the file.
+"""
+import dataclasses
+import os
+import typing
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+
+import yaml
+
+ALGORITHMS = ('logo', 'trpo', 'gail', 'pofd', 'bc', 'bc_trpo')
+
+
+class ConfigError(ValueError):
+    """A configuration problem; the message names the key (and the file when known)."""
+
+
+def _require(cond: bool, key: str, msg: str) -> None:
+    if not cond:
+        raise ConfigError(f'{key}: {msg}')
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvConfig:
+    """Training and evaluation environments (Gymnasium ids, after ``register_all()``)."""
+
+    # Training env id (sparse or delayed reward).
+    id: str = 'DelayedInvertedDoublePendulum-v5'  # noqa: A003
+    # Keyword arguments for ``gymnasium.make(id, **kwargs)``.
+    kwargs: Dict[str, Any] = dataclasses.field(default_factory=dict)
+    # Evaluation env id (the dense env); None = the training env.
+    eval_id: Optional[str] = None
+    eval_kwargs: Dict[str, Any] = dataclasses.field(default_factory=dict)
+    # Parallel copies stepped in lock-step (batched policy forward).
+    num_envs: int = 8
+    # Task name written into checkpoints (robot tasks); None for MuJoCo.
+    task: Optional[str] = None
+
+    def __post_init__(self) -> None:
+        _require(bool(self.id), 'env.id', 'must be a Gymnasium env id')
+        _require(self.num_envs >= 1, 'env.num_envs', f'must be >= 1, got {self.num_envs}')
+
+
+@dataclasses.dataclass(frozen=True)
+class AlgoConfig:
+    """TRPO machinery and the choice of algorithm (paper, appendix "Implementation Details")."""
+
+    # One of logo, trpo (also expert TRPO on a dense env), gail, pofd, bc, bc_trpo.
+    name: str = 'logo'
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    # delta: trust region of the policy-improvement step.
+    max_kl: float = 0.01
+    # Added to the Fisher matrix in conjugate gradient (F + damping I).
+    damping: float = 0.01
+    cg_iters: int = 10
+    backtrack_iters: int = 10
+    backtrack_coeff: float = 0.8
+    # Fisher-vector product: analytic (J^T M J) or hessian (double back-prop of the KL).
+    fvp: str = 'analytic'
+    # L-BFGS iterations per value fit.
+    value_iters: int = 25
+    value_l2: float = 1e-3
+    normalize_advantages: bool = True
+    hidden: Tuple[int, ...] = (128, 128)
+    activation: str = 'tanh'
+    log_std_init: float = 0.0
+    # float64 (as the authors' code) or float32.
+    dtype: str = 'float64'
+    # POfD: weight of the discriminator reward added to the environment reward.
+    pofd_lambda: float = 0.1
+    bc_epochs: int = 50
+    bc_lr: float = 1e-3
+    bc_batch_size: int = 64
+
+    def __post_init__(self) -> None:
+        _require(self.name in ALGORITHMS, 'algorithm.name',
+                 f'must be one of {", ".join(ALGORITHMS)}, got {self.name!r}')
+        _require(0.0 < self.gamma <= 1.0, 'algorithm.gamma', 'must be in (0, 1]')
+        _require(0.0 <= self.gae_lambda <= 1.0, 'algorithm.gae_lambda', 'must be in [0, 1]')
+        _require(self.max_kl > 0.0, 'algorithm.max_kl', 'must be > 0')
+        _require(self.damping >= 0.0, 'algorithm.damping', 'must be >= 0')
+        _require(self.cg_iters >= 1, 'algorithm.cg_iters', 'must be >= 1')
+        _require(0.0 < self.backtrack_coeff < 1.0, 'algorithm.backtrack_coeff',
+                 'must be in (0, 1)')
+        _require(self.fvp in ('analytic', 'hessian'), 'algorithm.fvp',
+                 "must be 'analytic' or 'hessian'")
+        _require(self.dtype in ('float32', 'float64'), 'algorithm.dtype',
+                 "must be 'float32' or 'float64'")
+        _require(self.activation in ('tanh', 'relu'), 'algorithm.activation',
+                 "must be 'tanh' or 'relu'")
+        _require(len(self.hidden) >= 1 and all(h > 0 for h in self.hidden),
+                 'algorithm.hidden', 'must be a non-empty list of positive widths')
+
+    @property
+    def torch_dtype(self):
+        import torch
+        return torch.float64 if self.dtype == 'float64' else torch.float32
+
+
+@dataclasses.dataclass(frozen=True)
+class GuidanceConfig:
+    """Where pi_b or its demonstrations come from, and the delta_k schedule."""
+
+    # none, policy (known pi_b from a checkpoint) or demonstrations (discriminator).
+    type: str = 'none'  # noqa: A003
+    # type policy: checkpoint of pi_b (its observation is o(s)).
+    checkpoint: Optional[str] = None
+    # type demonstrations: .npz (observations, actions) or a bag (demo_recorder).
+    path: Optional[str] = None
+    # o(s): observation indices pi_b / the demonstrations see; None = all (full observation).
+    projection: Optional[List[int]] = None
+    delta_0: float = 0.2
+    alpha: float = 0.9
+    k_delta: int = 5
+    # delta_k below this stops guidance (the authors' 5e-7).
+    floor: float = 5e-7
+    window: int = 10
+    # Guidance step samples: reuse pi_k's batch (authors' code) or fresh from pi_{k+1/2}.
+    batch: str = 'reuse'
+    discriminator_lr: float = 3e-4
+    # Full-batch Adam steps per iteration (the authors' code: 1).
+    discriminator_updates: int = 1
+    discriminator_hidden: Tuple[int, ...] = (128, 128)
+    # Keep only the first max_demos demonstration samples.
+    max_demos: Optional[int] = None
+
+    def __post_init__(self) -> None:
+        _require(self.type in ('none', 'policy', 'demonstrations'), 'guidance.type',
+                 f'must be none, policy or demonstrations, got {self.type!r}')
+        if self.type == 'policy':
+            _require(bool(self.checkpoint), 'guidance.checkpoint',
+                     'is required when guidance.type is policy')
+        if self.type == 'demonstrations':
+            _require(bool(self.path), 'guidance.path',
+                     'is required when guidance.type is demonstrations')
+        _require(self.delta_0 >= 0.0, 'guidance.delta_0', 'must be >= 0')
+        _require(0.0 < self.alpha <= 1.0, 'guidance.alpha', 'must be in (0, 1]')
+        _require(self.k_delta >= -1, 'guidance.k_delta', 'must be >= -1')
+        _require(self.window >= 1, 'guidance.window', 'must be >= 1')
+        _require(self.batch in ('reuse', 'fresh'), 'guidance.batch',
+                 "must be 'reuse' or 'fresh'")
+        if self.projection is not None:
+            _require(len(self.projection) > 0, 'guidance.projection',
+                     'must list at least one observation index (or be null)')
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    """Budget, seeding, evaluation and checkpointing."""
+
+    iterations: int = 40
+    # Environment steps per iteration (across all envs).
+    batch_size: int = 5000
+    seed: int = 0
+    # Deterministic evaluation every N iterations (and after the last).
+    eval_every: int = 1
+    eval_episodes: int = 5
+    checkpoint_every: int = 1
+    # Also keep checkpoints/iter_XXXX.pt every N iterations (0 = never); for behavior data.
+    snapshot_every: int = 0
+    progress: bool = True
+    tensorboard: bool = True
+    plot: bool = True
+
+    def __post_init__(self) -> None:
+        _require(self.iterations >= 1, 'train.iterations', 'must be >= 1')
+        _require(self.batch_size >= 1, 'train.batch_size', 'must be >= 1')
+        _require(self.eval_every >= 1, 'train.eval_every', 'must be >= 1')
+        _require(self.eval_episodes >= 1, 'train.eval_episodes', 'must be >= 1')
+        _require(self.checkpoint_every >= 1, 'train.checkpoint_every', 'must be >= 1')
+
+
+@dataclasses.dataclass(frozen=True)
+class ExperimentConfig:
+    name: str = 'experiment'
+    env: EnvConfig = dataclasses.field(default_factory=EnvConfig)
+    algorithm: AlgoConfig = dataclasses.field(default_factory=AlgoConfig)
+    guidance: GuidanceConfig = dataclasses.field(default_factory=GuidanceConfig)
+    train: TrainConfig = dataclasses.field(default_factory=TrainConfig)
+
+    def __post_init__(self) -> None:
+        if self.algorithm.name == 'logo':
+            _require(self.guidance.type != 'none', 'guidance.type',
+                     'algorithm logo needs guidance (policy or demonstrations)')
+        if self.algorithm.name in ('gail', 'pofd', 'bc', 'bc_trpo'):
+            _require(self.guidance.type == 'demonstrations', 'guidance.type',
+                     f'algorithm {self.algorithm.name} needs demonstrations')
+        if self.algorithm.name in ('bc', 'bc_trpo'):
+            _require(self.guidance.projection is None, 'guidance.projection',
+                     'BC needs full-state demonstrations (the paper: BC-TRPO cannot use '
+                     'censored data)')
+        _require(self.train.batch_size >= self.env.num_envs, 'train.batch_size',
+                 'must be at least env.num_envs')
+
+
+def _convert(value: Any, tp: Any, key: str) -> Any:
+    """Check ``value`` against the annotation ``tp`` (and convert lists to tuples)."""
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if tp is Any:
+        return value
+    if origin is typing.Union:
+        if value is None and type(None) in args:
+            return None
+        inner = [a for a in args if a is not type(None)]
+        return _convert(value, inner[0], key)
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, Mapping):
+            raise ConfigError(f'{key}: must be a mapping, got {type(value).__name__}')
+        return from_dict(tp, value, key)
+    if origin in (list, tuple, List, Tuple, Sequence):
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f'{key}: must be a list, got {type(value).__name__}')
+        item_tp = args[0] if args else Any
+        items = [_convert(v, item_tp, f'{key}[{i}]') for i, v in enumerate(value)]
+        return tuple(items) if origin is tuple else items
+    if origin in (dict, Dict):
+        if not isinstance(value, Mapping):
+            raise ConfigError(f'{key}: must be a mapping, got {type(value).__name__}')
+        return dict(value)
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f'{key}: must be true or false, got {value!r}')
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f'{key}: must be an integer, got {value!r}')
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f'{key}: must be a number, got {value!r}')
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f'{key}: must be a string, got {value!r}')
+        return value
+    return value
+
+
+def from_dict(cls: Any, data: Mapping[str, Any], prefix: str = '') -> Any:
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    hints = typing.get_type_hints(cls)
+    kwargs = {}
+    for key, value in data.items():
+        full = f'{prefix}.{key}' if prefix else str(key)
+        if key not in fields:
+            raise ConfigError(f'{full}: unknown key (known: {", ".join(sorted(fields))})')
+        kwargs[key] = _convert(value, hints[key], full)
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        if prefix and not str(exc).startswith(prefix):
+            raise ConfigError(f'{prefix}.{exc}') from None
+        raise
+
+
+def to_dict(cfg: Any) -> Dict[str, Any]:
+    def plain(v: Any) -> Any:
+        if dataclasses.is_dataclass(v):
+            return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}
+        if isinstance(v, (list, tuple)):
+            return [plain(x) for x in v]
+        if isinstance(v, dict):
+            return {k: plain(x) for k, x in v.items()}
+        return v
+    return plain(cfg)
+
+
+def apply_overrides(data: Dict[str, Any], overrides: Sequence[str]) -> Dict[str, Any]:
+    """Apply ``a.b.c=value`` strings (value parsed as YAML) to a nested dict."""
+    for item in overrides:
+        if '=' not in item:
+            raise ConfigError(f'--set {item!r}: expected key=value, e.g. train.seed=3')
+        key, raw = item.split('=', 1)
+        parts = key.strip().split('.')
+        node = data
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise ConfigError(f'--set {key}: {part} is not a mapping')
+        try:
+            node[parts[-1]] = yaml.safe_load(raw)
+        except yaml.YAMLError:
+            raise ConfigError(f'--set {key}: value {raw!r} is not valid YAML') from None
+    return data
+
+
+def load_config(path: str, overrides: Sequence[str] = ()) -> ExperimentConfig:
+    """Load an experiment YAML file; errors name the key and the file."""
+    if not os.path.isfile(path):
+        raise ConfigError(f'{path}: no such config file')
+    try:
+        with open(path, 'r', encoding='utf-8') as f:
+            data = yaml.safe_load(f) or {}
+    except yaml.YAMLError as exc:
+        line = getattr(getattr(exc, 'problem_mark', None), 'line', None)
+        where = f' (line {line + 1})' if line is not None else ''
+        raise ConfigError(f'{path}: not valid YAML{where}') from None
+    if not isinstance(data, dict):
+        raise ConfigError(f'{path}: top level must be a mapping')
+    try:
+        data = apply_overrides(data, overrides)
+        cfg = from_dict(ExperimentConfig, data)
+    except ConfigError as exc:
+        raise ConfigError(f'{exc} (in {path})') from None
+    base = os.path.dirname(os.path.abspath(path))
+    return resolve_paths(cfg, base)
+
+
+def resolve_paths(cfg: ExperimentConfig, base: str) -> ExperimentConfig:
+    """Make guidance paths relative to the config file's directory absolute (if they exist)."""
+    g = cfg.guidance
+    changes = {}
+    for name in ('checkpoint', 'path'):
+        value = getattr(g, name)
+        if value and not os.path.isabs(value):
+            cand = os.path.normpath(os.path.join(base, value))
+            if os.path.exists(cand) or not os.path.exists(value):
+                changes[name] = cand if os.path.exists(cand) else value
+    if changes:
+        cfg = dataclasses.replace(cfg, guidance=dataclasses.replace(g, **changes))
+    return cfg
