@@ -1,18 +1,151 @@
-"""``logo``: the plain command-line interface (filled by later work)."""
+"""``logo``: the plain command-line interface (no ROS graph needed).
+
+Subcommands (each registered by a ``_add_<verb>`` function; add new verbs the same way):
+
+* ``logo train CONFIG [--set key=value ...] [--run-dir DIR] [--resume]``
+* ``logo eval RUN_DIR_OR_CHECKPOINT [--episodes N] [--env ID] [--seed S]``
+* ``logo demos CHECKPOINT --out FILE.npz [--episodes N] [--samples N] [--env ID]``
+"""
 import argparse
+import json
+import logging
+import os
 import sys
-from typing import List, Optional
+import time
+from typing import Callable, List, Optional
+
+LOG = logging.getLogger('logo')
+
+
+class CliError(Exception):
+    """Reported as one line on stderr, exit status 2."""
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from logo_agent.config import load_config
+    from logo_agent.trainer import load_run_config, train
+
+    if os.path.isdir(args.config):
+        if not args.resume:
+            raise CliError(f'{args.config} is a directory: pass a config file, or --resume '
+                           'to continue that run')
+        cfg = load_run_config(args.config, args.set or [])
+        run_dir = args.run_dir or args.config
+    else:
+        cfg = load_config(args.config, args.set or [])
+        run_dir = args.run_dir or os.path.join(
+            'runs', f"{cfg.name}-seed{cfg.train.seed}-{time.strftime('%Y%m%d-%H%M%S')}")
+    result = train(cfg, run_dir, resume=args.resume)
+    print(json.dumps({'run_dir': os.path.abspath(run_dir), **result}))
+    return 0
+
+
+def _add_train(sub) -> None:
+    p = sub.add_parser('train', help='train LOGO or a baseline from an experiment YAML',
+                       description='Train from config/experiments/*.yaml; writes a run '
+                       'directory (config.yaml, metrics.csv, checkpoints/, tensorboard/, '
+                       'learning_curve.png).')
+    p.add_argument('config', help='experiment YAML (or a run directory with --resume)')
+    p.add_argument('--set', action='append', metavar='KEY=VALUE',
+                   help='override a config value, e.g. --set train.seed=3 (repeatable)')
+    p.add_argument('--run-dir', help='output directory (default runs/<name>-seed<S>-<time>)')
+    p.add_argument('--resume', action='store_true',
+                   help='continue the run in --run-dir from checkpoints/latest.pt')
+    p.set_defaults(func=_cmd_train)
+
+
+def _cmd_eval(args: argparse.Namespace) -> int:
+    from logo_agent.checkpoint import load_checkpoint, policy_from_checkpoint
+    from logo_agent.trainer import evaluate, make_env
+    import numpy as np
+
+    obj = load_checkpoint(args.target)
+    policy, rms = policy_from_checkpoint(obj)
+    meta = obj['meta']
+    env_id = args.env or meta.get('eval_env_id') or meta['env_id']
+    env = make_env(env_id)
+    if int(np.prod(env.observation_space.shape)) != int(meta['observation']['dim']):
+        raise CliError(f"{args.target}: checkpoint observes {meta['observation']['dim']} "
+                       f'values but {env_id} gives {env.observation_space.shape}')
+    result = evaluate(policy, rms, env, args.episodes, args.seed)
+    env.close()
+    out = {'checkpoint': args.target, 'env_id': env_id, 'episodes': args.episodes,
+           'iteration': meta.get('iteration'), **result}
+    print(json.dumps(out))
+    return 0
+
+
+def _add_eval(sub) -> None:
+    p = sub.add_parser('eval', help='evaluate a checkpoint deterministically',
+                       description='Deterministic (mean-action) evaluation on the '
+                       "checkpoint's evaluation env; prints one JSON line.")
+    p.add_argument('target', help='run directory (uses checkpoints/best.pt) or checkpoint')
+    p.add_argument('--episodes', type=int, default=10, help='episodes (default 10)')
+    p.add_argument('--env', help='Gymnasium id to evaluate on (default: from the checkpoint)')
+    p.add_argument('--seed', type=int, default=100000, help='seed of the first episode')
+    p.set_defaults(func=_cmd_eval)
+
+
+def _cmd_demos(args: argparse.Namespace) -> int:
+    from logo_agent.demos import generate_demonstrations, save_demonstrations
+    import numpy as np
+
+    obs, actions, returns = generate_demonstrations(
+        args.checkpoint, args.env, args.episodes, args.samples,
+        deterministic=not args.stochastic, seed=args.seed)
+    save_demonstrations(args.out, obs, actions, episode_returns=returns)
+    print(json.dumps({'out': args.out, 'samples': int(obs.shape[0]),
+                      'episodes': int(len(returns)),
+                      'mean_return': float(np.mean(returns))}))
+    return 0
+
+
+def _add_demos(sub) -> None:
+    p = sub.add_parser('demos', help='roll a behavior policy out into .npz demonstrations')
+    p.add_argument('checkpoint', help='behavior policy checkpoint (or run directory)')
+    p.add_argument('--out', required=True, help='output .npz')
+    p.add_argument('--episodes', type=int, default=5, help='episodes (default 5)')
+    p.add_argument('--samples', type=int, help='stop after this many samples')
+    p.add_argument('--env', help='Gymnasium id (default: the checkpoint evaluation env)')
+    p.add_argument('--stochastic', action='store_true', help='sample instead of mean action')
+    p.add_argument('--seed', type=int, default=0)
+    p.set_defaults(func=_cmd_demos)
+
+
+SUBCOMMANDS: List[Callable] = [_add_train, _add_eval, _add_demos]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    return argparse.ArgumentParser(prog='logo', description='LOGO training, evaluation, experiments and benchmarks without a ROS graph.')
+    parser = argparse.ArgumentParser(
+        prog='logo', description='LOGO training, evaluation and data tools without a ROS '
+        'graph.')
+    parser.add_argument('-v', '--verbose', action='store_true', help='debug logging')
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND')
+    sub.required = True
+    for add in SUBCOMMANDS:
+        add(sub)
+    return parser
 
 
 def main(args: Optional[List[str]] = None) -> int:
+    from logo_agent.checkpoint import CheckpointError
+    from logo_agent.config import ConfigError
+    from logo_agent.demos import DemonstrationError
+    from logo_agent.trainer import TrainError
+
     argv = sys.argv[1:] if args is None else args
-    build_parser().parse_args(argv)
-    sys.stderr.write('logo: not implemented yet\n')
-    return 1
+    parsed = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if parsed.verbose else logging.INFO,
+                        format='%(levelname)s %(name)s: %(message)s')
+    errors = (CliError, ConfigError, CheckpointError, DemonstrationError, TrainError)
+    try:
+        return int(parsed.func(parsed) or 0)
+    except errors as exc:
+        sys.stderr.write(f'logo {parsed.command}: error: {exc}\n')
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write('logo: interrupted\n')
+        return 130
 
 
 if __name__ == '__main__':

@@ -127,6 +127,8 @@ class GuidanceConfig:
     discriminator_hidden: Tuple[int, ...] = (128, 128)
     # Keep only the first max_demos demonstration samples.
     max_demos: Optional[int] = None
+    # Keep the first N observation columns of the file (official -v2 IDP arrays: 11 -> 9).
+    demo_obs_columns: Optional[int] = None
 
     def __post_init__(self) -> None:
         _require(self.type in ('none', 'policy', 'demonstrations'), 'guidance.type',

@@ -144,20 +144,24 @@ class Learner:
                                              self.guidance.discriminator_updates)
 
     # ------------------------------------------------------------------------ the update
-    def update(self, batch: Batch, delta_k: float,
-               guidance_batch: Optional[Batch] = None) -> Dict[str, float]:
-        """One iteration of Algorithm 1 (or of a baseline) on D_{pi_k} = ``batch``."""
+    def update(self, batch: Batch, delta_k: float) -> Dict[str, float]:
+        """One iteration of Algorithm 1 (or of a baseline) on D_{pi_k} = ``batch``.
+
+        ``delta_k`` = 0 skips the guidance step (baselines, schedule floor reached, or the
+        trainer's ``fresh`` mode, which calls ``guidance_step`` on a new batch itself).
+        """
         name = self.algo.name
         stats: Dict[str, float] = {}
         t0 = time.perf_counter()
         if self.discriminator is not None and name in ('logo', 'gail', 'pofd'):
-            d = self.train_discriminator(batch)
+            d = self.train_discriminator(batch)  # Algorithm 1 line 7
             stats.update({'discriminator_loss': d['loss'], 'discriminator_accuracy':
                           d['accuracy']})
         if name == 'bc':
             stats['update_time'] = time.perf_counter() - t0
             return stats
-        cost = self.cost(batch) if name == 'logo' else None
+        # C_{pi_k} on D_{pi_k} (lines 5 / 8), before the improvement step changes pi.
+        cost = self.cost(batch) if name == 'logo' and delta_k > 0.0 else None
 
         # Policy improvement (Algorithm 1 lines 10-11) on the task reward.
         rewards = batch.rewards
@@ -172,23 +176,27 @@ class Learner:
         info = self._step(batch, adv, self.algo.max_kl, batch.log_probs)
         stats.update({'improve_accepted': float(info.accepted), 'improve_kl': info.kl,
                       'improve_gain': info.improvement})
-
-        # Policy guidance (Algorithm 1 lines 13-14) within delta_k around pi_{k+1/2}.
-        if name == 'logo' and delta_k > 0.0:
-            gbatch = batch
-            if guidance_batch is not None:
-                gbatch = guidance_batch
-                cost = self.cost(gbatch)
-            stats['cost_mean'] = float(cost.mean())
-            adv_c, ret_c = self._advantages(gbatch, cost, self.value_cost)
-            stats['cost_value_loss'] = fit_value(self.value_cost, gbatch.flat(gbatch.obs),
-                                                 ret_c, self.algo.value_iters,
-                                                 self.algo.value_l2)
-            info = self._step(gbatch, -adv_c, delta_k, gbatch.log_probs)
-            stats.update({'guide_accepted': float(info.accepted), 'guide_kl': info.kl,
-                          'guide_gain': info.improvement})
+        if cost is not None:
+            stats.update(self.guidance_step(batch, delta_k, cost))
         stats['update_time'] = time.perf_counter() - t0
         return stats
+
+    def guidance_step(self, batch: Batch, delta_k: float,
+                      cost: Optional[torch.Tensor] = None) -> Dict[str, float]:
+        """Policy guidance (Algorithm 1 lines 13-14) within delta_k around pi_{k+1/2}.
+
+        Minimises the advantage of C: a trust-region step that maximises the surrogate of
+        ``-A_C`` with importance weights pi / pi_sample (pi_sample = the batch's collector).
+        """
+        if cost is None:
+            cost = self.cost(batch)
+        adv_c, ret_c = self._advantages(batch, cost, self.value_cost)
+        value_loss = fit_value(self.value_cost, batch.flat(batch.obs), ret_c,
+                               self.algo.value_iters, self.algo.value_l2)
+        info = self._step(batch, -adv_c, delta_k, batch.log_probs)
+        return {'cost_mean': float(cost.mean()), 'cost_value_loss': value_loss,
+                'guide_accepted': float(info.accepted), 'guide_kl': info.kl,
+                'guide_gain': info.improvement}
 
     # ------------------------------------------------------------------ behavior cloning
     def behavior_cloning(self, epochs: int, lr: float, batch_size: int, seed: int = 0

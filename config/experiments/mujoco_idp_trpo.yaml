@@ -1,0 +1,16 @@
+# TRPO on the delayed (sparse) reward, no guidance: the paper's "TRPO" baseline.
+name: idp_trpo
+env:
+  id: DelayedInvertedDoublePendulum-v5
+  eval_id: InvertedDoublePendulum-v5
+  num_envs: 5
+algorithm:
+  name: trpo
+  max_kl: 0.01
+guidance:
+  type: none
+train:
+  iterations: 40
+  batch_size: 5000
+  eval_every: 1
+  eval_episodes: 5

@@ -1,0 +1,133 @@
+"""Demonstration data: load (``.npz`` built in, bags via demo_recorder), save, generate.
+
+``.npz`` files hold ``observations`` (N, d) and ``actions`` ((N,) int for discrete, (N, k)
+float for continuous actions); nothing is unpickled (``allow_pickle=False``).
+"""
+import logging
+import os
+import tempfile
+from typing import Optional, Tuple
+
+import numpy as np
+
+LOG = logging.getLogger(__name__)
+
+
+class DemonstrationError(ValueError):
+    """Demonstrations cannot be read or do not fit the task (one-line message)."""
+
+
+def load_demonstrations(path: str, obs_columns: Optional[int] = None,
+                        max_samples: Optional[int] = None, **kwargs
+                        ) -> Tuple[np.ndarray, np.ndarray]:
+    """Load (observations (N, d), actions) from ``path``.
+
+    ``.npz``: keys ``observations`` and ``actions``. A rosbag2 directory or ``.mcap``/``.db3``
+    file is read by demo_recorder (``kwargs`` go to it). ``obs_columns`` keeps the first
+    columns only (e.g. 9 of the 11 of the official -v2 InvertedDoublePendulum arrays).
+    """
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise DemonstrationError(f'{path}: no such demonstration file or bag')
+    if path.endswith('.npz'):
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                if 'observations' not in data or 'actions' not in data:
+                    raise DemonstrationError(
+                        f'{path}: needs arrays observations and actions, has '
+                        f'{", ".join(data.files) or "none"}')
+                obs = np.asarray(data['observations'], dtype=np.float64)
+                actions = np.asarray(data['actions'])
+        except DemonstrationError:
+            raise
+        except Exception as exc:  # noqa: B902 - any unreadable archive
+            raise DemonstrationError(f'{path}: not a readable .npz ({exc})') from None
+    elif os.path.isdir(path) or path.endswith(('.mcap', '.db3')):
+        try:
+            from demo_recorder import reader
+        except ImportError:
+            raise DemonstrationError(f'{path}: reading bags needs the demo_recorder '
+                                     'package') from None
+        if not hasattr(reader, 'load_dataset'):
+            raise DemonstrationError(f'{path}: this demo_recorder has no load_dataset')
+        dataset = reader.load_dataset([path], **kwargs)
+        obs = np.asarray(dataset.observations, dtype=np.float64)
+        actions = np.asarray(dataset.actions)
+    else:
+        raise DemonstrationError(f'{path}: unknown demonstration format (use .npz or a bag)')
+    if obs.ndim != 2 or obs.shape[0] == 0:
+        raise DemonstrationError(f'{path}: observations must be a non-empty (N, d) array, '
+                                 f'got shape {obs.shape}')
+    if actions.shape[0] != obs.shape[0]:
+        raise DemonstrationError(f'{path}: {obs.shape[0]} observations but '
+                                 f'{actions.shape[0]} actions')
+    if obs_columns is not None:
+        if obs_columns > obs.shape[1]:
+            raise DemonstrationError(f'{path}: asked for {obs_columns} observation columns, '
+                                     f'the file has {obs.shape[1]}')
+        obs = obs[:, :obs_columns]
+    if max_samples is not None:
+        obs, actions = obs[:max_samples], actions[:max_samples]
+    return obs, actions
+
+
+def save_demonstrations(path: str, observations: np.ndarray, actions: np.ndarray,
+                        **extra: np.ndarray) -> None:
+    """Write an ``.npz`` atomically."""
+    directory = os.path.dirname(os.path.abspath(path))
+    os.makedirs(directory, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix='.tmp-', suffix='.npz', dir=directory)
+    os.close(fd)
+    try:
+        np.savez(tmp, observations=np.asarray(observations), actions=np.asarray(actions),
+                 **extra)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def generate_demonstrations(checkpoint: str, env_id: Optional[str] = None,
+                            episodes: int = 5, max_samples: Optional[int] = None,
+                            deterministic: bool = True, seed: int = 0,
+                            env_kwargs: Optional[dict] = None):
+    """Roll a behavior policy out: returns (observations, actions, episode_returns).
+
+    The env is ``env_id`` (default: the checkpoint's evaluation env, i.e. the dense one).
+    """
+    import gymnasium
+    from logo_agent.checkpoint import load_checkpoint, policy_from_checkpoint
+    from logo_agent.envs import register_all
+    import torch
+
+    register_all()
+    obj = load_checkpoint(checkpoint)
+    policy, rms = policy_from_checkpoint(obj)
+    env_id = env_id or obj['meta'].get('eval_env_id') or obj['meta']['env_id']
+    env = gymnasium.make(env_id, **(env_kwargs or {}))
+    dtype = next(policy.parameters()).dtype
+    gen = torch.Generator().manual_seed(seed)
+    all_obs, all_act, returns = [], [], []
+    for ep in range(episodes):
+        obs, _ = env.reset(seed=seed + ep)
+        total, done = 0.0, False
+        while not done:
+            x = torch.as_tensor(rms.normalize(obs), dtype=dtype).unsqueeze(0)
+            with torch.no_grad():
+                act = policy.sample(x, deterministic=deterministic, generator=gen)[0].numpy()
+            all_obs.append(np.asarray(obs, dtype=np.float64))
+            all_act.append(act)
+            env_act = act if policy.discrete else np.clip(act, env.action_space.low,
+                                                          env.action_space.high)
+            obs, reward, terminated, truncated, info = env.step(
+                int(env_act) if policy.discrete else env_act)
+            total += float(reward)
+            done = terminated or truncated
+        returns.append(total)
+        if max_samples is not None and len(all_obs) >= max_samples:
+            break
+    env.close()
+    obs_arr, act_arr = np.stack(all_obs), np.stack(all_act)
+    if max_samples is not None:
+        obs_arr, act_arr = obs_arr[:max_samples], act_arr[:max_samples]
+    return obs_arr, act_arr, np.asarray(returns)

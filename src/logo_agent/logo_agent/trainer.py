@@ -1,0 +1,466 @@
+"""Training loop: vectorised rollouts, the LOGO/baseline update, evaluation, the run directory.
+
+Run directory (DESIGN.md section 8)::
+
+    <run_dir>/config.yaml            resolved configuration
+    <run_dir>/metrics.csv            one row per iteration (METRIC_COLUMNS)
+    <run_dir>/checkpoints/latest.pt  every checkpoint_every iterations, with trainer state
+    <run_dir>/checkpoints/best.pt    best evaluation return so far
+    <run_dir>/tensorboard/           TensorBoard events
+    <run_dir>/learning_curve.png     evaluation and training return vs environment steps
+
+Every file is written atomically. ``Trainer(cfg, run_dir, resume=True)`` continues a run from
+``checkpoints/latest.pt`` (the metrics rows after that checkpoint are dropped; the envs are
+re-seeded from the seed and the iteration, so a resumed run is not bit-identical).
+"""
+import csv
+import io
+import logging
+import math
+import os
+import tempfile
+import time
+from typing import Any, Dict, List, Optional, Tuple
+
+from logo_agent.algo.guidance import BehaviorPolicyCost
+from logo_agent.algo.logo import Batch, Learner
+from logo_agent.checkpoint import (action_spec_from_space, CheckpointError, load_checkpoint,
+                                   make_meta, policy_from_checkpoint, save_checkpoint)
+from logo_agent.config import (apply_overrides, ConfigError, ExperimentConfig, from_dict,
+                               to_dict)
+from logo_agent.demos import load_demonstrations
+from logo_agent.policies import Policy, RunningMeanStd
+import numpy as np
+import torch
+import yaml
+
+LOG = logging.getLogger(__name__)
+
+METRIC_COLUMNS = [
+    'iteration', 'env_steps', 'train_return', 'eval_return', 'delta_k', 'wall_time',
+    'eval_return_std', 'eval_success_rate', 'eval_collision_rate', 'train_episodes',
+    'improve_accepted', 'improve_kl', 'guide_accepted', 'guide_kl', 'cost_mean',
+    'discriminator_accuracy', 'value_loss', 'rollout_time', 'update_time', 'eval_time',
+]
+
+
+class TrainError(RuntimeError):
+    """A run cannot start or resume (one-line message)."""
+
+
+def make_env(env_id: str, kwargs: Optional[Dict[str, Any]] = None):
+    import gymnasium
+    from logo_agent.envs import register_all
+
+    register_all()
+    try:
+        return gymnasium.make(env_id, **(kwargs or {}))
+    except gymnasium.error.Error as exc:
+        raise ConfigError(f'env.id: cannot make {env_id!r}: {exc}') from None
+
+
+def _write_atomic_text(path: str, text: str) -> None:
+    directory = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix='.tmp-', dir=directory)
+    with os.fdopen(fd, 'w', encoding='utf-8') as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+class VectorRollout:
+    """N copies of an env stepped together; episodes continue across iterations."""
+
+    def __init__(self, env_id: str, kwargs: Dict[str, Any], num_envs: int, seed: int) -> None:
+        self.envs = [make_env(env_id, kwargs) for _ in range(num_envs)]
+        self.space = self.envs[0].action_space
+        self.discrete = hasattr(self.space, 'n')
+        self.reseed(seed)
+
+    def reseed(self, seed: int) -> None:
+        self.obs = np.stack([env.reset(seed=seed + i)[0] for i, env in enumerate(self.envs)])
+        for i, env in enumerate(self.envs):
+            env.action_space.seed(seed + i)
+        self.episode_return = np.zeros(len(self.envs))
+
+    def collect(self, policy: Policy, rms: RunningMeanStd, steps_per_env: int,
+                generator: torch.Generator) -> Tuple[Batch, List[float], Dict[str, float]]:
+        n, dtype = len(self.envs), next(policy.parameters()).dtype
+        raw = np.zeros((steps_per_env, n) + self.obs.shape[1:])
+        raw_next = np.zeros_like(raw)
+        rewards = np.zeros((steps_per_env, n))
+        term = np.zeros((steps_per_env, n), dtype=bool)
+        trunc = np.zeros((steps_per_env, n), dtype=bool)
+        acts, logps, finished = [], [], []
+        successes = []
+        for t in range(steps_per_env):
+            raw[t] = self.obs
+            x = torch.as_tensor(rms.normalize(self.obs), dtype=dtype)
+            with torch.no_grad():
+                a = policy.sample(x, generator=generator)
+                logps.append(policy.log_prob(x, a))
+            acts.append(a)
+            a_np = a.numpy()
+            for i, env in enumerate(self.envs):
+                env_a = int(a_np[i]) if self.discrete else np.clip(
+                    a_np[i], self.space.low, self.space.high)
+                obs, r, te, tr, info = env.step(env_a)
+                rewards[t, i], term[t, i], trunc[t, i] = r, te, tr
+                raw_next[t, i] = obs
+                self.episode_return[i] += r
+                if te or tr:
+                    finished.append(float(self.episode_return[i]))
+                    if 'is_success' in info:
+                        successes.append(float(info['is_success']))
+                    self.episode_return[i] = 0.0
+                    obs, _ = env.reset()
+                self.obs[i] = obs
+        # The rollout is cut after steps_per_env: GAE bootstraps there (like truncation).
+        trunc[-1] |= ~term[-1]
+        batch = Batch(
+            obs=torch.as_tensor(rms.normalize(raw), dtype=dtype),
+            next_obs=torch.as_tensor(rms.normalize(raw_next), dtype=dtype),
+            raw_obs=raw,
+            actions=torch.stack(acts),
+            log_probs=torch.stack(logps),
+            rewards=torch.as_tensor(rewards, dtype=dtype),
+            terminated=torch.as_tensor(term), truncated=torch.as_tensor(trunc))
+        extra = {'train_success_rate': float(np.mean(successes)) if successes else math.nan}
+        return batch, finished, extra
+
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()
+
+
+def evaluate(policy: Policy, rms: RunningMeanStd, env, episodes: int, seed: int
+             ) -> Dict[str, float]:
+    """Deterministic evaluation (mean action) on ``env``; episodes reset with seed + i."""
+    dtype = next(policy.parameters()).dtype
+    discrete = hasattr(env.action_space, 'n')
+    returns, successes, collisions = [], [], []
+    for ep in range(episodes):
+        obs, _ = env.reset(seed=seed + ep)
+        total, done, info = 0.0, False, {}
+        while not done:
+            x = torch.as_tensor(rms.normalize(obs), dtype=dtype).unsqueeze(0)
+            with torch.no_grad():
+                a = policy.mean_action(x)[0].numpy()
+            env_a = int(a) if discrete else np.clip(a, env.action_space.low,
+                                                    env.action_space.high)
+            obs, r, te, tr, info = env.step(env_a)
+            total += float(r)
+            done = te or tr
+        returns.append(total)
+        if 'is_success' in info:
+            successes.append(float(info['is_success']))
+        if 'collision' in info:
+            collisions.append(float(bool(info['collision'])))
+    return {'eval_return': float(np.mean(returns)), 'eval_return_std': float(np.std(returns)),
+            'eval_success_rate': float(np.mean(successes)) if successes else math.nan,
+            'eval_collision_rate': float(np.mean(collisions)) if collisions else math.nan}
+
+
+def load_guidance(cfg: ExperimentConfig, obs_dim: int, action_space, learner_kwargs: dict
+                  ) -> None:
+    """Fill ``behavior`` or ``demonstrations`` of ``learner_kwargs`` from ``cfg.guidance``."""
+    from logo_agent.algo.guidance import Projection
+
+    g = cfg.guidance
+    proj = Projection(g.projection, obs_dim)
+    if g.type == 'policy':
+        try:
+            obj = load_checkpoint(g.checkpoint, expect_obs_dim=proj.dim,
+                                  expect_action=action_space)
+        except CheckpointError as exc:
+            raise ConfigError(f'guidance.checkpoint: {exc}') from None
+        behavior, brms = policy_from_checkpoint(obj)
+        learner_kwargs['behavior'] = BehaviorPolicyCost(behavior, brms, proj)
+    elif g.type == 'demonstrations':
+        try:
+            obs, actions = load_demonstrations(g.path, obs_columns=g.demo_obs_columns,
+                                               max_samples=g.max_demos)
+        except ValueError as exc:
+            raise ConfigError(f'guidance.path: {exc}') from None
+        if obs.shape[1] == obs_dim and proj.dim != obs_dim:
+            obs = proj(obs)
+        if obs.shape[1] != proj.dim:
+            raise ConfigError(f'guidance.path: demonstrations have {obs.shape[1]} observation '
+                              f'columns, the projection keeps {proj.dim} of {obs_dim}; set '
+                              'guidance.projection or guidance.demo_obs_columns')
+        if hasattr(action_space, 'n'):
+            actions = actions.reshape(-1).astype(np.int64)
+            if actions.min() < 0 or actions.max() >= action_space.n:
+                raise ConfigError(f'guidance.path: demonstration actions outside '
+                                  f'0..{action_space.n - 1}')
+        else:
+            actions = actions.reshape(actions.shape[0], -1).astype(np.float64)
+            if actions.shape[1] != action_space.shape[0]:
+                raise ConfigError(f'guidance.path: demonstration actions have '
+                                  f'{actions.shape[1]} dims, the env {action_space.shape[0]}')
+        learner_kwargs['demonstrations'] = (obs, actions)
+
+
+class Trainer:
+    """Runs ``cfg`` in ``run_dir`` (created, or resumed when ``resume``)."""
+
+    def __init__(self, cfg: ExperimentConfig, run_dir: str, resume: bool = False) -> None:
+        self.cfg = cfg
+        self.run_dir = os.path.abspath(run_dir)
+        self.ckpt_dir = os.path.join(self.run_dir, 'checkpoints')
+        latest = os.path.join(self.ckpt_dir, 'latest.pt')
+        if resume and not os.path.isfile(latest):
+            raise TrainError(f'{self.run_dir}: nothing to resume (no checkpoints/latest.pt)')
+        if not resume and os.path.isfile(latest):
+            raise TrainError(f'{self.run_dir}: already holds a run; pass --resume to continue '
+                             'it or choose another --run-dir')
+        os.makedirs(self.ckpt_dir, exist_ok=True)
+        tr = cfg.train
+        self.steps_per_env = max(1, tr.batch_size // cfg.env.num_envs)
+        self.rollout = VectorRollout(cfg.env.id, cfg.env.kwargs, cfg.env.num_envs, tr.seed)
+        self.eval_env = make_env(cfg.env.eval_id or cfg.env.id,
+                                 cfg.env.eval_kwargs if cfg.env.eval_id else cfg.env.kwargs)
+        space = self.rollout.space
+        obs_dim = int(np.prod(self.rollout.obs.shape[1:]))
+        self.action_spec = action_spec_from_space(space)
+        action_dim = int(space.n) if self.rollout.discrete else int(space.shape[0])
+        kwargs: Dict[str, Any] = {}
+        load_guidance(cfg, obs_dim, space, kwargs)
+        self.obs_rms = RunningMeanStd(obs_dim)
+        with torch.random.fork_rng():
+            torch.manual_seed(tr.seed)
+            self.learner = Learner(obs_dim, action_dim, self.rollout.discrete, cfg.algorithm,
+                                   cfg.guidance, self.obs_rms, **kwargs)
+        self.generator = torch.Generator().manual_seed(tr.seed)
+        self.meta = make_meta(cfg.env.id, obs_dim, self.action_spec, cfg.algorithm.hidden,
+                              cfg.algorithm.activation, task=cfg.env.task,
+                              eval_env_id=cfg.env.eval_id or cfg.env.id,
+                              algorithm=cfg.algorithm.name, experiment=cfg.name)
+        self.iteration = 0
+        self.env_steps = 0
+        self.best_eval = -math.inf
+        self.wall_offset = 0.0
+        self.last_eval: Dict[str, float] = {}
+        _write_atomic_text(os.path.join(self.run_dir, 'config.yaml'),
+                           yaml.safe_dump(to_dict(cfg), sort_keys=False))
+        if resume:
+            self._resume(latest)
+        else:
+            self._write_header()
+            if cfg.algorithm.name in ('bc', 'bc_trpo'):
+                a = cfg.algorithm
+                loss = self.learner.behavior_cloning(a.bc_epochs, a.bc_lr, a.bc_batch_size,
+                                                     tr.seed)
+                LOG.info('behavior cloning: final NLL %.4f', loss)
+        self.writer = None
+        if tr.tensorboard:
+            from torch.utils.tensorboard import SummaryWriter
+            self.writer = SummaryWriter(os.path.join(self.run_dir, 'tensorboard'))
+
+    # ------------------------------------------------------------------------ persistence
+    def _write_header(self) -> None:
+        _write_atomic_text(os.path.join(self.run_dir, 'metrics.csv'),
+                           ','.join(METRIC_COLUMNS) + '\n')
+
+    def _append_metrics(self, row: Dict[str, Any]) -> None:
+        buf = io.StringIO()
+        csv.DictWriter(buf, METRIC_COLUMNS, extrasaction='ignore').writerow(
+            {k: row.get(k, math.nan) for k in METRIC_COLUMNS})
+        with open(os.path.join(self.run_dir, 'metrics.csv'), 'a', encoding='utf-8') as f:
+            f.write(buf.getvalue())
+            f.flush()
+            os.fsync(f.fileno())
+
+    def _trainer_state(self) -> Dict[str, Any]:
+        return {'iteration': self.iteration, 'env_steps': self.env_steps,
+                'best_eval': self.best_eval, 'wall_time': self._wall(),
+                'generator': self.generator.get_state(), 'learner': self.learner.state_dict(),
+                'config': to_dict(self.cfg)}
+
+    def _resume(self, latest: str) -> None:
+        obj = load_checkpoint(latest, expect_obs_dim=self.meta['observation']['dim'],
+                              expect_action=self.action_spec)
+        if 'trainer' not in obj:
+            raise TrainError(f'{latest}: has no trainer state to resume from')
+        state = obj['trainer']
+        self.learner.policy.load_state_dict(obj['policy'])
+        self.obs_rms.load_state_dict(obj['obs_rms'])
+        self.learner.load_state_dict(state['learner'])
+        self.generator.set_state(state['generator'])
+        self.iteration = int(state['iteration'])
+        self.env_steps = int(state['env_steps'])
+        self.best_eval = float(state['best_eval'])
+        self.wall_offset = float(state['wall_time'])
+        self.rollout.reseed(self.cfg.train.seed + 7919 * self.iteration)
+        path = os.path.join(self.run_dir, 'metrics.csv')
+        rows = []
+        if os.path.isfile(path):
+            with open(path, encoding='utf-8') as f:
+                rows = [r for r in csv.DictReader(f) if int(r['iteration']) < self.iteration]
+        self._write_header()
+        for r in rows:
+            self._append_metrics(r)
+        LOG.info('resumed %s at iteration %d', self.run_dir, self.iteration)
+
+    def _save(self, name: str, with_state: bool, extra_meta: Dict[str, Any]) -> str:
+        path = os.path.join(self.ckpt_dir, f'{name}.pt')
+        meta = dict(self.meta, iteration=self.iteration, env_steps=self.env_steps,
+                    **extra_meta)
+        save_checkpoint(path, self.learner.policy, self.obs_rms, meta,
+                        self._trainer_state() if with_state else None)
+        return path
+
+    def _wall(self) -> float:
+        return self.wall_offset + time.perf_counter() - self._t_start
+
+    # ---------------------------------------------------------------------------- loop
+    def run(self) -> Dict[str, float]:
+        cfg, tr = self.cfg, self.cfg.train
+        self._t_start = time.perf_counter()
+        iterator = range(self.iteration, tr.iterations)
+        bar = None
+        if tr.progress:
+            from tqdm import tqdm
+            bar = tqdm(iterator, initial=self.iteration, total=tr.iterations,
+                       desc=cfg.name, unit='it', dynamic_ncols=True)
+            iterator = bar
+        last_plot = 0.0
+        try:
+            for k in iterator:
+                row = self._iteration(k)
+                if bar is not None:
+                    bar.set_postfix(train=f"{row['train_return']:.1f}",
+                                    eval=f"{row['eval_return']:.1f}",
+                                    delta_k=f"{row['delta_k']:.3g}")
+                if tr.plot and (time.perf_counter() - last_plot > 20.0
+                                or k + 1 == tr.iterations):
+                    self.plot()
+                    last_plot = time.perf_counter()
+        finally:
+            if bar is not None:
+                bar.close()
+            if self.writer is not None:
+                self.writer.flush()
+        return self.last_eval
+
+    def _iteration(self, k: int) -> Dict[str, Any]:
+        cfg, tr = self.cfg, self.cfg.train
+        t0 = time.perf_counter()
+        policy = self.learner.policy
+        batch, finished, _ = self.rollout.collect(policy, self.obs_rms, self.steps_per_env,
+                                                  self.generator)
+        self.env_steps += batch.size
+        train_return = float(np.mean(finished)) if finished else math.nan
+        # Algorithm 1 line 12: delta_k from this iteration's average return.
+        delta_k = self.learner.schedule.step(train_return) if cfg.algorithm.name == 'logo' \
+            else 0.0
+        rollout_time = time.perf_counter() - t0
+        if cfg.algorithm.name == 'logo' and cfg.guidance.batch == 'fresh' and delta_k > 0:
+            # Improvement first, then fresh samples from pi_{k+1/2} (Algorithm 1 line 13).
+            stats = self._update_fresh(batch, delta_k)
+        else:
+            stats = self.learner.update(batch, delta_k)
+        # Normalisation statistics follow the data after the update (log-probs stay valid).
+        self.obs_rms.update(batch.raw_obs.reshape(batch.size, -1))
+        self.iteration = k + 1
+        row = {'iteration': k, 'env_steps': self.env_steps, 'train_return': train_return,
+               'delta_k': delta_k, 'train_episodes': len(finished),
+               'rollout_time': rollout_time, **stats}
+        last = k + 1 == tr.iterations
+        if (k + 1) % tr.eval_every == 0 or last:
+            t1 = time.perf_counter()
+            self.last_eval = evaluate(policy, self.obs_rms, self.eval_env, tr.eval_episodes,
+                                      tr.seed + 100000)
+            row.update(self.last_eval)
+            row['eval_time'] = time.perf_counter() - t1
+            if self.last_eval['eval_return'] > self.best_eval:
+                self.best_eval = self.last_eval['eval_return']
+                self._save('best', False, {'eval_return': self.best_eval})
+        else:
+            row['eval_return'] = math.nan
+        if (k + 1) % tr.checkpoint_every == 0 or last:
+            self._save('latest', True, {'eval_return': row['eval_return']})
+        if tr.snapshot_every and (k + 1) % tr.snapshot_every == 0:
+            self._save(f'iter_{k + 1:04d}', False, {'eval_return': row['eval_return']})
+        row['wall_time'] = self._wall()
+        self._append_metrics(row)
+        if self.writer is not None:
+            for key, value in row.items():
+                if key != 'iteration' and isinstance(value, (int, float)) \
+                        and math.isfinite(value):
+                    group = 'charts' if 'return' in key or key == 'delta_k' else 'losses'
+                    self.writer.add_scalar(f'{group}/{key}', value, self.env_steps)
+        LOG.debug('iteration %d: %s', k, row)
+        return row
+
+    def _update_fresh(self, batch: Batch, delta_k: float) -> Dict[str, float]:
+        stats = self.learner.update(batch, 0.0)
+        fresh, _, _ = self.rollout.collect(self.learner.policy, self.obs_rms,
+                                           self.steps_per_env, self.generator)
+        self.env_steps += fresh.size
+        g = self.learner.guidance_step(fresh, delta_k)
+        stats.update(g)
+        return stats
+
+    def plot(self) -> None:
+        """Write learning_curve.png (eval and train return vs env steps) atomically."""
+        import matplotlib
+        matplotlib.use('Agg')
+        import matplotlib.pyplot as plt
+
+        rows = read_metrics(self.run_dir)
+        if not rows:
+            return
+        steps = np.array([r['env_steps'] for r in rows])
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for key, style in (('eval_return', 'o-'), ('train_return', '.-')):
+            y = np.array([r[key] for r in rows])
+            ok = np.isfinite(y)
+            if ok.any():
+                ax.plot(steps[ok], y[ok], style, label=key, markersize=3)
+        ax.set_xlabel('environment steps')
+        ax.set_ylabel('return')
+        ax.set_title(self.cfg.name)
+        ax.grid(alpha=0.3)
+        ax.legend()
+        fig.tight_layout()
+        fd, tmp = tempfile.mkstemp(prefix='.tmp-', suffix='.png', dir=self.run_dir)
+        os.close(fd)
+        fig.savefig(tmp, dpi=100)
+        plt.close(fig)
+        os.replace(tmp, os.path.join(self.run_dir, 'learning_curve.png'))
+
+    def close(self) -> None:
+        self.rollout.close()
+        self.eval_env.close()
+        if self.writer is not None:
+            self.writer.close()
+
+
+def read_metrics(run_dir: str) -> List[Dict[str, float]]:
+    path = os.path.join(run_dir, 'metrics.csv')
+    if not os.path.isfile(path):
+        return []
+    with open(path, encoding='utf-8') as f:
+        return [{k: float(v) if v not in ('', None) else math.nan for k, v in r.items()}
+                for r in csv.DictReader(f)]
+
+
+def load_run_config(run_dir: str, overrides=()) -> ExperimentConfig:
+    """Read a run directory's resolved config.yaml, with ``key=value`` overrides applied."""
+    path = os.path.join(run_dir, 'config.yaml')
+    if not os.path.isfile(path):
+        raise TrainError(f'{run_dir}: no config.yaml (not a run directory)')
+    with open(path, encoding='utf-8') as f:
+        data = yaml.safe_load(f)
+    try:
+        return from_dict(ExperimentConfig, apply_overrides(data, overrides))
+    except ConfigError as exc:
+        raise ConfigError(f'{exc} (in {path})') from None
+
+
+def train(cfg: ExperimentConfig, run_dir: str, resume: bool = False) -> Dict[str, float]:
+    trainer = Trainer(cfg, run_dir, resume)
+    try:
+        return trainer.run()
+    finally:
+        trainer.close()

@@ -1,0 +1,96 @@
+"""Learning smoke test: LOGO learns a tiny sparse task that TRPO does not, same budget, seeded.
+
+SparseCorridor: a walker starts at 0 on a line; the goal is 25 steps to the left or to the
+right (observed as a sign). Actions: left, stay, right. Reward +1 only on reaching the goal
+(episode ends), 60-step time limit. A uniformly random policy essentially never reaches it, so
+TRPO sees no reward; a sub-optimal behavior policy (88% towards the goal) guides LOGO.
+"""
+import dataclasses
+
+import gymnasium
+from logo_agent.checkpoint import make_meta, save_checkpoint
+from logo_agent.config import (AlgoConfig, EnvConfig, ExperimentConfig, GuidanceConfig,
+                               TrainConfig)
+from logo_agent.policies import Policy, RunningMeanStd
+from logo_agent.trainer import read_metrics, train
+import numpy as np
+import pytest
+import torch
+
+ENV_ID = 'TestSparseCorridor-v0'
+
+
+class SparseCorridor(gymnasium.Env):
+    def __init__(self, distance: int = 25) -> None:
+        self.distance = distance
+        self.observation_space = gymnasium.spaces.Box(-2.0, 2.0, (2,), np.float64)
+        self.action_space = gymnasium.spaces.Discrete(3)
+
+    def _obs(self):
+        return np.array([self.x / self.distance, float(self.side)])
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.x = 0
+        self.side = 1 if self.np_random.random() < 0.5 else -1
+        return self._obs(), {}
+
+    def step(self, action):
+        self.x += int(action) - 1
+        success = self.x * self.side >= self.distance
+        return self._obs(), float(success), bool(success), False, {'is_success': success}
+
+
+def behavior_checkpoint(path):
+    """pi_b: logits (-c g, 0, c g) for goal side g: 88% towards the goal, 1.4% away."""
+    pol = Policy(2, 3, True).double()
+    with torch.no_grad():
+        for p in pol.parameters():
+            p.zero_()
+        pol.net[0].weight[0, 1] = 5.0
+        pol.net[2].weight[0, 0] = 5.0
+        c = float(np.log(8.0))
+        pol.net[4].weight[0, 0] = -c
+        pol.net[4].weight[2, 0] = c
+    save_checkpoint(path, pol, RunningMeanStd(2),
+                    make_meta(ENV_ID, 2, {'type': 'discrete', 'n': 3, 'table': None}))
+
+
+@pytest.fixture(scope='module', autouse=True)
+def corridor_env():
+    if ENV_ID not in gymnasium.registry:
+        gymnasium.register(ENV_ID, entry_point=SparseCorridor, max_episode_steps=60)
+    yield
+
+
+def config(tmp_path, algorithm, guidance):
+    return ExperimentConfig(
+        name=f'corridor_{algorithm}',
+        env=EnvConfig(id=ENV_ID, num_envs=4),
+        algorithm=AlgoConfig(name=algorithm, hidden=(32, 32)),
+        guidance=guidance,
+        train=TrainConfig(iterations=12, batch_size=1200, seed=3, eval_every=3,
+                          eval_episodes=20, progress=False, tensorboard=False, plot=False))
+
+
+def test_logo_learns_sparse_corridor_where_trpo_does_not(tmp_path):
+    ckpt = tmp_path / 'behavior.pt'
+    behavior_checkpoint(ckpt)
+    logo_cfg = config(tmp_path, 'logo', GuidanceConfig(
+        type='policy', checkpoint=str(ckpt), delta_0=0.05, alpha=0.9, k_delta=5))
+    trpo_cfg = config(tmp_path, 'trpo', GuidanceConfig())
+    logo = train(logo_cfg, str(tmp_path / 'logo'))
+    trpo = train(trpo_cfg, str(tmp_path / 'trpo'))
+    trpo_rows = read_metrics(str(tmp_path / 'trpo'))
+    assert logo['eval_success_rate'] >= 0.9
+    assert trpo['eval_success_rate'] <= 0.6
+    # TRPO never (or almost never) saw the sparse reward in training.
+    assert np.nansum([r['train_return'] * r['train_episodes'] for r in trpo_rows]) <= 2
+    logo_rows = read_metrics(str(tmp_path / 'logo'))
+    assert len(logo_rows) == 12 and all(r['delta_k'] > 0 for r in logo_rows[:6])
+
+
+def test_config_roundtrip_is_frozen():
+    cfg = ExperimentConfig(guidance=GuidanceConfig(type='policy', checkpoint='x.pt'))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.train.seed = 3  # type: ignore[misc]

@@ -1,0 +1,96 @@
+"""Trainer, run directory, resume, config errors and the ``logo`` CLI."""
+import json
+import os
+
+from logo_agent.checkpoint import load_checkpoint
+from logo_agent.cli import main
+from logo_agent.config import ConfigError, load_config
+from logo_agent.trainer import METRIC_COLUMNS, read_metrics
+import pytest
+import torch
+
+TINY = '''
+name: tiny
+env: {id: DelayedInvertedDoublePendulum-v5, eval_id: InvertedDoublePendulum-v5, num_envs: 2}
+algorithm: {name: logo, hidden: [16, 16]}
+guidance: {type: demonstrations, path: DEMOS, demo_obs_columns: 9, delta_0: 0.2}
+train: {iterations: 2, batch_size: 200, eval_episodes: 2, progress: false}
+'''
+OFFICIAL = '/work/shared/data/logo_official_demos/InvertedDoublePendulum.npz'
+
+
+@pytest.fixture
+def tiny_config(tmp_path):
+    import numpy as np
+    demos = tmp_path / 'demos.npz'
+    if os.path.isfile(OFFICIAL):
+        data = np.load(OFFICIAL)
+        np.savez(demos, observations=data['observations'], actions=data['actions'])
+    else:  # synthetic stand-in with the same layout (11 columns, 1 action)
+        rng = np.random.default_rng(0)
+        np.savez(demos, observations=rng.normal(size=(100, 11)),
+                 actions=rng.normal(size=(100, 1)))
+    path = tmp_path / 'tiny.yaml'
+    path.write_text(TINY.replace('DEMOS', str(demos)))
+    return path
+
+
+def test_config_errors_name_key_and_file(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('train: {iterations: 2, batch_sise: 10}\n')
+    with pytest.raises(ConfigError, match=r'train\.batch_sise: unknown key .*bad\.yaml'):
+        load_config(str(bad))
+    bad.write_text('algorithm: {max_kl: lots}\n')
+    with pytest.raises(ConfigError, match=r'algorithm\.max_kl: must be a number.*bad\.yaml'):
+        load_config(str(bad))
+    bad.write_text('algorithm: {name: logo}\n')
+    with pytest.raises(ConfigError, match=r'guidance\.type: .*needs guidance'):
+        load_config(str(bad))
+    bad.write_text('guidance: {type: policy}\n')
+    with pytest.raises(ConfigError, match=r'guidance\.checkpoint: is required'):
+        load_config(str(bad))
+    with pytest.raises(ConfigError, match=r"--set 'train\.seed': expected key=value"):
+        load_config(str(tmp_path / 'bad.yaml'), ['train.seed'])
+
+
+def test_train_run_dir_resume_and_eval(tmp_path, tiny_config, capsys):
+    run = tmp_path / 'run'
+    assert main(['train', str(tiny_config), '--run-dir', str(run),
+                 '--set', 'train.seed=4']) == 0
+    for name in ('config.yaml', 'metrics.csv', 'learning_curve.png',
+                 'checkpoints/latest.pt', 'checkpoints/best.pt'):
+        assert (run / name).is_file(), name
+    assert any(f.startswith('events') for f in os.listdir(run / 'tensorboard'))
+    rows = read_metrics(str(run))
+    assert [int(r['iteration']) for r in rows] == [0, 1]
+    assert list(rows[0])[:6] == METRIC_COLUMNS[:6]
+    assert rows[-1]['env_steps'] == 400
+    ck = load_checkpoint(run / 'checkpoints' / 'latest.pt', expect_obs_dim=9)
+    assert ck['meta']['eval_env_id'] == 'InvertedDoublePendulum-v5'
+    assert torch.load(run / 'checkpoints' / 'best.pt', weights_only=True)['meta']['env_id']
+    # A second train into the same directory is refused; --resume continues it.
+    assert main(['train', str(tiny_config), '--run-dir', str(run)]) == 2
+    assert 'pass --resume' in capsys.readouterr().err
+    assert main(['train', str(run), '--resume', '--set', 'x=1']) == 2
+    assert 'x: unknown key' in capsys.readouterr().err
+    assert main(['train', str(run), '--resume']) == 0
+    rows = read_metrics(str(run))
+    assert [int(r['iteration']) for r in rows] == [0, 1]  # already complete: nothing added
+    assert main(['train', str(run), '--resume', '--set', 'train.iterations=3']) == 0
+    rows = read_metrics(str(run))
+    assert [int(r['iteration']) for r in rows] == [0, 1, 2]
+    assert rows[-1]['env_steps'] == 600
+    capsys.readouterr()
+    assert main(['eval', str(run), '--episodes', '2']) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out['env_id'] == 'InvertedDoublePendulum-v5' and out['episodes'] == 2
+    assert main(['eval', str(tmp_path / 'nothing')]) == 2
+    assert 'no such checkpoint' in capsys.readouterr().err
+
+
+def test_cli_reports_bad_config_in_one_line(tmp_path, capsys):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('env: {num_envs: 0}\n')
+    assert main(['train', str(bad), '--run-dir', str(tmp_path / 'r')]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count('\n') == 0 and 'env.num_envs' in err and 'bad.yaml' in err
