@@ -1,13 +1,11 @@
-# Expert: TRPO on the dense InvertedDoublePendulum-v5 reward (the paper's "Expert" baseline),
-# same network and batch as LOGO. snapshot_every keeps partially trained policies, one of which
-# becomes the behavior policy for our own demonstrations (scripts: benchmarks/logo_idp.py).
+# Expert: TRPO on the dense reward. snapshot_every keeps partially trained policies
+# (behavior policy candidates for `logo demos`).
 name: idp_expert_trpo
 env:
   id: InvertedDoublePendulum-v5
   num_envs: 5
 algorithm:
   name: trpo
-  max_kl: 0.01
 guidance:
   type: none
 train:

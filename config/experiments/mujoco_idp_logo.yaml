@@ -1,6 +1,5 @@
-# LOGO on DelayedInvertedDoublePendulum-v5 (reward paid at the episode end), guided by
-# demonstrations through a discriminator. Paper, table "Hyperparameters": delta_0 0.2,
-# alpha 0.9, K_delta 5, batch 5000; 40 iterations as the authors' script.
+# LOGO, sparse InvertedDoublePendulum-v5, demonstrations from our behavior policy (benchmarks/results/idp_behavior_demos.npz).
+# Paper, table "Hyperparameters": delta_0 0.2 (complete) / 0.1 (incomplete), alpha 0.9, K_delta 5, batch 5000.
 name: idp_logo
 env:
   id: DelayedInvertedDoublePendulum-v5
@@ -8,10 +7,9 @@ env:
   num_envs: 5
 algorithm:
   name: logo
-  max_kl: 0.01
 guidance:
   type: demonstrations
-  path: ../../data/demos/idp_behavior.npz
+  path: ../../benchmarks/results/idp_behavior_demos.npz
   delta_0: 0.2
   alpha: 0.9
   k_delta: 5

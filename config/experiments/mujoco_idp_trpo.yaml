@@ -1,4 +1,4 @@
-# TRPO on the delayed (sparse) reward, no guidance: the paper's "TRPO" baseline.
+# TRPO on the sparse reward, no guidance (the paper's TRPO baseline).
 name: idp_trpo
 env:
   id: DelayedInvertedDoublePendulum-v5
@@ -6,7 +6,6 @@ env:
   num_envs: 5
 algorithm:
   name: trpo
-  max_kl: 0.01
 guidance:
   type: none
 train:

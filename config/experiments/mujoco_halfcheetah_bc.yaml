@@ -1,0 +1,16 @@
+# BC: behavior cloning only (evaluated every iteration, no RL updates).
+name: halfcheetah_bc
+env:
+  id: SparseHalfCheetah-v5
+  eval_id: HalfCheetah-v5
+  num_envs: 8
+algorithm:
+  name: bc
+guidance:
+  type: demonstrations
+  path: /work/shared/data/logo_official_demos/HalfCheetah.npz
+train:
+  iterations: 2500
+  batch_size: 20000
+  eval_every: 5
+  eval_episodes: 5

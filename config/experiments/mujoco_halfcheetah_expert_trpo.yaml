@@ -1,0 +1,16 @@
+# Expert: TRPO on the dense reward. snapshot_every keeps partially trained policies
+# (behavior policy candidates for `logo demos`).
+name: halfcheetah_expert_trpo
+env:
+  id: HalfCheetah-v5
+  num_envs: 8
+algorithm:
+  name: trpo
+guidance:
+  type: none
+train:
+  iterations: 2500
+  batch_size: 20000
+  eval_every: 5
+  eval_episodes: 5
+  snapshot_every: 25

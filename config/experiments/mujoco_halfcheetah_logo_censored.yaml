@@ -1,0 +1,21 @@
+# LOGO with censored demonstrations: the discriminator sees o(s) = the first 14 observation
+# entries (paper, section 6.1 setting 2). Paper, table "Hyperparameters": delta_0 0.2 (complete) / 0.1 (incomplete), alpha 0.95, K_delta 50, batch 20000.
+name: halfcheetah_logo_censored
+env:
+  id: SparseHalfCheetah-v5
+  eval_id: HalfCheetah-v5
+  num_envs: 8
+algorithm:
+  name: logo
+guidance:
+  type: demonstrations
+  path: /work/shared/data/logo_official_demos/HalfCheetah.npz
+  projection: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]
+  delta_0: 0.1
+  alpha: 0.95
+  k_delta: 50
+train:
+  iterations: 2500
+  batch_size: 20000
+  eval_every: 5
+  eval_episodes: 5

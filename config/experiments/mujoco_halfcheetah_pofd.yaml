@@ -1,0 +1,16 @@
+# POfD: environment reward + lambda * -log(1 - B(s, a)).
+name: halfcheetah_pofd
+env:
+  id: SparseHalfCheetah-v5
+  eval_id: HalfCheetah-v5
+  num_envs: 8
+algorithm:
+  name: pofd
+guidance:
+  type: demonstrations
+  path: /work/shared/data/logo_official_demos/HalfCheetah.npz
+train:
+  iterations: 2500
+  batch_size: 20000
+  eval_every: 5
+  eval_episodes: 5

@@ -1,0 +1,16 @@
+# BC-TRPO: behavior cloning warm start, then TRPO on the sparse reward.
+name: hopper_bc_trpo
+env:
+  id: SparseHopper-v5
+  eval_id: Hopper-v5
+  num_envs: 8
+algorithm:
+  name: bc_trpo
+guidance:
+  type: demonstrations
+  path: /work/shared/data/logo_official_demos/Hopper.npz
+train:
+  iterations: 500
+  batch_size: 20000
+  eval_every: 5
+  eval_episodes: 5

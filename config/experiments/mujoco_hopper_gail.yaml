@@ -1,0 +1,16 @@
+# GAIL: TRPO generator on the reward -log(1 - B(s, a)); environment reward unused.
+name: hopper_gail
+env:
+  id: SparseHopper-v5
+  eval_id: Hopper-v5
+  num_envs: 8
+algorithm:
+  name: gail
+guidance:
+  type: demonstrations
+  path: /work/shared/data/logo_official_demos/Hopper.npz
+train:
+  iterations: 500
+  batch_size: 20000
+  eval_every: 5
+  eval_episodes: 5

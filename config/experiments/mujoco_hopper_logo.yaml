@@ -1,0 +1,20 @@
+# LOGO, sparse Hopper-v5, demonstrations from the official LOGO arrays (the product makes its own with `logo demos`).
+# Paper, table "Hyperparameters": delta_0 0.01 (complete) / 0.02 (incomplete), alpha 0.95, K_delta 50, batch 20000.
+name: hopper_logo
+env:
+  id: SparseHopper-v5
+  eval_id: Hopper-v5
+  num_envs: 8
+algorithm:
+  name: logo
+guidance:
+  type: demonstrations
+  path: /work/shared/data/logo_official_demos/Hopper.npz
+  delta_0: 0.01
+  alpha: 0.95
+  k_delta: 50
+train:
+  iterations: 500
+  batch_size: 20000
+  eval_every: 5
+  eval_episodes: 5

@@ -1,0 +1,21 @@
+# LOGO with censored demonstrations: the discriminator sees o(s) = the first 7 observation
+# entries (paper, section 6.1 setting 2). Paper, table "Hyperparameters": delta_0 0.01 (complete) / 0.02 (incomplete), alpha 0.95, K_delta 50, batch 20000.
+name: hopper_logo_censored
+env:
+  id: SparseHopper-v5
+  eval_id: Hopper-v5
+  num_envs: 8
+algorithm:
+  name: logo
+guidance:
+  type: demonstrations
+  path: /work/shared/data/logo_official_demos/Hopper.npz
+  projection: [0, 1, 2, 3, 4, 5, 6]
+  delta_0: 0.02
+  alpha: 0.95
+  k_delta: 50
+train:
+  iterations: 500
+  batch_size: 20000
+  eval_every: 5
+  eval_episodes: 5

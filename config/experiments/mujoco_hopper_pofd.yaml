@@ -1,0 +1,16 @@
+# POfD: environment reward + lambda * -log(1 - B(s, a)).
+name: hopper_pofd
+env:
+  id: SparseHopper-v5
+  eval_id: Hopper-v5
+  num_envs: 8
+algorithm:
+  name: pofd
+guidance:
+  type: demonstrations
+  path: /work/shared/data/logo_official_demos/Hopper.npz
+train:
+  iterations: 500
+  batch_size: 20000
+  eval_every: 5
+  eval_episodes: 5

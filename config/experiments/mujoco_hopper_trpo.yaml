@@ -1,0 +1,15 @@
+# TRPO on the sparse reward, no guidance (the paper's TRPO baseline).
+name: hopper_trpo
+env:
+  id: SparseHopper-v5
+  eval_id: Hopper-v5
+  num_envs: 8
+algorithm:
+  name: trpo
+guidance:
+  type: none
+train:
+  iterations: 500
+  batch_size: 20000
+  eval_every: 5
+  eval_episodes: 5

@@ -1,0 +1,16 @@
+# BC-TRPO: behavior cloning warm start, then TRPO on the sparse reward.
+name: idp_bc_trpo
+env:
+  id: DelayedInvertedDoublePendulum-v5
+  eval_id: InvertedDoublePendulum-v5
+  num_envs: 5
+algorithm:
+  name: bc_trpo
+guidance:
+  type: demonstrations
+  path: ../../benchmarks/results/idp_behavior_demos.npz
+train:
+  iterations: 40
+  batch_size: 5000
+  eval_every: 1
+  eval_episodes: 5

@@ -1,0 +1,16 @@
+# GAIL: TRPO generator on the reward -log(1 - B(s, a)); environment reward unused.
+name: idp_gail
+env:
+  id: DelayedInvertedDoublePendulum-v5
+  eval_id: InvertedDoublePendulum-v5
+  num_envs: 5
+algorithm:
+  name: gail
+guidance:
+  type: demonstrations
+  path: ../../benchmarks/results/idp_behavior_demos.npz
+train:
+  iterations: 40
+  batch_size: 5000
+  eval_every: 1
+  eval_episodes: 5

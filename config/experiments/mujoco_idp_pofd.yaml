@@ -1,0 +1,16 @@
+# POfD: environment reward + lambda * -log(1 - B(s, a)).
+name: idp_pofd
+env:
+  id: DelayedInvertedDoublePendulum-v5
+  eval_id: InvertedDoublePendulum-v5
+  num_envs: 5
+algorithm:
+  name: pofd
+guidance:
+  type: demonstrations
+  path: ../../benchmarks/results/idp_behavior_demos.npz
+train:
+  iterations: 40
+  batch_size: 5000
+  eval_every: 1
+  eval_episodes: 5

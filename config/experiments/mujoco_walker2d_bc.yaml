@@ -1,0 +1,16 @@
+# BC: behavior cloning only (evaluated every iteration, no RL updates).
+name: walker2d_bc
+env:
+  id: SparseWalker2d-v5
+  eval_id: Walker2d-v5
+  num_envs: 8
+algorithm:
+  name: bc
+guidance:
+  type: demonstrations
+  path: /work/shared/data/logo_official_demos/Walker2d.npz
+train:
+  iterations: 1500
+  batch_size: 20000
+  eval_every: 5
+  eval_episodes: 5

@@ -1,0 +1,20 @@
+# LOGO, sparse Walker2d-v5, demonstrations from the official LOGO arrays (the product makes its own with `logo demos`).
+# Paper, table "Hyperparameters": delta_0 0.03 (complete) / 0.05 (incomplete), alpha 0.95, K_delta 50, batch 20000.
+name: walker2d_logo
+env:
+  id: SparseWalker2d-v5
+  eval_id: Walker2d-v5
+  num_envs: 8
+algorithm:
+  name: logo
+guidance:
+  type: demonstrations
+  path: /work/shared/data/logo_official_demos/Walker2d.npz
+  delta_0: 0.03
+  alpha: 0.95
+  k_delta: 50
+train:
+  iterations: 1500
+  batch_size: 20000
+  eval_every: 5
+  eval_episodes: 5

@@ -1,0 +1,21 @@
+# LOGO with censored demonstrations: the discriminator sees o(s) = the first 10 observation
+# entries (paper, section 6.1 setting 2). Paper, table "Hyperparameters": delta_0 0.03 (complete) / 0.05 (incomplete), alpha 0.95, K_delta 50, batch 20000.
+name: walker2d_logo_censored
+env:
+  id: SparseWalker2d-v5
+  eval_id: Walker2d-v5
+  num_envs: 8
+algorithm:
+  name: logo
+guidance:
+  type: demonstrations
+  path: /work/shared/data/logo_official_demos/Walker2d.npz
+  projection: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+  delta_0: 0.05
+  alpha: 0.95
+  k_delta: 50
+train:
+  iterations: 1500
+  batch_size: 20000
+  eval_every: 5
+  eval_episodes: 5

@@ -1,0 +1,15 @@
+# TRPO on the sparse reward, no guidance (the paper's TRPO baseline).
+name: walker2d_trpo
+env:
+  id: SparseWalker2d-v5
+  eval_id: Walker2d-v5
+  num_envs: 8
+algorithm:
+  name: trpo
+guidance:
+  type: none
+train:
+  iterations: 1500
+  batch_size: 20000
+  eval_every: 5
+  eval_episodes: 5
