@@ -11,6 +11,9 @@ guidance:
   type: demonstrations
   path: /work/shared/data/logo_official_demos/InvertedDoublePendulum.npz
   demo_obs_columns: 9
+  # Column 8 of -v5 (a constraint force) is 0 throughout the -v2 arrays, nonzero in -v5:
+  # the discriminator would separate on it alone, so o(s) drops it.
+  projection: [0, 1, 2, 3, 4, 5, 6, 7]
   delta_0: 0.2
   alpha: 0.9
   k_delta: 5

@@ -59,8 +59,9 @@ class AlgoConfig:
     cg_iters: int = 10
     backtrack_iters: int = 10
     backtrack_coeff: float = 0.8
-    # Fisher-vector product: analytic (J^T M J) or hessian (double back-prop of the KL).
-    fvp: str = 'analytic'
+    # Fisher-vector product: hessian (double back-prop of the mean KL; measured faster here)
+    # or analytic (J^T M J via forward-mode AD). Both equal the KL Hessian (tests).
+    fvp: str = 'hessian'
     # L-BFGS iterations per value fit.
     value_iters: int = 25
     value_l2: float = 1e-3
@@ -125,6 +126,9 @@ class GuidanceConfig:
     # Full-batch Adam steps per iteration (the authors' code: 1).
     discriminator_updates: int = 1
     discriminator_hidden: Tuple[int, ...] = (128, 128)
+    # C from the discriminator: log_one_minus_b (log(1 - B) <= 0, the authors' code),
+    # neg_log_b (-log B >= 0, the paper's text) or logit (log((1 - B) / B)). See README.
+    discriminator_cost: str = 'log_one_minus_b'
     # Keep only the first max_demos demonstration samples.
     max_demos: Optional[int] = None
     # Keep the first N observation columns of the file (official -v2 IDP arrays: 11 -> 9).
@@ -143,6 +147,9 @@ class GuidanceConfig:
         _require(0.0 < self.alpha <= 1.0, 'guidance.alpha', 'must be in (0, 1]')
         _require(self.k_delta >= -1, 'guidance.k_delta', 'must be >= -1')
         _require(self.window >= 1, 'guidance.window', 'must be >= 1')
+        _require(self.discriminator_cost in ('log_one_minus_b', 'neg_log_b', 'logit'),
+                 'guidance.discriminator_cost',
+                 f'must be log_one_minus_b, neg_log_b or logit, got {self.discriminator_cost!r}')
         _require(self.batch in ('reuse', 'fresh'), 'guidance.batch',
                  "must be 'reuse' or 'fresh'")
         if self.projection is not None:

@@ -139,3 +139,24 @@ def test_delta_schedule_replays_return_sequence():
     s2 = DeltaSchedule(delta_0=1.0, alpha=0.5, k_delta=0, window=10)
     assert [s2.step(r) for r in [1.0, float('nan'), 2.0, 1.0]] == [1.0, 1.0, 0.5, 0.5]
     assert s2.history == [1.0, 2.0, 1.0]
+
+
+def test_discriminator_cost_forms_and_signs():
+    torch.manual_seed(4)
+    disc = Discriminator(3, 2, True).double()
+    with torch.no_grad():
+        for p in disc.parameters():
+            p.normal_()
+    obs = torch.randn(100, 3, dtype=torch.float64)
+    act = torch.randint(0, 2, (100,))
+    x = disc.logits(obs, act).detach()
+    b = torch.sigmoid(x)
+    neg_log_b = disc.cost(obs, act, 'neg_log_b')
+    log_1mb = disc.cost(obs, act, 'log_one_minus_b')
+    torch.testing.assert_close(neg_log_b, -torch.log(b), rtol=1e-4, atol=1e-6)
+    torch.testing.assert_close(log_1mb, torch.log1p(-b), rtol=1e-4, atol=1e-6)
+    torch.testing.assert_close(log_1mb, torch.nn.functional.logsigmoid(-x))
+    torch.testing.assert_close(disc.cost(obs, act, 'logit'), neg_log_b + log_1mb)
+    assert (neg_log_b >= 0).all() and (log_1mb <= 0).all()
+    with pytest.raises(ValueError, match='unknown'):
+        disc.cost(obs, act, 'other')

@@ -87,6 +87,11 @@ class Discriminator(nn.Module):
         self.discrete = discrete
         self.action_dim = int(action_dim)
         self.net = mlp(obs_dim + action_dim, 1, hidden, 'tanh')
+        # Start from B = 0.5 everywhere (as the authors' discriminator): otherwise the random
+        # initial logits, not what was learned, dominate the normalised advantage of C.
+        with torch.no_grad():
+            self.net[-1].weight.mul_(0.1)
+            self.net[-1].bias.zero_()
         self.optimizer = torch.optim.Adam(self.parameters(), lr=lr)
 
     def _inputs(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
@@ -97,10 +102,29 @@ class Discriminator(nn.Module):
     def logits(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         return self.net(self._inputs(obs, actions)).squeeze(-1)
 
-    def cost(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """C = -log B(s, a) = softplus(-logit), computed stably."""
+    def cost(self, obs: torch.Tensor, actions: torch.Tensor, form: str = 'neg_log_b'
+             ) -> torch.Tensor:
+        """Compute the guidance cost C(s, a) from B, stably from the logit x = logit(B).
+
+        * ``neg_log_b``: ``-log B = softplus(-x)`` >= 0 (paper, appendix E);
+        * ``log_one_minus_b``: ``log(1 - B) = -softplus(x)`` <= 0 (the authors' code, which
+          maximises -log D with D = 1 - B the probability of "policy sample");
+        * ``logit``: ``log((1 - B) / B) = -x``, the estimate of log(rho_pi / rho_b) itself.
+
+        At the optimum B* = rho_b / (rho_b + rho_pi) all three decrease in rho_b / rho_pi and
+        differ by a state-action dependent positive transform; they differ in sign, which
+        matters when episodes terminate: a cost that is always positive is minimised by
+        ending episodes early, one that is always negative acts as a survival bonus.
+        """
         with torch.no_grad():
-            return nn.functional.softplus(-self.logits(obs, actions))
+            x = self.logits(obs, actions)
+            if form == 'neg_log_b':
+                return nn.functional.softplus(-x)
+            if form == 'log_one_minus_b':
+                return -nn.functional.softplus(x)
+            if form == 'logit':
+                return -x
+        raise ValueError(f'unknown discriminator cost form {form!r}')
 
     def gail_reward(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """GAIL / POfD reward -log(1 - B(s, a)) = softplus(logit)."""

@@ -134,7 +134,8 @@ class Learner:
         if self.discriminator is None:
             raise RuntimeError('no guidance source: configure guidance.type')
         x = self.projection(batch.flat(batch.obs))
-        return self.discriminator.cost(x, batch.flat(batch.actions)).reshape(
+        return self.discriminator.cost(x, batch.flat(batch.actions),
+                                       self.guidance.discriminator_cost).reshape(
             batch.rewards.shape)
 
     def train_discriminator(self, batch: Batch) -> Dict[str, float]:
