@@ -94,3 +94,40 @@ def test_cli_reports_bad_config_in_one_line(tmp_path, capsys):
     assert main(['train', str(bad), '--run-dir', str(tmp_path / 'r')]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count('\n') == 0 and 'env.num_envs' in err and 'bad.yaml' in err
+
+
+@pytest.mark.parametrize('algorithm', ['gail', 'pofd', 'bc', 'bc_trpo', 'trpo'])
+def test_baselines_run_on_the_same_machinery(tmp_path, tiny_config, algorithm):
+    overrides = [f'algorithm.name={algorithm}', 'train.iterations=1', 'train.tensorboard=false',
+                 'train.plot=false']
+    if algorithm == 'trpo':
+        overrides.append('guidance.type=none')
+    assert main(['train', str(tiny_config), '--run-dir', str(tmp_path / algorithm),
+                 *[x for o in overrides for x in ('--set', o)]]) == 0
+    row = read_metrics(str(tmp_path / algorithm))[-1]
+    assert row['env_steps'] == 200
+    if algorithm == 'bc':
+        assert row['improve_accepted'] != row['improve_accepted']  # NaN: no RL step
+    else:
+        assert row['improve_accepted'] in (0.0, 1.0)
+    if algorithm in ('gail', 'pofd'):
+        assert 0.0 <= row['discriminator_accuracy'] <= 1.0
+
+
+def test_behavior_cloning_fits_demonstrations():
+    import numpy as np
+    from logo_agent.algo.logo import Learner
+    from logo_agent.config import AlgoConfig, GuidanceConfig
+    from logo_agent.policies import RunningMeanStd
+
+    rng = np.random.default_rng(0)
+    obs = rng.normal(size=(300, 4))
+    actions = np.tanh(obs[:, :2] @ np.array([[1.0, -0.5], [0.3, 0.8]]))
+    learner = Learner(4, 2, False, AlgoConfig(name='bc', hidden=(32, 32)),
+                      GuidanceConfig(type='demonstrations', path='x.npz'), RunningMeanStd(4),
+                      demonstrations=(obs, actions))
+    learner.behavior_cloning(epochs=60, lr=3e-3, batch_size=64)
+    x = torch.as_tensor(learner.obs_rms.normalize(obs))
+    with torch.no_grad():
+        pred = learner.policy.mean_action(x).numpy()
+    assert np.mean((pred - actions) ** 2) < 0.01
