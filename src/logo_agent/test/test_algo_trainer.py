@@ -131,3 +131,13 @@ def test_behavior_cloning_fits_demonstrations():
     with torch.no_grad():
         pred = learner.policy.mean_action(x).numpy()
     assert np.mean((pred - actions) ** 2) < 0.01
+
+
+def test_fresh_guidance_batch_collects_with_pi_half_and_counts_steps(tmp_path, tiny_config):
+    run = tmp_path / 'fresh'
+    assert main(['train', str(tiny_config), '--run-dir', str(run), '--set',
+                 'guidance.batch=fresh', '--set', 'train.iterations=1', '--set',
+                 'train.tensorboard=false']) == 0
+    row = read_metrics(str(run))[-1]
+    assert row['env_steps'] == 400  # pi_k's batch + the fresh pi_{k+1/2} batch
+    assert row['guide_accepted'] in (0.0, 1.0) and row['guide_kl'] <= 0.2 * 1.0001
