@@ -94,3 +94,20 @@ def test_config_roundtrip_is_frozen():
     cfg = ExperimentConfig(guidance=GuidanceConfig(type='policy', checkpoint='x.pt'))
     with pytest.raises(dataclasses.FrozenInstanceError):
         cfg.train.seed = 3  # type: ignore[misc]
+
+
+def test_same_seed_same_run(tmp_path):
+    ckpt = tmp_path / 'behavior.pt'
+    behavior_checkpoint(ckpt)
+    cfg = config(tmp_path, 'logo', GuidanceConfig(type='policy', checkpoint=str(ckpt),
+                                                  delta_0=0.05))
+    cfg = dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, iterations=2,
+                                                             eval_every=1))
+    train(cfg, str(tmp_path / 'a'))
+    train(cfg, str(tmp_path / 'b'))
+    keys = ('env_steps', 'train_return', 'eval_return', 'improve_kl', 'guide_kl')
+    rows_a, rows_b = read_metrics(str(tmp_path / 'a')), read_metrics(str(tmp_path / 'b'))
+    assert [[r[k] for k in keys] for r in rows_a] == [[r[k] for k in keys] for r in rows_b]
+    pa = torch.load(tmp_path / 'a' / 'checkpoints' / 'latest.pt', weights_only=True)['policy']
+    pb = torch.load(tmp_path / 'b' / 'checkpoints' / 'latest.pt', weights_only=True)['policy']
+    assert all(torch.equal(pa[k], pb[k]) for k in pa)
