@@ -1,0 +1,15 @@
+# TRPO on the sparse reward, no guidance (the paper's TRPO baseline).
+name: idp_trpo
+env:
+  id: DelayedInvertedDoublePendulum-v5
+  eval_id: InvertedDoublePendulum-v5
+  num_envs: 5
+algorithm:
+  name: trpo
+guidance:
+  type: none
+train:
+  iterations: 40
+  batch_size: 5000
+  eval_every: 1
+  eval_episodes: 5
