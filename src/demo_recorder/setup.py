@@ -12,7 +12,8 @@ def share_tree(src_dir: str) -> list:
     entries = {}
     for path in glob.glob(os.path.join(src_dir, '**', '*'), recursive=True):
         if os.path.isfile(path):
-            entries.setdefault(os.path.join('share', PACKAGE, os.path.dirname(path)), []).append(path)
+            target = os.path.join('share', PACKAGE, os.path.dirname(path))
+            entries.setdefault(target, []).append(path)
     return sorted(entries.items())
 
 

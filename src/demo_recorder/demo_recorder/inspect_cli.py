@@ -1,18 +1,206 @@
-"""``ros2 run demo_recorder inspect``: summarise a bag (filled by later work)."""
+"""``ros2 run demo_recorder inspect BAG``: ``ros2 bag info`` plus a demonstration summary.
+
+Shows files, size, storage, metadata version, duration, start/end, message count
+and per-topic type, count and offered QoS, then the demonstration: aligned samples
+(commands with an odom before them), episodes, goals, and an action histogram
+(over the rows of ``--action-table`` when given, else over distinct commands).
+``--repair`` first rebuilds a bag whose recorder was killed (see bagio.repair_bag).
+No ROS graph is needed. Exit status 1 with a one-line error on stderr when the bag
+is unreadable or holds no usable demonstration (the bag info is still printed).
+"""
 import argparse
+import collections
+import datetime
+import json
+from pathlib import Path
 import sys
-from typing import List, Optional
+from typing import Any, Dict, List, Optional
+
+import numpy as np
+
+from .reader import bag_info, BagError, BagInfo, iter_aligned_samples, nearest_action, TopicNames
 
 
 def build_parser() -> argparse.ArgumentParser:
-    return argparse.ArgumentParser(prog='ros2 run demo_recorder inspect', description='Show storage, duration, topics, types and counts of a rosbag2, plus a demonstration summary.')
+    parser = argparse.ArgumentParser(
+        prog='ros2 run demo_recorder inspect',
+        description='Show storage, duration, topics, types and counts of a rosbag2, plus a '
+                    'demonstration summary (samples, action histogram, goals).')
+    parser.add_argument('bag', help='rosbag2 directory (or .mcap/.db3 file)')
+    parser.add_argument('--repair', action='store_true',
+                        help='rebuild an unfinalised bag (recorder killed) before inspecting; '
+                             'the original is kept as BAG.orig')
+    parser.add_argument('--action-table', metavar='YAML',
+                        help='YAML file with an action_table: [[v, omega], ...] (e.g. a task '
+                             'config) for the action histogram')
+    parser.add_argument('--namespace', default='', help='namespace of the demo topics')
+    parser.add_argument('--json', action='store_true', help='print one JSON object instead')
+    return parser
+
+
+def load_action_table(path: str) -> np.ndarray:
+    """Read the first ``action_table`` (or ``actions``) list of (v, omega) rows in a YAML file."""
+    import yaml
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise BagError(f'{path}: cannot read action table ({" ".join(str(exc).split())})')
+
+    def find(node: Any) -> Optional[Any]:
+        if isinstance(node, dict):
+            for key in ('action_table', 'actions'):
+                if key in node:
+                    return node[key]
+            for value in node.values():
+                found = find(value)
+                if found is not None:
+                    return found
+        return None
+
+    rows = data if isinstance(data, list) else find(data)
+    try:
+        table = np.asarray(rows, dtype=np.float64)
+    except (TypeError, ValueError):
+        table = np.zeros((0,))
+    if table.ndim != 2 or table.shape[1] != 2 or not len(table):
+        raise BagError(f'{path}: no action_table of [v, omega] rows found')
+    return table
+
+
+def demo_summary(bag: str, topics: TopicNames,
+                 table: Optional[np.ndarray] = None) -> Dict[str, Any]:
+    """Summarise one bag: samples, episodes, goals, action histogram."""
+    commands: List[np.ndarray] = []
+    goals: List[List[float]] = []
+    episodes = set()
+    with_goal = with_scan = 0
+    for sample in iter_aligned_samples(bag, topics):
+        commands.append(sample.command)
+        episodes.add(sample.episode)
+        with_scan += sample.scan is not None
+        if sample.goal is not None:
+            with_goal += 1
+            goal = [round(float(v), 3) for v in sample.goal]
+            if not goals or goals[-1] != goal:
+                goals.append(goal)
+    array = np.stack(commands)
+    summary: Dict[str, Any] = {
+        'samples': len(commands), 'episodes': len(episodes),
+        'samples_with_goal': with_goal, 'samples_with_scan': with_scan, 'goals': goals,
+        'v_range': [float(array[:, 0].min()), float(array[:, 0].max())],
+        'omega_range': [float(array[:, 1].min()), float(array[:, 1].max())],
+    }
+    if table is not None:
+        index = nearest_action(array, table)
+        counts = np.bincount(index, minlength=len(table))
+        summary['action_histogram'] = [
+            {'action': int(i), 'v': float(table[i, 0]), 'omega': float(table[i, 1]),
+             'count': int(c)} for i, c in enumerate(counts)]
+    else:
+        rounded = collections.Counter((round(float(v), 3), round(float(w), 3))
+                                      for v, w in array)
+        summary['action_histogram'] = [{'v': v, 'omega': w, 'count': c}
+                                       for (v, w), c in rounded.most_common(15)]
+        summary['distinct_commands'] = len(rounded)
+    return summary
+
+
+def _size(num: float) -> str:
+    for unit in ('B', 'KiB', 'MiB', 'GiB'):
+        if num < 1024 or unit == 'GiB':
+            return f'{num:.1f} {unit}'
+        num /= 1024
+    return f'{num:.1f} GiB'
+
+
+def _when(nanoseconds: int) -> str:
+    moment = datetime.datetime.fromtimestamp(nanoseconds * 1e-9, datetime.timezone.utc)
+    return f'{moment:%b %d %Y %H:%M:%S}.{moment.microsecond // 1000:03d} ' \
+           f'({nanoseconds * 1e-9:.9f})'
+
+
+def format_info(info: BagInfo) -> List[str]:
+    lines = [f'Files:             {", ".join(Path(f).name for f in info.files)}',
+             f'Bag size:          {_size(info.size_bytes)}',
+             f'Storage id:        {info.storage}',
+             f'Metadata version:  {info.version if info.version is not None else "-"}',
+             f'ROS Distro:        {info.ros_distro or "-"}',
+             f'Duration:          {info.duration:.9f}s']
+    if info.message_count:
+        lines += [f'Start:             {_when(info.start_ns)}',
+                  f'End:               {_when(info.end_ns)}']
+    lines.append(f'Messages:          {info.message_count}')
+    width = max([len(t.name) for t in info.topics] + [1])
+    for i, topic in enumerate(info.topics):
+        head = 'Topic information: ' if i == 0 else ' ' * 19
+        qos = f' | QoS: {", ".join(topic.offered_qos)}' if topic.offered_qos else ''
+        lines.append(f'{head}Topic: {topic.name:<{width}} | Type: {topic.msgtype} | '
+                     f'Count: {topic.count} | Serialization Format: '
+                     f'{topic.serialization_format}{qos}')
+    if not info.topics:
+        lines.append('Topic information: none')
+    return lines
+
+
+def format_summary(summary: Dict[str, Any]) -> List[str]:
+    lines = ['', 'Demonstration:',
+             f'  samples:         {summary["samples"]} ({summary["samples_with_goal"]} with a '
+             f'goal, {summary["samples_with_scan"]} with a scan)',
+             f'  episodes:        {summary["episodes"]}',
+             f'  v range:         {summary["v_range"][0]:.3f} .. {summary["v_range"][1]:.3f} m/s',
+             f'  omega range:     {summary["omega_range"][0]:.3f} .. '
+             f'{summary["omega_range"][1]:.3f} rad/s',
+             f'  goals:           {len(summary["goals"])}']
+    lines += [f'    ({g[0]:.3f}, {g[1]:.3f}, yaw {g[2]:.3f})' for g in summary['goals'][:20]]
+    lines.append('  action histogram:')
+    total = max(1, summary['samples'])
+    for row in summary['action_histogram']:
+        label = f'#{row["action"]:<3d}' if 'action' in row else '    '
+        bar = '#' * int(round(40 * row['count'] / total))
+        lines.append(f'    {label} v={row["v"]:+.3f} omega={row["omega"]:+.3f} '
+                     f'{row["count"]:7d} {bar}')
+    return lines
 
 
 def main(args: Optional[List[str]] = None) -> int:
     argv = sys.argv[1:] if args is None else args
-    build_parser().parse_args(argv)
-    sys.stderr.write('inspect: not implemented yet\n')
-    return 1
+    options = build_parser().parse_args(argv)
+    try:
+        if options.repair:
+            from .bagio import repair_bag
+            report = repair_bag(options.bag)
+            sys.stderr.write(f'inspect: repaired {report.path}: {report.messages} messages '
+                             f'recovered, original kept at {report.original}\n')
+        info = bag_info(options.bag)
+        table = load_action_table(options.action_table) if options.action_table else None
+        topics = TopicNames(namespace=options.namespace)
+        try:
+            summary: Optional[Dict[str, Any]] = demo_summary(options.bag, topics, table)
+            problem = None
+        except BagError as exc:
+            summary, problem = None, str(exc)
+    except BagError as exc:
+        sys.stderr.write(f'inspect: {exc}\n')
+        return 1
+    if options.json:
+        print(json.dumps({'info': {
+            'path': info.path, 'storage': info.storage, 'files': list(info.files),
+            'size_bytes': info.size_bytes, 'version': info.version,
+            'ros_distro': info.ros_distro, 'duration': info.duration,
+            'start_ns': info.start_ns, 'end_ns': info.end_ns,
+            'message_count': info.message_count,
+            'topics': [{'name': t.name, 'type': t.msgtype, 'count': t.count,
+                        'offered_qos': list(t.offered_qos)} for t in info.topics]},
+            'demonstration': summary, 'problem': problem}))
+    else:
+        lines = format_info(info)
+        lines += format_summary(summary) if summary else ['', f'Demonstration: none '
+                                                              f'({problem})']
+        print('\n'.join(lines))
+    if problem:
+        sys.stderr.write(f'inspect: {problem}\n')
+        return 1
+    return 0
 
 
 if __name__ == '__main__':

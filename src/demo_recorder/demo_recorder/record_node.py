@@ -1,19 +1,301 @@
-"""``ros2 run demo_recorder record``: record demonstrations into a rosbag2 (filled by later work)."""
+"""``ros2 run demo_recorder record``: record demonstrations into a rosbag2 (MCAP or sqlite3).
+
+Subscribes the configured topics as raw CDR (no deserialisation), with QoS adapted
+to the publishers it finds, and writes them through rosbags' Writer (metadata
+version 9) with each publisher's offered QoS profiles in the metadata. Types come
+from the ROS graph, or from ``topic_types`` for topics not yet published.
+
+Start/stop: recording starts at once, or on the ``~/start`` service
+(std_srvs/Trigger) with ``start_paused``; ``~/stop`` finalises the current bag
+(a later ``~/start`` opens the next one, ``<output>_1``, ...); ``duration`` > 0
+stops and exits after that many seconds. Ctrl-C and SIGTERM finalise the bag.
+Every ``flush_period`` seconds the data is made durable, so after SIGKILL at most
+that much is lost and ``ros2 run demo_recorder inspect --repair BAG`` rebuilds a
+complete bag (metadata.yaml is only written on a clean stop).
+"""
 import argparse
+import dataclasses
+import importlib
+from pathlib import Path
 import sys
-from typing import List, Optional
+import time
+from typing import Dict, List, Optional, Tuple
+
+DEFAULT_TOPICS = ('odom', 'scan', 'cmd_vel', 'goal_pose')
+
+
+@dataclasses.dataclass(frozen=True)
+class RecorderConfig:
+    """Parameters of the ``demo_recorder`` node (config/recorder.yaml)."""
+
+    output: str = ''
+    '''Bag directory to create; '' = demos/demo_<UTC time>.'''
+    storage: str = 'mcap'
+    '''Storage plugin: 'mcap' (Jazzy's default) or 'sqlite3'.'''
+    topics: Tuple[str, ...] = DEFAULT_TOPICS
+    '''Topics to record; relative names resolve in the node's namespace.'''
+    topic_types: Tuple[str, ...] = ()
+    '''Optional 'topic=pkg/msg/Type' entries for topics not discovered from the graph.'''
+    duration: float = 0.0
+    '''Stop and exit after this many seconds of recording; 0 = until stopped.'''
+    start_paused: bool = False
+    '''Wait for the ~/start service before recording.'''
+    flush_period: float = 1.0
+    '''Seconds between making the data durable (bounds the loss after SIGKILL).'''
+    discovery_period: float = 0.2
+    '''Seconds between looks at the ROS graph for the topics' publishers.'''
+    exit_on_stop: bool = False
+    '''Exit the node when ~/stop is called (duration-limited runs always exit).'''
+
+    def __post_init__(self) -> None:
+        if self.storage not in ('mcap', 'sqlite3'):
+            raise ValueError(f"storage: expected 'mcap' or 'sqlite3', got {self.storage!r}")
+        if not self.topics or any(not isinstance(t, str) or not t.strip('/')
+                                  for t in self.topics):
+            raise ValueError(f'topics: expected a non-empty list of names, got '
+                             f'{list(self.topics)!r}')
+        for entry in self.topic_types:
+            if '=' not in entry or entry.count('/') < 2:
+                raise ValueError(f"topic_types: expected 'topic=pkg/msg/Type', got {entry!r}")
+        if self.duration < 0:
+            raise ValueError(f'duration: expected >= 0 seconds, got {self.duration}')
+        if self.flush_period <= 0:
+            raise ValueError(f'flush_period: expected > 0 seconds, got {self.flush_period}')
+        if self.discovery_period <= 0:
+            raise ValueError(f'discovery_period: expected > 0, got {self.discovery_period}')
+
+    def type_map(self) -> Dict[str, str]:
+        return dict(entry.split('=', 1) for entry in self.topic_types)
+
+
+def import_message_type(name: str):
+    """Import the Python class of ``pkg/msg/Type`` (ValueError naming it when absent)."""
+    parts = name.split('/')
+    if len(parts) != 3:
+        raise ValueError(f'message type {name!r}: expected pkg/msg/Type')
+    try:
+        return getattr(importlib.import_module(f'{parts[0]}.{parts[1]}'), parts[2])
+    except (ImportError, AttributeError):
+        raise ValueError(f'message type {name!r} is not installed') from None
 
 
 def build_parser() -> argparse.ArgumentParser:
-    return argparse.ArgumentParser(prog='ros2 run demo_recorder record', description='Record odom, scan, cmd_vel and goal_pose into a rosbag2 (MCAP or sqlite3).')
+    parser = argparse.ArgumentParser(
+        prog='ros2 run demo_recorder record',
+        description='Record odom, scan, cmd_vel and goal_pose (or --topics) into a rosbag2 '
+                    '(MCAP or sqlite3). Ctrl-C/SIGTERM finalise the bag. Node parameters '
+                    '(config/recorder.yaml) can also be given with --ros-args --params-file.')
+    parser.add_argument('-o', '--output', help='bag directory to create '
+                        '(default: demos/demo_<UTC time>)')
+    parser.add_argument('-s', '--storage', choices=('mcap', 'sqlite3'),
+                        help='storage plugin (default mcap)')
+    parser.add_argument('--topics', nargs='+', metavar='TOPIC',
+                        help='topics to record (default: odom scan cmd_vel goal_pose)')
+    parser.add_argument('--type', action='append', dest='topic_types', metavar='TOPIC=TYPE',
+                        help='type of a topic, e.g. cmd_vel=geometry_msgs/msg/TwistStamped '
+                             '(default: discovered from the graph)')
+    parser.add_argument('-d', '--duration', type=float,
+                        help='seconds to record, then exit (default 0: until stopped)')
+    parser.add_argument('--paused', action='store_true', default=None,
+                        help='wait for the ~/start service before recording')
+    parser.add_argument('--flush-period', type=float, help='seconds between flushes (1.0)')
+    return parser
+
+
+def _node_class():
+    """Build the node class lazily so that ``--help`` works without a ROS graph."""
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from std_srvs.srv import Trigger
+
+    from .bagio import BagWriter, default_bag_path, qos_from_profile
+
+    class RecorderNode(Node):
+        """Raw-CDR recorder: subscriptions in, one BagWriter per recording segment."""
+
+        def __init__(self, overrides: Dict[str, object]) -> None:
+            super().__init__('demo_recorder')
+            defaults = RecorderConfig()
+            self.declare_parameter('output', defaults.output)
+            self.declare_parameter('storage', defaults.storage)
+            self.declare_parameter('topics', list(defaults.topics))
+            self.declare_parameter('topic_types', [''])
+            self.declare_parameter('duration', defaults.duration)
+            self.declare_parameter('start_paused', defaults.start_paused)
+            self.declare_parameter('flush_period', defaults.flush_period)
+            self.declare_parameter('discovery_period', defaults.discovery_period)
+            self.declare_parameter('exit_on_stop', defaults.exit_on_stop)
+            values = {name: self.get_parameter(name).value for name in (
+                'output', 'storage', 'topics', 'topic_types', 'duration', 'start_paused',
+                'flush_period', 'discovery_period', 'exit_on_stop')}
+            values.update({k: v for k, v in overrides.items() if v is not None})
+            values['topics'] = tuple(values['topics'])
+            values['topic_types'] = tuple(t for t in values['topic_types'] if t)
+            values['duration'] = float(values['duration'])
+            values['flush_period'] = float(values['flush_period'])
+            values['discovery_period'] = float(values['discovery_period'])
+            self.config = RecorderConfig(**values)
+            self.finished = False
+            self._segment = 0
+            self._writer: Optional[BagWriter] = None
+            self._started_at: Optional[float] = None
+            self._subs: Dict[str, Tuple[object, str]] = {}
+            self._given = {self.resolve_topic_name(k): v
+                           for k, v in self.config.type_map().items()}
+            self._wanted = [self.resolve_topic_name(t) for t in self.config.topics]
+            self.bags: List[str] = []
+            self.create_service(Trigger, '~/start', self._on_start)
+            self.create_service(Trigger, '~/stop', self._on_stop)
+            self._discover()
+            self.create_timer(self.config.discovery_period, self._discover)
+            self.create_timer(self.config.flush_period, self._flush)
+            self.create_timer(0.05, self._check_duration)
+            if not self.config.start_paused:
+                self.start()
+
+        # ---------------------------------------------------------------- segments
+        def _next_path(self) -> Path:
+            base = Path(self.config.output) if self.config.output else default_bag_path()
+            path = base if self._segment == 0 else base.with_name(
+                f'{base.name}_{self._segment}')
+            self._segment += 1
+            return path
+
+        def start(self) -> str:
+            if self._writer is None:
+                path = self._next_path()
+                self._writer = BagWriter(path, storage=self.config.storage, custom_data={
+                    'demo_recorder.topics': ','.join(self._wanted)})
+                self._started_at = time.monotonic()
+                self.bags.append(str(path))
+                self.get_logger().info(f'recording {", ".join(self._wanted)} into {path} '
+                                       f'({self.config.storage})')
+            return str(self._writer.path)
+
+        def stop(self) -> Optional[str]:
+            writer, self._writer = self._writer, None
+            if writer is None:
+                return None
+            writer.close()
+            counts = ', '.join(f'{t}: {n}' for t, n in sorted(writer.topics.items()))
+            self.get_logger().info(f'finalised {writer.path} ({counts or "no messages"})')
+            return str(writer.path)
+
+        def _on_start(self, request, response):
+            response.message = self.start()
+            response.success = True
+            return response
+
+        def _on_stop(self, request, response):
+            path = self.stop()
+            response.success = path is not None
+            response.message = path or 'not recording'
+            if self.config.exit_on_stop:
+                self.finished = True
+            return response
+
+        def _check_duration(self) -> None:
+            if (self.config.duration > 0 and self._started_at is not None
+                    and self._writer is not None
+                    and time.monotonic() - self._started_at >= self.config.duration):
+                self.stop()
+                self.finished = True
+
+        def _flush(self) -> None:
+            if self._writer is not None:
+                self._writer.flush()
+
+        # --------------------------------------------------------------- discovery
+        def _discover(self) -> None:
+            graph = dict(self.get_topic_names_and_types())
+            for topic in self._wanted:
+                if topic in self._subs:
+                    continue
+                publishers = self.get_publishers_info_by_topic(topic)
+                msgtype = self._given.get(topic)
+                if msgtype is None:
+                    types = graph.get(topic, [])
+                    if not types or not publishers:
+                        continue
+                    if len(types) > 1:
+                        self.get_logger().warning(f'{topic} has types {types}; recording '
+                                                  f'{types[0]}')
+                    msgtype = types[0]
+                self._subscribe(topic, msgtype, [p.qos_profile for p in publishers])
+
+        def _subscribe(self, topic: str, msgtype: str, offered: list) -> None:
+            try:
+                cls = import_message_type(msgtype)
+            except ValueError as exc:
+                self.get_logger().error(f'{topic}: {exc}; not recording it')
+                self._subs[topic] = (None, msgtype)
+                return
+            reliable = bool(offered) and all(
+                p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
+            latched = bool(offered) and all(
+                p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST, depth=1000,
+                reliability=(ReliabilityPolicy.RELIABLE if reliable
+                             else ReliabilityPolicy.BEST_EFFORT),
+                durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                            else DurabilityPolicy.VOLATILE))
+            sub = self.create_subscription(
+                cls, topic, lambda data, t=topic, m=msgtype: self._on_message(t, m, data),
+                qos, raw=True)
+            self._subs[topic] = (sub, msgtype)
+            self.get_logger().info(f'subscribed {topic} [{msgtype}] '
+                                   f'({"reliable" if reliable else "best effort"}'
+                                   f'{", transient local" if latched else ""})')
+
+        def _on_message(self, topic: str, msgtype: str, data: bytes) -> None:
+            writer = self._writer
+            if writer is None:
+                return
+            stamp = self.get_clock().now().nanoseconds
+            if not writer.has_topic(topic):
+                offered = [qos_from_profile(p.qos_profile)
+                           for p in self.get_publishers_info_by_topic(topic)]
+                writer.add_topic(topic, msgtype, offered)
+            writer.write(topic, stamp, data)
+
+        def destroy_node(self) -> None:
+            self.stop()
+            super().destroy_node()
+
+    return RecorderNode
 
 
 def main(args: Optional[List[str]] = None) -> int:
     from rclpy.utilities import remove_ros_args
     argv = remove_ros_args(sys.argv if args is None else args)[1:]
-    build_parser().parse_args(argv)
-    sys.stderr.write('record: not implemented yet\n')
-    return 1
+    options = build_parser().parse_args(argv)
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    from .reader import BagError
+
+    overrides = {'output': options.output, 'storage': options.storage,
+                 'topics': options.topics, 'topic_types': options.topic_types,
+                 'duration': options.duration, 'start_paused': options.paused,
+                 'flush_period': options.flush_period}
+    rclpy.init(args=args)
+    node = None
+    status = 0
+    try:
+        node = _node_class()(overrides)
+        while rclpy.ok() and not node.finished:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, BagError) as exc:
+        sys.stderr.write(f'record: {exc}\n')
+        status = 2
+    finally:
+        if node is not None:
+            node.destroy_node()  # finalises the bag
+        rclpy.try_shutdown()
+    return status
 
 
 if __name__ == '__main__':

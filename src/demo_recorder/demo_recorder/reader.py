@@ -1,0 +1,501 @@
+"""Read rosbag2 demonstrations into (observation, action) datasets; pure, no rclpy.
+
+A demonstration bag holds a robot's ``odom`` (nav_msgs/Odometry), ``scan``
+(sensor_msgs/LaserScan), ``cmd_vel`` (geometry_msgs/Twist or TwistStamped) and
+``goal_pose`` (geometry_msgs/PoseStamped). Every ``cmd_vel`` message is one
+sample: the state it was chosen in is the latest odom, scan and goal received
+*before* it (bag receive time, or header stamps with ``alignment='header'``).
+
+``load_dataset`` turns the samples of one or many bags into arrays through an
+observation function the caller passes in (the task's ``o(s)``), maps each
+command to the nearest row of a discrete action table when one is given, and
+keeps only the observation indices in ``projection`` (censored demonstrations).
+
+Bags are read with ``rosbags``: rosbag2 directories with metadata versions up to 9
+(what Jazzy's ``ros2 bag record`` writes), MCAP or sqlite3 storage, or a bare
+``.mcap``/``.db3`` file. Every problem surfaces as :class:`BagError` with a
+one-line message that names the bag and says what to do.
+"""
+import dataclasses
+import math
+from pathlib import Path
+import sqlite3
+import struct
+from typing import Callable, Dict, Iterable, Iterator, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+PathLike = Union[str, Path]
+
+ODOM_TYPE = 'nav_msgs/msg/Odometry'
+SCAN_TYPE = 'sensor_msgs/msg/LaserScan'
+GOAL_TYPE = 'geometry_msgs/msg/PoseStamped'
+TWIST_TYPE = 'geometry_msgs/msg/Twist'
+TWIST_STAMPED_TYPE = 'geometry_msgs/msg/TwistStamped'
+ACCEPTED_TYPES = {
+    'odom': (ODOM_TYPE,),
+    'scan': (SCAN_TYPE,),
+    'cmd_vel': (TWIST_TYPE, TWIST_STAMPED_TYPE),
+    'goal': (GOAL_TYPE,),
+}
+REPAIR_HINT = 'ros2 run demo_recorder inspect --repair'
+
+
+class BagError(Exception):
+    """A bag cannot be used; the message is one line naming the bag and the fix."""
+
+
+@dataclasses.dataclass(frozen=True)
+class TopicNames:
+    """Topics of a demonstration; relative names resolve against ``namespace``."""
+
+    odom: str = 'odom'
+    '''nav_msgs/Odometry: pose and measured twist.'''
+    scan: str = 'scan'
+    '''sensor_msgs/LaserScan (optional in the bag).'''
+    cmd_vel: str = 'cmd_vel'
+    '''geometry_msgs/Twist or TwistStamped: the demonstrated action.'''
+    goal: str = 'goal_pose'
+    '''geometry_msgs/PoseStamped (optional in the bag).'''
+    namespace: str = ''
+    '''Namespace of relative names, e.g. ``robot1``.'''
+
+    def __post_init__(self) -> None:
+        for field in ('odom', 'scan', 'cmd_vel', 'goal'):
+            value = getattr(self, field)
+            if not isinstance(value, str) or not value.strip('/'):
+                raise ValueError(f'TopicNames.{field}: expected a topic name, got {value!r}')
+
+    def resolve(self, field: str) -> str:
+        """Absolute topic name of ``field`` (``odom``, ``scan``, ``cmd_vel``, ``goal``)."""
+        name = getattr(self, field)
+        if name.startswith('/'):
+            return name
+        namespace = self.namespace.strip('/')
+        return f'/{namespace}/{name}' if namespace else f'/{name}'
+
+
+@dataclasses.dataclass(frozen=True)
+class AlignedSample:
+    """One demonstrated decision: the command and the latest state received before it."""
+
+    time: float
+    '''Time of the command [s] (bag receive time, or header stamp with alignment='header').'''
+    pose: np.ndarray
+    '''(3,) x [m], y [m], yaw [rad] from the latest odom.'''
+    twist: np.ndarray
+    '''(2,) measured v [m/s], omega [rad/s] from that odom.'''
+    scan: Optional[np.ndarray]
+    '''(beams,) float32 ranges [m] of the latest scan (inf beyond range), or None.'''
+    goal: Optional[np.ndarray]
+    '''(3,) x, y, yaw of the latest goal_pose, or None before the first goal.'''
+    command: np.ndarray
+    '''(2,) commanded v [m/s], omega [rad/s] of this cmd_vel.'''
+    episode: int = 0
+    '''Episode index within the bag: a new goal (or a gap, see episode_gap) starts one.'''
+
+
+@dataclasses.dataclass(frozen=True)
+class Dataset:
+    """State-action arrays for the discriminator (or behaviour cloning)."""
+
+    observations: np.ndarray
+    '''(N, d) float32 observations, after the projection.'''
+    actions: np.ndarray
+    '''(N,) int64 rows of the action table, or (N, 2) float32 (v, omega).'''
+    episode_ids: np.ndarray
+    '''(N,) int64 episode index, unique across all bags read.'''
+    commands: np.ndarray
+    '''(N, 2) float32 recorded (v, omega), whatever ``actions`` holds.'''
+    times: np.ndarray
+    '''(N,) float64 command time [s].'''
+    sources: Tuple[str, ...] = ()
+    '''Bag paths read, in order.'''
+
+    def __len__(self) -> int:
+        return int(self.observations.shape[0])
+
+
+def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
+    """Heading (rotation about z) of a unit quaternion, in (-pi, pi]."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def nearest_action(commands: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """Index of the nearest table row for each (v, omega) command.
+
+    Distances are measured after dividing each column by its span in the table, so
+    linear and angular speed count alike (omega spans ~13x v on a Burger).
+    """
+    commands = np.asarray(commands, dtype=np.float64).reshape(-1, 2)
+    table = np.asarray(table, dtype=np.float64)
+    span = table.max(axis=0) - table.min(axis=0)
+    scale = np.where(span > 0.0, span, 1.0)
+    diff = (commands[:, None, :] - table[None, :, :]) / scale
+    return np.argmin(np.einsum('nkd,nkd->nk', diff, diff), axis=1).astype(np.int64)
+
+
+def _stamp(header) -> float:
+    return float(header.stamp.sec) + 1e-9 * float(header.stamp.nanosec)
+
+
+def _pose3(pose) -> np.ndarray:
+    q = pose.orientation
+    return np.array([pose.position.x, pose.position.y,
+                     yaw_from_quaternion(q.x, q.y, q.z, q.w)], dtype=np.float64)
+
+
+def _open_reader(path: Path, typestore):
+    """Open an AnyReader on ``path`` or raise BagError with the reason and the fix."""
+    from rosbags.highlevel import AnyReader
+
+    if not path.exists():
+        raise BagError(f'{path}: no such bag (expected a rosbag2 directory, .mcap or .db3)')
+    if path.is_dir() and not (path / 'metadata.yaml').exists():
+        storage = sorted(path.glob('*.mcap')) + sorted(path.glob('*.db3'))
+        if storage:
+            raise BagError(f'{path}: metadata.yaml is missing, the recording was not finalised '
+                           f'(killed?); run `{REPAIR_HINT} {path}`')
+        raise BagError(f'{path}: not a rosbag2 directory (no metadata.yaml, .mcap or .db3)')
+    reader = AnyReader([path], default_typestore=typestore)
+    try:
+        reader.open()
+    except Exception as exc:  # rosbags, sqlite, struct and yaml errors all mean: unreadable
+        raise BagError(f'{path}: cannot read bag ({_one_line(exc)}); if the recorder was '
+                       f'killed run `{REPAIR_HINT} {path}`') from None
+    return reader
+
+
+def _one_line(exc: BaseException) -> str:
+    text = ' '.join(str(exc).split()) or type(exc).__name__
+    return text if len(text) < 200 else text[:197] + '...'
+
+
+def _jazzy_typestore():
+    from rosbags.typesys import get_typestore, Stores
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def _select_connections(reader, path: Path, topics: TopicNames,
+                        required: Sequence[str]) -> Dict[str, list]:
+    """Pick the connections of each field, check types, raise on missing topics."""
+    selected: Dict[str, list] = {}
+    available = sorted({c.topic for c in reader.connections})
+    for field, accepted in ACCEPTED_TYPES.items():
+        name = topics.resolve(field)
+        conns = [c for c in reader.connections if c.topic == name]
+        for conn in conns:
+            if conn.msgtype not in accepted:
+                raise BagError(f'{path}: topic {name} has type {conn.msgtype}, expected '
+                               f'{" or ".join(accepted)}; record the right topic or set '
+                               f'the {field} topic name')
+        if not conns and field in required:
+            raise BagError(f'{path}: no topic {name} in the bag (topics: '
+                           f'{", ".join(available) or "none"}); record it or set the '
+                           f'{field} topic name')
+        selected[field] = conns
+    return selected
+
+
+def iter_aligned_samples(bag_path: PathLike, topics: TopicNames = TopicNames(), *,
+                         alignment: str = 'receive',
+                         episode_gap: Optional[float] = None,
+                         require: Sequence[str] = ('odom', 'cmd_vel')
+                         ) -> Iterator[AlignedSample]:
+    """Yield one :class:`AlignedSample` per ``cmd_vel`` message of one bag, in time order.
+
+    Args:
+        bag_path: rosbag2 directory, or a bare ``.mcap``/``.db3`` file.
+        topics: topic names to read.
+        alignment: ``'receive'`` pairs each command with the latest odom/scan/goal
+            *received* before it (bag timestamps, what a live policy saw);
+            ``'header'`` uses header stamps instead (a TwistStamped command stamped
+            with the stamp of the odom it acted on aligns exactly).
+        episode_gap: start a new episode when commands are further apart [s].
+        require: topics that must be present (``odom``, ``scan``, ``cmd_vel``, ``goal``).
+
+    Commands received before the first odom are skipped (no state to pair them with).
+    Raises BagError for a missing topic, a wrong type, an empty bag or a corrupt file.
+    """
+    if alignment not in ('receive', 'header'):
+        raise ValueError(f"alignment: expected 'receive' or 'header', got {alignment!r}")
+    path = Path(bag_path)
+    typestore = _jazzy_typestore()
+    reader = _open_reader(path, typestore)
+    try:
+        selected = _select_connections(reader, path, topics, tuple(require) + ('cmd_vel',))
+        field_of = {c.id: field for field, conns in selected.items() for c in conns}
+        conns = [c for group in selected.values() for c in group]
+        yield from _align(reader, path, conns, field_of, alignment, episode_gap)
+    finally:
+        reader.close()
+
+
+def _align(reader, path: Path, conns: list, field_of: Dict[int, str], alignment: str,
+           episode_gap: Optional[float]) -> Iterator[AlignedSample]:
+    odom = None
+    scan = None
+    goal = None
+    commands = 0
+    yielded = 0
+    episode = 0
+    new_goal = False
+    last_command_time: Optional[float] = None
+    # With header alignment the state messages are buffered and matched by stamp.
+    pending: List[Tuple[float, str, object]] = []
+    try:
+        for conn, timestamp, raw in reader.messages(connections=conns):
+            field = field_of[conn.id]
+            msg = reader.deserialize(raw, conn.msgtype)
+            receive_time = timestamp * 1e-9
+            if field == 'cmd_vel':
+                commands += 1
+                twist = msg.twist if conn.msgtype == TWIST_STAMPED_TYPE else msg
+                command = np.array([twist.linear.x, twist.angular.z], dtype=np.float64)
+                if alignment == 'header' and conn.msgtype == TWIST_STAMPED_TYPE:
+                    time = _stamp(msg.header)
+                else:
+                    time = receive_time
+                if alignment == 'header':
+                    odom, scan, goal, changed = _consume(pending, time, odom, scan, goal)
+                    new_goal = new_goal or changed
+                if odom is None:
+                    continue
+                if (yielded and (new_goal or (
+                        episode_gap is not None and last_command_time is not None
+                        and time - last_command_time > episode_gap))):
+                    episode += 1
+                last_command_time = time
+                new_goal = False
+                yielded += 1
+                yield AlignedSample(time=time, pose=odom[0], twist=odom[1], scan=scan,
+                                    goal=goal, command=command, episode=episode)
+                continue
+            if alignment == 'header':
+                pending.append((_stamp(msg.header), field, msg))
+                continue
+            if field == 'odom':
+                odom = _odom_arrays(msg)
+            elif field == 'scan':
+                scan = np.asarray(msg.ranges, dtype=np.float32)
+            else:
+                new = _pose3(msg.pose)
+                new_goal = new_goal or (goal is not None and not np.array_equal(new, goal))
+                goal = new
+    except BagError:
+        raise
+    except Exception as exc:
+        raise BagError(f'{path}: corrupt bag ({_one_line(exc)}); run '
+                       f'`{REPAIR_HINT} {path}` to salvage what is readable') from None
+    if commands == 0:
+        raise BagError(f'{path}: empty bag, no cmd_vel messages; record while something '
+                       f'publishes commands')
+    if yielded == 0:
+        raise BagError(f'{path}: {commands} cmd_vel messages but no odom before any of '
+                       f'them; record odom too')
+
+
+def _odom_arrays(msg) -> Tuple[np.ndarray, np.ndarray]:
+    twist = msg.twist.twist
+    return (_pose3(msg.pose.pose),
+            np.array([twist.linear.x, twist.angular.z], dtype=np.float64))
+
+
+def _consume(pending: List[Tuple[float, str, object]], time: float, odom, scan, goal):
+    """Apply buffered state messages stamped at or before ``time`` (header alignment)."""
+    pending.sort(key=lambda item: item[0])
+    new_goal = False
+    keep = []
+    for stamp, field, msg in pending:
+        if stamp > time:
+            keep.append((stamp, field, msg))
+        elif field == 'odom':
+            odom = _odom_arrays(msg)
+        elif field == 'scan':
+            scan = np.asarray(msg.ranges, dtype=np.float32)
+        else:
+            new = _pose3(msg.pose)
+            new_goal = new_goal or (goal is not None and not np.array_equal(new, goal))
+            goal = new
+    pending[:] = keep
+    return odom, scan, goal, new_goal
+
+
+def expand_bag_paths(bag_paths: Union[PathLike, Iterable[PathLike]]) -> List[Path]:
+    """Bag paths from one path or many; a folder of bags expands to its bags, sorted."""
+    if isinstance(bag_paths, (str, Path)):
+        bag_paths = [bag_paths]
+    result: List[Path] = []
+    for item in bag_paths:
+        path = Path(item)
+        if path.is_dir() and not (path / 'metadata.yaml').exists() and not any(
+                path.glob('*.mcap')) and not any(path.glob('*.db3')):
+            children = sorted(p for p in path.iterdir() if p.is_dir() and (
+                (p / 'metadata.yaml').exists() or any(p.glob('*.mcap')) or any(p.glob('*.db3'))))
+            if children:
+                result.extend(children)
+                continue
+        result.append(path)
+    if not result:
+        raise BagError('no bag paths given')
+    return result
+
+
+def load_dataset(bag_paths: Union[PathLike, Iterable[PathLike]],
+                 observation_fn: Callable[[AlignedSample], Optional[np.ndarray]],
+                 action_table: Optional[Sequence[Sequence[float]]] = None,
+                 projection: Optional[Sequence[int]] = None,
+                 topics: TopicNames = TopicNames(), *,
+                 alignment: str = 'receive',
+                 episode_gap: Optional[float] = None,
+                 require: Sequence[str] = ('odom', 'cmd_vel')) -> Dataset:
+    """(observation, action) arrays from demonstration bags.
+
+    Args:
+        bag_paths: one bag, several, or a folder of bags (each bag's episodes are
+            numbered after the previous bag's).
+        observation_fn: the task's observation of a sample; None skips the sample
+            (e.g. no goal yet).
+        action_table: (K, 2) rows of (v, omega); when given, ``actions`` are the indices
+            of the nearest rows (see :func:`nearest_action`), else the raw commands.
+        projection: observation indices kept (censoring), e.g. ``[0, 1, 2]``.
+        topics, alignment, episode_gap, require: see :func:`iter_aligned_samples`.
+    """
+    table = None
+    if action_table is not None:
+        table = np.asarray(action_table, dtype=np.float64)
+        if table.ndim != 2 or table.shape[1] != 2 or table.shape[0] == 0:
+            raise ValueError(f'action_table: expected (K, 2) rows of (v, omega), got shape '
+                             f'{table.shape}')
+    paths = expand_bag_paths(bag_paths)
+    observations: List[np.ndarray] = []
+    commands: List[np.ndarray] = []
+    times: List[float] = []
+    episodes: List[int] = []
+    episode_base = 0
+    seen = 0
+    dim: Optional[int] = None
+    for path in paths:
+        last = -1
+        for sample in iter_aligned_samples(path, topics, alignment=alignment,
+                                           episode_gap=episode_gap, require=require):
+            seen += 1
+            obs = observation_fn(sample)
+            if obs is None:
+                continue
+            obs = np.asarray(obs, dtype=np.float32).reshape(-1)
+            if dim is None:
+                dim = obs.shape[0]
+            elif obs.shape[0] != dim:
+                raise BagError(f'{path}: observation_fn returned {obs.shape[0]} values at '
+                               f't={sample.time:.3f}, earlier samples had {dim}')
+            observations.append(obs)
+            commands.append(sample.command)
+            times.append(sample.time)
+            episodes.append(episode_base + sample.episode)
+            last = sample.episode
+        episode_base += last + 1
+    if not observations:
+        raise BagError(f'{", ".join(map(str, paths))}: no samples: observation_fn returned '
+                       f'None for all {seen} commands (was goal_pose recorded?)')
+    obs_array = np.stack(observations)
+    if projection is not None:
+        index = np.asarray(list(projection), dtype=np.int64)
+        if index.ndim != 1 or index.size == 0 or index.min() < -dim or index.max() >= dim:
+            raise ValueError(f'projection: indices {list(projection)} out of range for '
+                             f'{dim}-dim observations')
+        obs_array = obs_array[:, index]
+    command_array = np.stack(commands).astype(np.float32)
+    if table is not None:
+        actions = nearest_action(np.stack(commands), table)
+    else:
+        actions = command_array.copy()
+    return Dataset(observations=np.ascontiguousarray(obs_array, dtype=np.float32),
+                   actions=actions,
+                   episode_ids=np.asarray(episodes, dtype=np.int64),
+                   commands=command_array,
+                   times=np.asarray(times, dtype=np.float64),
+                   sources=tuple(str(p) for p in paths))
+
+
+# ----------------------------------------------------------------------------- bag info
+
+
+@dataclasses.dataclass(frozen=True)
+class TopicInfo:
+    """One topic of a bag, as ``ros2 bag info`` lists it."""
+
+    name: str
+    msgtype: str
+    count: int
+    serialization_format: str
+    offered_qos: Tuple[str, ...] = ()
+
+
+@dataclasses.dataclass(frozen=True)
+class BagInfo:
+    """What ``ros2 bag info`` shows about a bag."""
+
+    path: str
+    storage: str
+    files: Tuple[str, ...]
+    size_bytes: int
+    version: Optional[int]
+    ros_distro: Optional[str]
+    start_ns: int
+    end_ns: int
+    message_count: int
+    topics: Tuple[TopicInfo, ...]
+
+    @property
+    def duration(self) -> float:
+        """Seconds from the first to the last message."""
+        return max(0.0, (self.end_ns - self.start_ns) * 1e-9) if self.message_count else 0.0
+
+
+def _qos_summary(qos) -> str:
+    return (f'{qos.reliability.name.lower()}/{qos.durability.name.lower()}/'
+            f'{qos.history.name.lower()}({qos.depth})')
+
+
+def bag_info(bag_path: PathLike) -> BagInfo:
+    """Storage, duration, topics, types and counts of a bag (BagError when unreadable)."""
+    path = Path(bag_path)
+    reader = _open_reader(path, _jazzy_typestore())
+    try:
+        inner = reader.readers[0]
+        if path.is_dir():
+            files = tuple(str(path / p.name) for p in sorted(path.iterdir())
+                          if p.suffix in ('.mcap', '.db3', '.zstd'))
+            import yaml
+            meta = yaml.safe_load((path / 'metadata.yaml').read_text())
+            meta = (meta or {}).get('rosbag2_bagfile_information', {})
+            storage = str(meta.get('storage_identifier', '?'))
+            version = meta.get('version')
+            distro = meta.get('ros_distro')
+        else:
+            files = (str(path),)
+            storage = 'mcap' if path.suffix == '.mcap' else 'sqlite3'
+            version = None
+            distro = None
+        topics = []
+        for conn in sorted(reader.connections, key=lambda c: c.topic):
+            ext = conn.ext
+            topics.append(TopicInfo(
+                name=conn.topic, msgtype=conn.msgtype, count=int(conn.msgcount),
+                serialization_format=getattr(ext, 'serialization_format', 'cdr'),
+                offered_qos=tuple(_qos_summary(q) for q in getattr(
+                    ext, 'offered_qos_profiles', []))))
+        count = int(inner.message_count)
+        return BagInfo(path=str(path), storage=storage, files=files,
+                       size_bytes=sum(Path(f).stat().st_size for f in files),
+                       version=version, ros_distro=distro,
+                       start_ns=int(inner.start_time) if count else 0,
+                       end_ns=int(inner.end_time) - 1 if count else 0,
+                       message_count=count, topics=tuple(topics))
+    except BagError:
+        raise
+    except (OSError, ValueError, struct.error, sqlite3.Error) as exc:
+        raise BagError(f'{path}: cannot read bag ({_one_line(exc)})') from None
+    finally:
+        reader.close()
