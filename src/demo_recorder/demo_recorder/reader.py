@@ -499,3 +499,35 @@ def bag_info(bag_path: PathLike) -> BagInfo:
         raise BagError(f'{path}: cannot read bag ({_one_line(exc)})') from None
     finally:
         reader.close()
+
+
+# ------------------------------------------------------------ guidance hook (logo train)
+
+
+def is_bag_path(path: PathLike) -> bool:
+    """Whether ``path`` is a bag (directory, .mcap, .db3) or a folder of bags."""
+    path = Path(path)
+    if path.is_file():
+        return path.suffix in ('.mcap', '.db3')
+    if not path.is_dir():
+        return False
+    if (path / 'metadata.yaml').exists() or any(path.glob('*.mcap')) or any(
+            path.glob('*.db3')):
+        return True
+    return any(p.is_dir() and ((p / 'metadata.yaml').exists() or any(p.glob('*.mcap'))
+                               or any(p.glob('*.db3'))) for p in path.iterdir())
+
+
+def load_demonstrations(path: Union[PathLike, Iterable[PathLike]],
+                        observation_fn: Callable[[AlignedSample], Optional[np.ndarray]],
+                        action_table: Optional[Sequence[Sequence[float]]] = None,
+                        projection: Optional[Sequence[int]] = None,
+                        **kwargs) -> Tuple[np.ndarray, np.ndarray]:
+    """``(observations (N, d), actions)`` of demonstration bags, for guidance sources.
+
+    The hook ``logo_agent.demos.load_demonstrations`` calls for a rosbag2 path:
+    ``observation_fn`` and ``action_table`` come from the task, ``projection`` from
+    the guidance config; other keywords go to :func:`load_dataset`.
+    """
+    dataset = load_dataset(path, observation_fn, action_table, projection, **kwargs)
+    return dataset.observations, dataset.actions

@@ -1,0 +1,111 @@
+"""Start and stop the recorder from Python: the recording recipe's building block.
+
+Used by tests, benchmarks and the ``logo`` recipe that records demonstrations while
+a behaviour-policy node drives the sim node::
+
+    with RecorderProcess('demos/run1', storage='mcap') as rec:
+        rec.wait_subscribed(['/odom', '/cmd_vel'], timeout=20)
+        ...  # drive the robot
+    # leaving the block sends SIGINT: the bag is finalised
+
+The recorder runs as its own process (``python -m demo_recorder.record_node``, the
+module behind ``ros2 run demo_recorder record``), inheriting the environment.
+"""
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import threading
+import time
+from typing import Dict, Iterable, List, Optional, Sequence, Union
+
+PathLike = Union[str, Path]
+
+
+def recorder_command(output: PathLike, storage: str = 'mcap',
+                     topics: Optional[Sequence[str]] = None,
+                     topic_types: Optional[Dict[str, str]] = None,
+                     duration: Optional[float] = None, paused: bool = False,
+                     flush_period: Optional[float] = None,
+                     namespace: Optional[str] = None,
+                     params_file: Optional[PathLike] = None) -> List[str]:
+    """Argv of the recorder for these options."""
+    cmd = [sys.executable, '-m', 'demo_recorder.record_node', '-o', str(output),
+           '-s', storage]
+    if topics:
+        cmd += ['--topics', *topics]
+    for topic, msgtype in (topic_types or {}).items():
+        cmd += ['--type', f'{topic}={msgtype}']
+    if duration:
+        cmd += ['--duration', str(duration)]
+    if paused:
+        cmd.append('--paused')
+    if flush_period:
+        cmd += ['--flush-period', str(flush_period)]
+    ros_args = []
+    if namespace:
+        ros_args += ['-r', f'__ns:=/{namespace.strip("/")}']
+    if params_file:
+        ros_args += ['--params-file', str(params_file)]
+    if ros_args:
+        cmd += ['--ros-args', *ros_args]
+    return cmd
+
+
+class RecorderProcess:
+    """A running ``demo_recorder record`` process; its log lines are collected."""
+
+    def __init__(self, output: PathLike, env: Optional[Dict[str, str]] = None,
+                 **options) -> None:
+        self.output = Path(output)
+        self.command = recorder_command(output, **options)
+        self.lines: List[str] = []
+        self._lock = threading.Lock()
+        self.process = subprocess.Popen(
+            self.command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+            env=dict(os.environ if env is None else env))
+        self._reader = threading.Thread(target=self._collect, daemon=True)
+        self._reader.start()
+
+    def _collect(self) -> None:
+        assert self.process.stderr is not None
+        for line in self.process.stderr:
+            with self._lock:
+                self.lines.append(line.rstrip('\n'))
+
+    @property
+    def log(self) -> str:
+        with self._lock:
+            return '\n'.join(self.lines)
+
+    def wait_subscribed(self, topics: Iterable[str], timeout: float = 20.0) -> None:
+        """Block until the recorder logged a subscription to each topic (TimeoutError)."""
+        wanted = {'/' + t.lstrip('/') for t in topics}
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            log = self.log
+            if all(f'subscribed {t} ' in log for t in wanted):
+                return
+            if self.process.poll() is not None:
+                raise RuntimeError(f'recorder exited ({self.process.returncode}): {log}')
+            time.sleep(0.05)
+        raise TimeoutError(f'recorder did not subscribe {sorted(wanted)}: {self.log}')
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 20.0) -> int:
+        """Send ``sig`` (SIGINT finalises the bag) and wait for the exit status."""
+        if self.process.poll() is None:
+            self.process.send_signal(sig)
+        try:
+            status = self.process.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            status = self.process.wait()
+        self._reader.join(timeout=2.0)
+        return status
+
+    def __enter__(self) -> 'RecorderProcess':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
