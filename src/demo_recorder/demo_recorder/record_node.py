@@ -144,6 +144,7 @@ def _node_class():
                            for k, v in self.config.type_map().items()}
             self._wanted = [self.resolve_topic_name(t) for t in self.config.topics]
             self.bags: List[str] = []
+            self._sim_time = bool(self.get_parameter('use_sim_time').value)
             self.create_service(Trigger, '~/start', self._on_start)
             self.create_service(Trigger, '~/stop', self._on_stop)
             self._discover()
@@ -241,18 +242,26 @@ def _node_class():
                 durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
                             else DurabilityPolicy.VOLATILE))
             sub = self.create_subscription(
-                cls, topic, lambda data, t=topic, m=msgtype: self._on_message(t, m, data),
+                cls, topic,
+                lambda data, info, t=topic, m=msgtype: self._on_message(t, m, data, info),
                 qos, raw=True)
             self._subs[topic] = (sub, msgtype)
             self.get_logger().info(f'subscribed {topic} [{msgtype}] '
                                    f'({"reliable" if reliable else "best effort"}'
                                    f'{", transient local" if latched else ""})')
 
-        def _on_message(self, topic: str, msgtype: str, data: bytes) -> None:
+        def _on_message(self, topic: str, msgtype: str, data: bytes, info) -> None:
             writer = self._writer
             if writer is None:
                 return
-            stamp = self.get_clock().now().nanoseconds
+            # The middleware's arrival time keeps the order messages really arrived in,
+            # whatever order the executor runs the callbacks in; with sim time (or no
+            # arrival stamp) the node clock at the callback is used instead.
+            stamp = 0
+            if not self._sim_time:
+                stamp = int(info.get('received_timestamp', 0)) if isinstance(info, dict) else 0
+            if stamp <= 0:
+                stamp = self.get_clock().now().nanoseconds
             if not writer.has_topic(topic):
                 offered = [qos_from_profile(p.qos_profile)
                            for p in self.get_publishers_info_by_topic(topic)]

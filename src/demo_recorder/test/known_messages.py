@@ -11,6 +11,7 @@ and count // 2), prints ``done N`` and idles for ``--idle`` seconds.
 """
 import argparse
 import math
+import struct
 import sys
 import time
 
@@ -40,15 +41,20 @@ def make_odom(step: int):
     return msg
 
 
+def _f32(value: float) -> float:
+    return struct.unpack('f', struct.pack('f', value))[0]
+
+
 def make_scan(step: int):
     from sensor_msgs.msg import LaserScan
     msg = LaserScan()
     _stamp(msg, step)
     msg.header.frame_id = 'base_scan'
+    # float32 fields hold values float32 represents exactly, so equality is exact
     msg.angle_min = 0.0
-    msg.angle_max = 2 * math.pi - math.radians(1)
-    msg.angle_increment = math.radians(1)
-    msg.range_min = 0.12
+    msg.angle_max = _f32(2 * math.pi - math.radians(1))
+    msg.angle_increment = _f32(math.radians(1))
+    msg.range_min = _f32(0.12)
     msg.range_max = 3.5
     msg.ranges = [float('inf') if (i + step) % 17 == 0 else 0.2 + 0.01 * ((i * 7 + step) % 300)
                   for i in range(360)]

@@ -1,0 +1,172 @@
+"""Cross-process tests of the recorder: known publisher -> record process -> bag -> reader."""
+import signal
+import subprocess
+import sys
+import time
+
+from demo_recorder.reader import BagError, iter_aligned_samples, load_dataset, TopicNames
+from demo_recorder.recipe import RecorderProcess
+import numpy as np
+import pytest
+import yaml
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
+
+RECORDED = ['odom', 'scan', 'cmd_vel', 'cmd_vel_stamped', 'goal_pose']
+
+
+def _publisher(helpers, count: int, idle: float = 1.0, rate: float = 50.0):
+    return subprocess.Popen(
+        [sys.executable, str(helpers.KNOWN_SCRIPT), '--count', str(count), '--idle', str(idle),
+         '--rate', str(rate)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_recorded_messages_equal_the_published_ones(tmp_path, helpers, storage):
+    bag = tmp_path / 'demo'
+    count = 30
+    recorder = RecorderProcess(bag, storage=storage, topics=RECORDED)
+    publisher = _publisher(helpers, count)
+    try:
+        out, err = publisher.communicate(timeout=60)
+        assert publisher.returncode == 0, err
+        assert recorder.stop() == 0, recorder.log
+    finally:
+        publisher.kill()
+        recorder.stop(signal.SIGKILL)
+    expected = helpers.known.expected_messages(count)
+    recorded = helpers.decoded_messages(bag)
+    assert sorted(recorded) == sorted(expected)
+    for topic, messages in expected.items():
+        assert len(recorded[topic]) == len(messages), topic
+        for i, (got, want) in enumerate(zip(recorded[topic], messages)):
+            helpers.assert_fields_equal(got, want, f'{topic}[{i}]')
+    # metadata: version 9, the plugin asked for, the publishers' offered QoS
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['version'] == 9 and info['storage_identifier'] == storage
+    qos = {t['topic_metadata']['name']: t['topic_metadata']['offered_qos_profiles'][0]
+           for t in info['topics_with_message_count']}
+    assert qos['/scan']['reliability'] == 'best_effort'
+    assert qos['/odom']['reliability'] == 'reliable'
+    assert qos['/goal_pose']['durability'] == 'transient_local'
+    # the reader pairs every command with the odom published just before it
+    for cmd_topic in ('cmd_vel', 'cmd_vel_stamped'):
+        samples = list(iter_aligned_samples(bag, TopicNames(cmd_vel=cmd_topic)))
+        assert len(samples) == count
+        for step, sample in enumerate(samples):
+            odom = expected['odom'][step].pose.pose.position
+            assert (sample.pose[0], sample.pose[1]) == (odom.x, odom.y), (cmd_topic, step)
+            assert tuple(sample.command) == helpers.known.command_of(step)
+    if storage == 'mcap':
+        _assert_mcap_library_agrees(bag, helpers)
+
+
+def _assert_mcap_library_agrees(bag, helpers):
+    from mcap.reader import make_reader
+    ours = sorted((topic, stamp, raw) for topic, items in helpers.raw_messages(bag).items()
+                  for stamp, raw, _ in items)
+    with open(next(bag.glob('*.mcap')), 'rb') as stream:
+        theirs = sorted((c.topic, m.log_time, bytes(m.data))
+                        for _, c, m in make_reader(stream).iter_messages())
+    assert theirs == ours
+
+
+def test_start_stop_services_and_duration(tmp_path, helpers):
+    import rclpy
+    from std_srvs.srv import Trigger
+    bag = tmp_path / 'paused'
+    recorder = RecorderProcess(bag, topics=RECORDED, paused=True)
+    rclpy.init()
+    node = rclpy.create_node('recorder_client')
+    try:
+        publisher = _publisher(helpers, 200, idle=0.5, rate=20.0)
+        start = node.create_client(Trigger, '/demo_recorder/start')
+        stop = node.create_client(Trigger, '/demo_recorder/stop')
+        assert start.wait_for_service(timeout_sec=20) and stop.wait_for_service(timeout_sec=20)
+        assert not bag.exists()  # paused: nothing opened yet
+        recorder.wait_subscribed(['cmd_vel'])
+        time.sleep(1.0)  # part of the publisher's stream goes by unrecorded
+        future = start.call_async(Trigger.Request())
+        rclpy.spin_until_future_complete(node, future, timeout_sec=10)
+        assert future.result().success and future.result().message == str(bag)
+        time.sleep(0.6)
+        future = stop.call_async(Trigger.Request())
+        rclpy.spin_until_future_complete(node, future, timeout_sec=10)
+        assert future.result().success
+    finally:
+        publisher.kill()
+        publisher.wait()
+        node.destroy_node()
+        rclpy.try_shutdown()
+        recorder.stop()
+    recorded = helpers.decoded_messages(bag)['cmd_vel_stamped']
+    steps = [(m.header.stamp.sec - 1000) * 10 + m.header.stamp.nanosec // 100_000_000
+             for m in recorded]
+    # a contiguous slice from the middle of the stream: started late, stopped early
+    assert 4 <= len(steps) <= 30 and steps[0] >= 5 and steps[-1] < 199, steps
+    assert steps == list(range(steps[0], steps[0] + len(steps)))
+    # duration mode exits by itself and finalises
+    timed = RecorderProcess(tmp_path / 'timed', topics=['cmd_vel'], duration=1.0)
+    assert timed.process.wait(timeout=30) == 0, timed.log
+    assert (tmp_path / 'timed' / 'metadata.yaml').exists()
+
+
+def _record_until(helpers, bag, storage, signum, count=60, flush_period=0.2):
+    recorder = RecorderProcess(bag, storage=storage, topics=RECORDED,
+                               flush_period=flush_period)
+    publisher = _publisher(helpers, count, idle=8.0)
+    try:
+        line = publisher.stdout.readline()
+        assert line.strip() == f'done {count}', publisher.stderr.read()
+        time.sleep(3 * flush_period + 0.3)  # the last messages were received and flushed
+        status = recorder.stop(signum)
+    finally:
+        publisher.kill()
+        publisher.wait()
+        recorder.stop(signal.SIGKILL)
+    return status, recorder
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_sigterm_finalises_the_bag(tmp_path, helpers, storage):
+    bag = tmp_path / 'term'
+    status, recorder = _record_until(helpers, bag, storage, signal.SIGTERM)
+    assert status == 0, recorder.log
+    assert (bag / 'metadata.yaml').exists()
+    data = load_dataset(bag, helpers.waypoint_observation, helpers.ACTION_TABLE)
+    assert len(data) == 60
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_sigkill_leaves_a_bag_that_repair_restores(tmp_path, helpers, storage):
+    bag = tmp_path / 'kill'
+    status, recorder = _record_until(helpers, bag, storage, signal.SIGKILL)
+    assert status == -signal.SIGKILL
+    assert not (bag / 'metadata.yaml').exists()
+    with pytest.raises(BagError, match='--repair'):
+        load_dataset(bag, helpers.waypoint_observation)
+    result = helpers.run_cli('demo_recorder.inspect_cli', '--repair', str(bag))
+    assert result.returncode == 0, result.stderr
+    expected = helpers.known.expected_messages(60)
+    recorded = helpers.decoded_messages(bag)
+    for topic, messages in expected.items():  # everything flushed before the kill is back
+        assert len(recorded[topic]) == len(messages), topic
+        for i, (got, want) in enumerate(zip(recorded[topic], messages)):
+            helpers.assert_fields_equal(got, want, f'{topic}[{i}]')
+    data = load_dataset(bag, helpers.waypoint_observation, helpers.ACTION_TABLE)
+    assert len(data) == 60 and np.all(data.actions >= 0)
+
+
+@pytest.mark.parametrize('module', ['demo_recorder.record_node', 'demo_recorder.replay_node',
+                                    'demo_recorder.inspect_cli'])
+def test_help_exits_zero(helpers, module):
+    result = helpers.run_cli(module, '--help')
+    assert result.returncode == 0 and 'usage: ros2 run demo_recorder' in result.stdout
+
+
+def test_executables_are_where_ros2_run_looks():
+    import os
+    from pathlib import Path
+    prefixes = os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep)
+    for exe in ('record', 'replay', 'inspect'):
+        assert any((Path(p) / 'lib' / 'demo_recorder' / exe).is_file() for p in prefixes), exe
