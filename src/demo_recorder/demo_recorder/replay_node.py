@@ -2,7 +2,7 @@
 
 Raw CDR goes out unchanged (no deserialisation), each topic with the first QoS
 profile its publisher offered when it was recorded. Options: ``--rate`` scales
-time, ``--loop`` repeats, ``--remap FROM:=TO`` renames topics, ``--clock HZ``
+time, ``--loop`` repeats, ``--remap FROM=TO`` renames topics, ``--clock HZ``
 publishes the playback time on ``/clock`` (rosgraph_msgs/Clock) for nodes with
 ``use_sim_time``, ``--topics`` selects topics.
 """
@@ -23,8 +23,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('-l', '--loop', action='store_true', help='repeat until stopped')
     parser.add_argument('--topics', nargs='+', metavar='TOPIC',
                         help='replay only these topics (default: all)')
-    parser.add_argument('--remap', action='append', default=[], metavar='FROM:=TO',
-                        help='publish topic FROM as TO (repeatable)')
+    parser.add_argument('--remap', action='append', default=[], metavar='FROM=TO',
+                        help='publish topic FROM as TO (repeatable); ROS remapping '
+                             '(--ros-args -r FROM:=TO) works too')
     parser.add_argument('--clock', type=float, nargs='?', const=100.0, default=0.0,
                         metavar='HZ', help='publish /clock at HZ (default 100 when given)')
     parser.add_argument('--delay', type=float, default=0.0,
@@ -35,12 +36,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def parse_remaps(entries: List[str]) -> Dict[str, str]:
-    """``['/a:=/b']`` -> ``{'/a': '/b'}`` (ValueError naming a malformed entry)."""
+    """Parse ``['/a=/b']`` into ``{'/a': '/b'}`` (ValueError naming a malformed entry)."""
     remaps = {}
     for entry in entries:
-        source, sep, target = entry.partition(':=')
+        source, sep, target = entry.partition(':=' if ':=' in entry else '=')
         if not sep or not source or not target:
-            raise ValueError(f'--remap: expected FROM:=TO, got {entry!r}')
+            raise ValueError(f'--remap: expected FROM=TO, got {entry!r}')
         remaps['/' + source.lstrip('/')] = '/' + target.lstrip('/')
     return remaps
 

@@ -1,0 +1,110 @@
+"""Replay across processes: a subscriber gets the bag's messages, in order, on time."""
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
+
+# Irregular gaps between messages [s]; every message on time within 10% of its gap.
+GAPS = [0.10, 0.25, 0.15, 0.30, 0.10, 0.20, 0.12, 0.28, 0.18, 0.10, 0.22, 0.15, 0.30, 0.10]
+
+
+def _demo_bag(tmp_path, helpers):
+    from geometry_msgs.msg import Twist
+    from rclpy.serialization import serialize_message
+
+    from demo_recorder.bagio import BagWriter, make_qos
+    writer = BagWriter(tmp_path / 'bag')
+    writer.add_topic('/odom', 'nav_msgs/msg/Odometry', [make_qos('best_effort')])
+    writer.add_topic('/cmd_vel', 'geometry_msgs/msg/Twist', [make_qos('reliable')])
+    events = []
+    t = 50.0
+    for i, gap in enumerate([0.0] + GAPS):
+        t += gap
+        if i % 2 == 0:
+            topic, raw = '/odom', serialize_message(helpers.known.make_odom(i))
+        else:
+            cmd = Twist()
+            cmd.linear.x = 0.01 * i
+            topic, raw = '/cmd_vel', serialize_message(cmd)
+        writer.write(topic, int(round(t * 1e9)), raw)
+        events.append((topic, t, raw))
+    writer.close()
+    return tmp_path / 'bag', events
+
+
+def _listen(topics, command):
+    """Run ``command`` while subscribing ``topics`` {name: (type, qos)}; return arrivals."""
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    rclpy.init()
+    node = rclpy.create_node('replay_listener')
+    got = []
+
+    def callback(topic):
+        return lambda data, info: got.append((topic, info['received_timestamp'] * 1e-9,
+                                              bytes(data)))
+
+    for name, (cls, reliable) in topics.items():
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE if reliable
+                         else ReliabilityPolicy.BEST_EFFORT)
+        node.create_subscription(cls, name, callback(name), qos, raw=True)
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while process.poll() is None and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.01)
+        end = time.monotonic() + 0.3
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.01)
+    finally:
+        process.kill()
+        _, err = process.communicate()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    assert process.returncode == 0, err
+    return got
+
+
+def test_replay_keeps_order_and_timing_with_remap_and_clock(tmp_path, helpers):
+    from geometry_msgs.msg import Twist
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+    from rosgraph_msgs.msg import Clock
+    bag, events = _demo_bag(tmp_path, helpers)
+    got = _listen({'/replayed/odom': (Odometry, False), '/cmd_vel': (Twist, True),
+                   '/clock': (Clock, True)},
+                  [sys.executable, '-m', 'demo_recorder.replay_node', str(bag),
+                   '--remap', '/odom=/replayed/odom', '--clock', '50',
+                   '--wait-for-subscribers', '20', '--delay', '0.5'])
+    messages = [g for g in got if g[0] != '/clock']
+    assert [(t, raw) for t, _, raw in messages] == [
+        ('/replayed/odom' if t == '/odom' else t, raw) for t, _, raw in events]
+    arrival = np.array([a for _, a, _ in messages])
+    np.testing.assert_allclose(np.diff(arrival), GAPS, rtol=0.10)
+    clocks = [deserialize_message(raw, Clock).clock for t, _, raw in got if t == '/clock']
+    seconds = [c.sec + c.nanosec * 1e-9 for c in clocks]
+    assert len(seconds) > 20 and seconds == sorted(seconds)
+    assert seconds[0] == pytest.approx(50.0) and seconds[-1] == pytest.approx(events[-1][1])
+
+
+def test_replay_rate_factor_and_topic_selection(tmp_path, helpers):
+    from geometry_msgs.msg import Twist
+    bag, events = _demo_bag(tmp_path, helpers)
+    got = _listen({'/cmd_vel': (Twist, True)},
+                  [sys.executable, '-m', 'demo_recorder.replay_node', str(bag), '--rate', '2',
+                   '--topics', '/cmd_vel', '--wait-for-subscribers', '20', '--delay', '0.3'])
+    expected = [(t, stamp, raw) for t, stamp, raw in events if t == '/cmd_vel']
+    assert [raw for _, _, raw in got] == [raw for _, _, raw in expected]
+    np.testing.assert_allclose(np.diff([a for _, a, _ in got]),
+                               np.diff([s for _, s, _ in expected]) / 2.0, rtol=0.10)
+
+
+def test_replay_of_a_bad_bag_is_one_line(tmp_path, helpers):
+    result = helpers.run_cli('demo_recorder.replay_node', str(tmp_path / 'nope'))
+    assert result.returncode == 1 and 'Traceback' not in result.stderr
+    assert result.stderr.strip().count('\n') == 0 and 'no such bag' in result.stderr
