@@ -109,3 +109,54 @@ class RecorderProcess:
 
     def __exit__(self, *exc) -> None:
         self.stop()
+
+
+def record_demonstrations(output: PathLike, node_commands: Sequence[Sequence[str]],
+                          duration: float, storage: str = 'mcap',
+                          topics: Optional[Sequence[str]] = None,
+                          namespace: Optional[str] = None,
+                          wait_topics: Sequence[str] = ('odom', 'cmd_vel'),
+                          startup_timeout: float = 30.0) -> Path:
+    """Record ``duration`` seconds while the given nodes run; return the finalised bag.
+
+    The recipe behind "a behaviour policy drives the sim while the recorder records":
+    ``node_commands`` are argv lists (e.g. the sim node and the policy node); the
+    recorder starts first, the nodes next; the clock starts once the recorder has
+    subscribed to ``wait_topics``; then the nodes get SIGINT (a policy node stops the
+    robot on shutdown) and the recorder finalises the bag. RuntimeError (one line) if
+    a node exits early or the topics never appear.
+    """
+    recorder = RecorderProcess(output, storage=storage, topics=topics, namespace=namespace)
+    nodes: List[subprocess.Popen] = []
+    try:
+        for command in node_commands:
+            nodes.append(subprocess.Popen(list(command), stdout=subprocess.DEVNULL,
+                                          stderr=subprocess.PIPE, text=True))
+        ns = f'/{namespace.strip("/")}' if namespace else ''
+        try:
+            recorder.wait_subscribed([f'{ns}/{t.lstrip("/")}' for t in wait_topics],
+                                     timeout=startup_timeout)
+        except (TimeoutError, RuntimeError) as exc:
+            raise RuntimeError(' '.join(str(exc).split())[:300]) from None
+        end = time.monotonic() + duration
+        while time.monotonic() < end:
+            for command, node in zip(node_commands, nodes):
+                if node.poll() is not None:
+                    err = (node.stderr.read() if node.stderr else '').strip().splitlines()
+                    raise RuntimeError(f'{command[0]} exited with {node.returncode} while '
+                                       f'recording: {err[-1] if err else "no output"}')
+            time.sleep(0.1)
+    finally:
+        for node in nodes:
+            if node.poll() is None:
+                node.send_signal(signal.SIGINT)
+        for node in nodes:
+            try:
+                node.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                node.kill()
+                node.wait()
+        status = recorder.stop()
+    if status != 0:
+        raise RuntimeError(f'recorder exited with {status}: {recorder.log.splitlines()[-1:]}')
+    return Path(output)

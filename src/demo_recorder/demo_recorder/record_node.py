@@ -298,7 +298,10 @@ def main(args: Optional[List[str]] = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, BagError) as exc:
-        sys.stderr.write(f'record: {exc}\n')
+        full = sys.argv if args is None else args
+        files = [full[i + 1] for i, a in enumerate(full[:-1]) if a == '--params-file']
+        source = f' (parameters from {", ".join(files)})' if files else ''
+        sys.stderr.write(f'record: {exc}{source}\n')
         status = 2
     finally:
         if node is not None:

@@ -170,3 +170,41 @@ def test_executables_are_where_ros2_run_looks():
     prefixes = os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep)
     for exe in ('record', 'replay', 'inspect'):
         assert any((Path(p) / 'lib' / 'demo_recorder' / exe).is_file() for p in prefixes), exe
+
+
+def test_params_file_configures_the_recorder(tmp_path, helpers):
+    from pathlib import Path
+    config = Path(__file__).resolve().parents[3] / 'config' / 'recorder.yaml'
+    params = yaml.safe_load(config.read_text())
+    params['demo_recorder']['ros__parameters'].update(
+        output=str(tmp_path / 'from_yaml'), storage='sqlite3', duration=1.0,
+        topics=['cmd_vel'])
+    custom = tmp_path / 'recorder.yaml'
+    custom.write_text(yaml.safe_dump(params))
+    result = subprocess.run([sys.executable, '-m', 'demo_recorder.record_node', '--ros-args',
+                             '--params-file', str(custom)], capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 0, result.stderr
+    info = yaml.safe_load((tmp_path / 'from_yaml' / 'metadata.yaml').read_text())
+    assert info['rosbag2_bagfile_information']['storage_identifier'] == 'sqlite3'
+    params['demo_recorder']['ros__parameters'].update(storage='zip')
+    custom.write_text(yaml.safe_dump(params))
+    result = subprocess.run([sys.executable, '-m', 'demo_recorder.record_node', '--ros-args',
+                             '--params-file', str(custom)], capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 2 and 'Traceback' not in result.stderr
+    assert "storage: expected 'mcap' or 'sqlite3', got 'zip'" in result.stderr
+
+
+def test_record_demonstrations_recipe(tmp_path, helpers):
+    from demo_recorder.recipe import record_demonstrations
+    bag = record_demonstrations(
+        tmp_path / 'recipe', [[sys.executable, str(helpers.KNOWN_SCRIPT), '--count', '100',
+                               '--rate', '50', '--idle', '5']], duration=1.5,
+        topics=RECORDED)
+    data = load_dataset(bag, helpers.waypoint_observation, helpers.ACTION_TABLE)
+    assert 10 <= len(data) <= 100
+    # the commands are a contiguous run of the publisher's sequence (period 15)
+    commands = [tuple(c) for c in data.commands.astype(np.float64)]
+    known = [tuple(np.float32(v) for v in helpers.known.command_of(s)) for s in range(130)]
+    assert any(commands == known[k:k + len(commands)] for k in range(15)), commands[:5]
