@@ -224,6 +224,9 @@ def iter_aligned_samples(bag_path: PathLike, topics: TopicNames = TopicNames(), 
     reader = _open_reader(path, typestore)
     try:
         selected = _select_connections(reader, path, topics, tuple(require) + ('cmd_vel',))
+        if alignment == 'header' and any(c.msgtype == TWIST_TYPE for c in selected['cmd_vel']):
+            raise BagError(f"{path}: alignment='header' needs TwistStamped commands, "
+                           f'{topics.resolve("cmd_vel")} is Twist; use alignment=\'receive\'')
         field_of = {c.id: field for field, conns in selected.items() for c in conns}
         conns = [c for group in selected.values() for c in group]
         yield from _align(reader, path, conns, field_of, alignment, episode_gap)

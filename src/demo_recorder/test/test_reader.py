@@ -91,6 +91,10 @@ def test_twist_stamped_and_header_alignment(tmp_path, helpers):
     assert by_receive[0].pose[0] == 0.5 and by_header[0].pose[0] == 0.0
     np.testing.assert_allclose(by_header[0].command, [0.22, 0.5])
     assert by_header[0].time == pytest.approx(2.0)
+    plain = helpers.write_bag(tmp_path / 'plain', [(1.0, '/odom', _odom(0, 0, 0)),
+                                                   (1.1, '/cmd_vel', _twist(0.1, 0.0))])
+    with pytest.raises(BagError, match='needs TwistStamped'):
+        list(iter_aligned_samples(plain, alignment='header'))
 
 
 def test_load_dataset_maps_to_action_table_projects_and_numbers_episodes(tmp_path, helpers):
