@@ -244,6 +244,14 @@ def repair_bag(bag_path: PathLike, backup_suffix: str = '.orig') -> RepairReport
     files = find_storage_files(path)
     if not files:
         raise BagError(f'{path}: no .mcap or .db3 file to repair')
+    if (path / 'metadata.yaml').exists():
+        try:
+            for _ in iter_raw_messages(path):
+                pass
+        except BagError:
+            pass  # damaged storage behind a metadata file: salvage it
+        else:
+            raise BagError(f'{path}: the bag is complete and readable; nothing to repair')
     storage = 'mcap' if files[0].suffix == '.mcap' else 'sqlite3'
     channels: List[dict] = []
     messages: List[Tuple[int, int, bytes]] = []

@@ -75,7 +75,7 @@ class TopicNames:
         return f'/{namespace}/{name}' if namespace else f'/{name}'
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class AlignedSample:
     """One demonstrated decision: the command and the latest state received before it."""
 
@@ -95,7 +95,7 @@ class AlignedSample:
     '''Episode index within the bag: a new goal (or a gap, see episode_gap) starts one.'''
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class Dataset:
     """State-action arrays for the discriminator (or behaviour cloning)."""
 

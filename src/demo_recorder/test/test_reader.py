@@ -413,7 +413,8 @@ def test_repair_rebuilds_an_unfinalised_bag(tmp_path, helpers, storage):
 def test_repair_of_a_truncated_mcap_keeps_whole_chunks(tmp_path, helpers):
     events = [(0.01 * i, '/odom', _odom(i, 0, 0)) for i in range(3000)]
     bag = helpers.write_bag(tmp_path / 'bag', events)
-    (bag / 'metadata.yaml').unlink()
+    with pytest.raises(BagError, match='complete and readable; nothing to repair'):
+        repair_bag(bag)
     file = bag / 'bag.mcap'
     data = file.read_bytes()
     file.write_bytes(data[:int(len(data) * 0.7)])

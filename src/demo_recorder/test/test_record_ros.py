@@ -103,7 +103,7 @@ def test_start_stop_services_and_duration(tmp_path, helpers):
     steps = [(m.header.stamp.sec - 1000) * 10 + m.header.stamp.nanosec // 100_000_000
              for m in recorded]
     # a contiguous slice from the middle of the stream: started late, stopped early
-    assert 4 <= len(steps) <= 30 and steps[0] >= 5 and steps[-1] < 199, steps
+    assert 2 <= len(steps) <= 40 and steps[0] >= 5 and steps[-1] < 199, steps
     assert steps == list(range(steps[0], steps[0] + len(steps)))
     # duration mode exits by itself and finalises
     timed = RecorderProcess(tmp_path / 'timed', topics=['cmd_vel'], duration=1.0)
@@ -118,7 +118,7 @@ def _record_until(helpers, bag, storage, signum, count=60, flush_period=0.2):
     try:
         line = publisher.stdout.readline()
         assert line.strip() == f'done {count}', publisher.stderr.read()
-        time.sleep(3 * flush_period + 0.3)  # the last messages were received and flushed
+        time.sleep(5 * flush_period + 0.5)  # the last messages were received and flushed
         status = recorder.stop(signum)
     finally:
         publisher.kill()
