@@ -208,9 +208,13 @@ def iter_aligned_samples(bag_path: PathLike, topics: TopicNames = TopicNames(), 
         bag_path: rosbag2 directory, or a bare ``.mcap``/``.db3`` file.
         topics: topic names to read.
         alignment: ``'receive'`` pairs each command with the latest odom/scan/goal
-            *received* before it (bag timestamps, what a live policy saw);
-            ``'header'`` uses header stamps instead (a TwistStamped command stamped
-            with the stamp of the odom it acted on aligns exactly).
+            *received* before it (bag timestamps: the middleware's arrival times);
+            ``'header'`` uses header stamps instead and needs TwistStamped commands:
+            a policy that stamps its command with the stamp of the odom it acted on
+            aligns exactly, whatever order the recorder received them in. (A policy
+            answering within a millisecond can be received before the odom it
+            answers, as the recorder is the second subscriber of that odom: the
+            receive order then pairs it with the previous odom.)
         episode_gap: start a new episode when commands are further apart [s].
         require: topics that must be present (``odom``, ``scan``, ``cmd_vel``, ``goal``).
 
@@ -229,12 +233,51 @@ def iter_aligned_samples(bag_path: PathLike, topics: TopicNames = TopicNames(), 
                            f'{topics.resolve("cmd_vel")} is Twist; use alignment=\'receive\'')
         field_of = {c.id: field for field, conns in selected.items() for c in conns}
         conns = [c for group in selected.values() for c in group]
-        yield from _align(reader, path, conns, field_of, alignment, episode_gap)
+        yield from _align(_events(reader, path, conns, field_of, alignment), path,
+                          episode_gap)
     finally:
         reader.close()
 
 
-def _align(reader, path: Path, conns: list, field_of: Dict[int, str], alignment: str,
+def _events(reader, path: Path, conns: list, field_of: Dict[int, str], alignment: str
+            ) -> Iterator[Tuple[str, float, object]]:
+    """Yield decoded (field, time, payload) in processing order.
+
+    Receive alignment streams the bag in timestamp order. Header alignment reads the
+    whole bag and orders it by header stamps, a state message before a command with
+    the same stamp, so a command matches the state it was stamped with even when the
+    recorder received that state after the command.
+    """
+    stamped: List[Tuple[float, int, int, str, object]] = []
+    try:
+        for index, (conn, timestamp, raw) in enumerate(reader.messages(connections=conns)):
+            field = field_of[conn.id]
+            msg = reader.deserialize(raw, conn.msgtype)
+            if field == 'cmd_vel':
+                twist = msg.twist if conn.msgtype == TWIST_STAMPED_TYPE else msg
+                payload = np.array([twist.linear.x, twist.angular.z], dtype=np.float64)
+            elif field == 'odom':
+                payload = _odom_arrays(msg)
+            elif field == 'scan':
+                payload = np.asarray(msg.ranges, dtype=np.float32)
+            else:
+                payload = _pose3(msg.pose)
+            if alignment == 'receive':
+                yield field, timestamp * 1e-9, payload
+            else:
+                stamped.append((_stamp(msg.header), int(field == 'cmd_vel'), index, field,
+                                payload))
+    except BagError:
+        raise
+    except Exception as exc:
+        raise BagError(f'{path}: corrupt bag ({_one_line(exc)}); run '
+                       f'`{REPAIR_HINT} {path}` to salvage what is readable') from None
+    stamped.sort(key=lambda item: item[:3])
+    for time, _, _, field, payload in stamped:
+        yield field, time, payload
+
+
+def _align(events: Iterator[Tuple[str, float, object]], path: Path,
            episode_gap: Optional[float]) -> Iterator[AlignedSample]:
     odom = None
     scan = None
@@ -244,52 +287,27 @@ def _align(reader, path: Path, conns: list, field_of: Dict[int, str], alignment:
     episode = 0
     new_goal = False
     last_command_time: Optional[float] = None
-    # With header alignment the state messages are buffered and matched by stamp.
-    pending: List[Tuple[float, str, object]] = []
-    try:
-        for conn, timestamp, raw in reader.messages(connections=conns):
-            field = field_of[conn.id]
-            msg = reader.deserialize(raw, conn.msgtype)
-            receive_time = timestamp * 1e-9
-            if field == 'cmd_vel':
-                commands += 1
-                twist = msg.twist if conn.msgtype == TWIST_STAMPED_TYPE else msg
-                command = np.array([twist.linear.x, twist.angular.z], dtype=np.float64)
-                if alignment == 'header' and conn.msgtype == TWIST_STAMPED_TYPE:
-                    time = _stamp(msg.header)
-                else:
-                    time = receive_time
-                if alignment == 'header':
-                    odom, scan, goal, changed = _consume(pending, time, odom, scan, goal)
-                    new_goal = new_goal or changed
-                if odom is None:
-                    continue
-                if (yielded and (new_goal or (
-                        episode_gap is not None and last_command_time is not None
-                        and time - last_command_time > episode_gap))):
-                    episode += 1
-                last_command_time = time
-                new_goal = False
-                yielded += 1
-                yield AlignedSample(time=time, pose=odom[0], twist=odom[1], scan=scan,
-                                    goal=goal, command=command, episode=episode)
+    for field, time, payload in events:
+        if field == 'cmd_vel':
+            commands += 1
+            if odom is None:
                 continue
-            if alignment == 'header':
-                pending.append((_stamp(msg.header), field, msg))
-                continue
-            if field == 'odom':
-                odom = _odom_arrays(msg)
-            elif field == 'scan':
-                scan = np.asarray(msg.ranges, dtype=np.float32)
-            else:
-                new = _pose3(msg.pose)
-                new_goal = new_goal or (goal is not None and not np.array_equal(new, goal))
-                goal = new
-    except BagError:
-        raise
-    except Exception as exc:
-        raise BagError(f'{path}: corrupt bag ({_one_line(exc)}); run '
-                       f'`{REPAIR_HINT} {path}` to salvage what is readable') from None
+            if (yielded and (new_goal or (
+                    episode_gap is not None and last_command_time is not None
+                    and time - last_command_time > episode_gap))):
+                episode += 1
+            last_command_time = time
+            new_goal = False
+            yielded += 1
+            yield AlignedSample(time=time, pose=odom[0], twist=odom[1], scan=scan,
+                                goal=goal, command=payload, episode=episode)
+        elif field == 'odom':
+            odom = payload
+        elif field == 'scan':
+            scan = payload
+        else:
+            new_goal = new_goal or (goal is not None and not np.array_equal(payload, goal))
+            goal = payload
     if commands == 0:
         raise BagError(f'{path}: empty bag, no cmd_vel messages; record while something '
                        f'publishes commands')
@@ -302,26 +320,6 @@ def _odom_arrays(msg) -> Tuple[np.ndarray, np.ndarray]:
     twist = msg.twist.twist
     return (_pose3(msg.pose.pose),
             np.array([twist.linear.x, twist.angular.z], dtype=np.float64))
-
-
-def _consume(pending: List[Tuple[float, str, object]], time: float, odom, scan, goal):
-    """Apply buffered state messages stamped at or before ``time`` (header alignment)."""
-    pending.sort(key=lambda item: item[0])
-    new_goal = False
-    keep = []
-    for stamp, field, msg in pending:
-        if stamp > time:
-            keep.append((stamp, field, msg))
-        elif field == 'odom':
-            odom = _odom_arrays(msg)
-        elif field == 'scan':
-            scan = np.asarray(msg.ranges, dtype=np.float32)
-        else:
-            new = _pose3(msg.pose)
-            new_goal = new_goal or (goal is not None and not np.array_equal(new, goal))
-            goal = new
-    pending[:] = keep
-    return odom, scan, goal, new_goal
 
 
 def expand_bag_paths(bag_paths: Union[PathLike, Iterable[PathLike]]) -> List[Path]:

@@ -85,10 +85,14 @@ def test_twist_stamped_and_header_alignment(tmp_path, helpers):
         (10.00, '/odom', _odom(0.0, 0.0, 0.0, stamp=2.0)),
         (10.09, '/odom', _odom(0.5, 0.0, 0.0, stamp=2.1)),
         (10.10, '/cmd_vel', _twist_stamped(0.22, 0.5, stamp=2.0)),
+        # ... and this one was received before the odom it answers
+        (10.19, '/cmd_vel', _twist_stamped(0.11, 0.0, stamp=2.2)),
+        (10.20, '/odom', _odom(0.7, 0.0, 0.0, stamp=2.2)),
     ])
     by_receive = list(iter_aligned_samples(bag))
     by_header = list(iter_aligned_samples(bag, alignment='header'))
-    assert by_receive[0].pose[0] == 0.5 and by_header[0].pose[0] == 0.0
+    assert [s.pose[0] for s in by_receive] == [0.5, 0.5]
+    assert [s.pose[0] for s in by_header] == [0.0, 0.7]
     np.testing.assert_allclose(by_header[0].command, [0.22, 0.5])
     assert by_header[0].time == pytest.approx(2.0)
     plain = helpers.write_bag(tmp_path / 'plain', [(1.0, '/odom', _odom(0, 0, 0)),

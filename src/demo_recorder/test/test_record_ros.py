@@ -208,3 +208,38 @@ def test_record_demonstrations_recipe(tmp_path, helpers):
     commands = [tuple(c) for c in data.commands.astype(np.float64)]
     known = [tuple(np.float32(v) for v in helpers.known.command_of(s)) for s in range(130)]
     assert any(commands == known[k:k + len(commands)] for k in range(15)), commands[:5]
+
+
+def test_closed_loop_bag_reproduces_the_policy_choices(tmp_path, helpers):
+    """A reactive policy driving a 30 Hz sim: the dataset's actions are the policy's own.
+
+    Stand-ins for the sim and policy nodes (test/closed_loop.py); the same check with
+    the real turtlebot_sim and logo_agent nodes is the lead's end-to-end test. Commands
+    stamped with the odom they answer align exactly (alignment='header'); plain Twist
+    commands align by arrival order, which a sub-millisecond policy can beat (the
+    recorder is the odom's second subscriber), so that path is held to 90%.
+    """
+    import importlib.util
+    script = helpers.HERE / 'closed_loop.py'
+    spec = importlib.util.spec_from_file_location('demo_closed_loop', script)
+    loop = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(loop)
+    from demo_recorder.recipe import record_demonstrations
+    bag = record_demonstrations(
+        tmp_path / 'closed', [[sys.executable, str(script), '--role', role, '--seconds', '8']
+                              for role in ('sim', 'policy')],
+        duration=3.0, topics=['odom', 'cmd_vel', 'cmd_vel_stamped', 'goal_pose'],
+        wait_topics=['odom', 'cmd_vel', 'cmd_vel_stamped', 'goal_pose'])
+    agreement = {}
+    for topic, alignment in (('cmd_vel_stamped', 'header'), ('cmd_vel', 'receive')):
+        names = TopicNames(cmd_vel=topic)
+        data = load_dataset(bag, helpers.waypoint_observation, helpers.ACTION_TABLE, topics=names,
+                            alignment=alignment)
+        chosen = [loop.choose(s.pose[0], s.pose[1], s.pose[2], s.goal[0], s.goal[1])
+                  for s in iter_aligned_samples(bag, names, alignment=alignment)
+                  if s.goal is not None]
+        assert len(data) >= 50 and len(chosen) == len(data)
+        assert len(set(chosen)) > 1  # the robot turned and drove: not a constant command
+        agreement[alignment] = float(np.mean(np.asarray(chosen) == data.actions))
+    print(f'closed loop agreement: {agreement}')
+    assert agreement['header'] >= 0.99 and agreement['receive'] >= 0.90, agreement
