@@ -109,6 +109,7 @@ def _node_class():
     from std_srvs.srv import Trigger
 
     from .bagio import BagWriter, default_bag_path, qos_from_profile
+    from .reader import BagError
 
     class RecorderNode(Node):
         """Raw-CDR recorder: subscriptions in, one BagWriter per recording segment."""
@@ -145,6 +146,7 @@ def _node_class():
             self._wanted = [self.resolve_topic_name(t) for t in self.config.topics]
             self.bags: List[str] = []
             self._sim_time = bool(self.get_parameter('use_sim_time').value)
+            self._failed: set = set()
             self.create_service(Trigger, '~/start', self._on_start)
             self.create_service(Trigger, '~/stop', self._on_stop)
             self._discover()
@@ -214,6 +216,11 @@ def _node_class():
                     continue
                 publishers = self.get_publishers_info_by_topic(topic)
                 msgtype = self._given.get(topic)
+                known = graph.get(topic, [])
+                if msgtype is not None and known and msgtype not in known:
+                    self.get_logger().warning(
+                        f'{topic} is published as {", ".join(known)}, not {msgtype} as '
+                        f'configured; its messages will not match')
                 if msgtype is None:
                     types = graph.get(topic, [])
                     if not types or not publishers:
@@ -263,9 +270,16 @@ def _node_class():
             if stamp <= 0:
                 stamp = self.get_clock().now().nanoseconds
             if not writer.has_topic(topic):
+                if topic in self._failed:
+                    return
                 offered = [qos_from_profile(p.qos_profile)
                            for p in self.get_publishers_info_by_topic(topic)]
-                writer.add_topic(topic, msgtype, offered)
+                try:
+                    writer.add_topic(topic, msgtype, offered)
+                except BagError as exc:
+                    self._failed.add(topic)
+                    self.get_logger().error(f'not recording {topic}: {exc}')
+                    return
             writer.write(topic, stamp, data)
 
         def destroy_node(self) -> None:

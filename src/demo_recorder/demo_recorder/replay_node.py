@@ -80,6 +80,7 @@ def replay(node, bag: Path, rate: float, loop: bool, topics: Optional[List[str]]
            wait_for_subscribers: float) -> int:
     """Publish the bag on ``node``; return the number of messages published."""
     import rclpy
+    from rclpy._rclpy_pybind11 import RCLError
     from rosgraph_msgs.msg import Clock
 
     from .bagio import iter_raw_messages
@@ -123,11 +124,20 @@ def replay(node, bag: Path, rate: float, loop: bool, topics: Optional[List[str]]
                 remaining = target - now
                 if remaining <= 0:
                     break
+                if not rclpy.ok():  # Ctrl-C / SIGTERM during a long gap
+                    return published
                 wake = min(target, next_clock) if clock_pub is not None else target
-                time.sleep(max(0.0, min(remaining, wake - now)))
-            if clock_pub is not None:
-                clock_pub.publish(_clock(Clock, stamp))
-            publishers[topic].publish(bytes(raw))
+                time.sleep(max(0.0, min(remaining, wake - now, 0.1)))
+            if not rclpy.ok():
+                return published
+            try:
+                if clock_pub is not None:
+                    clock_pub.publish(_clock(Clock, stamp))
+                publishers[topic].publish(bytes(raw))
+            except RCLError:
+                if not rclpy.ok():  # shut down between the check and the publish
+                    return published
+                raise
             published += 1
         if not loop or not rclpy.ok():
             return published
@@ -163,7 +173,8 @@ def main(args: Optional[List[str]] = None) -> int:
         node = rclpy.create_node('demo_replay')
         count = replay(node, Path(options.bag), options.rate, options.loop, options.topics,
                        remaps, options.clock, options.delay, options.wait_for_subscribers)
-        node.get_logger().info(f'replayed {count} messages from {options.bag}')
+        if rclpy.ok():
+            node.get_logger().info(f'replayed {count} messages from {options.bag}')
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except BagError as exc:

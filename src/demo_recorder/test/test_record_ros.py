@@ -194,6 +194,11 @@ def test_params_file_configures_the_recorder(tmp_path, helpers):
                             timeout=60)
     assert result.returncode == 2 and 'Traceback' not in result.stderr
     assert "storage: expected 'mcap' or 'sqlite3', got 'zip'" in result.stderr
+    assert 'recorder.yaml' in result.stderr  # names the file the bad value came from
+    # an existing output is refused, not overwritten
+    result = helpers.run_cli('demo_recorder.record_node', '-o', str(tmp_path / 'from_yaml'))
+    assert result.returncode == 2 and 'Traceback' not in result.stderr
+    assert 'exists already' in result.stderr.strip().splitlines()[-1]
 
 
 def test_record_demonstrations_recipe(tmp_path, helpers):

@@ -150,11 +150,12 @@ def test_replay_loops(tmp_path, helpers):
             rclpy.spin_once(node, timeout_sec=0.05)
         assert process.poll() is None  # still looping
     finally:
-        process.send_signal(subprocess.signal.SIGINT)
-        process.wait(timeout=20)
+        process.send_signal(subprocess.signal.SIGTERM)
+        _, err = process.communicate(timeout=20)
         node.destroy_node()
         rclpy.try_shutdown()
     assert [bytes(g) for g in got[:9]] == sent * 3
+    assert process.returncode == 0 and b'Traceback' not in err, err
 
 
 def test_replay_of_a_bad_bag_is_one_line(tmp_path, helpers):
