@@ -95,6 +95,7 @@ def test_replay_keeps_order_and_timing_with_remap_and_clock(tmp_path, helpers):
         assert [(t, raw) for t, _, raw in messages] == [
             ('/replayed/odom' if t == '/odom' else t, raw) for t, _, raw in events]
         gaps = np.diff([a for _, a, _ in messages])
+        print('replay gap errors [ms]:', np.round((gaps - GAPS) * 1e3, 1).tolist())
         if _within(gaps, GAPS):
             break
     np.testing.assert_allclose(gaps, GAPS, rtol=0.10)
