@@ -200,6 +200,7 @@ def _select_connections(reader, path: Path, topics: TopicNames,
 def iter_aligned_samples(bag_path: PathLike, topics: TopicNames = TopicNames(), *,
                          alignment: str = 'receive',
                          episode_gap: Optional[float] = None,
+                         episode_jump: Optional[float] = None,
                          require: Sequence[str] = ('odom', 'cmd_vel')
                          ) -> Iterator[AlignedSample]:
     """Yield one :class:`AlignedSample` per ``cmd_vel`` message of one bag, in time order.
@@ -216,6 +217,8 @@ def iter_aligned_samples(bag_path: PathLike, topics: TopicNames = TopicNames(), 
             answers, as the recorder is the second subscriber of that odom: the
             receive order then pairs it with the previous odom.)
         episode_gap: start a new episode when commands are further apart [s].
+        episode_jump: start a new episode when consecutive odom positions are further
+            apart [m] (a simulator reset teleports the robot back to its start).
         require: topics that must be present (``odom``, ``scan``, ``cmd_vel``, ``goal``).
 
     Commands received before the first odom are skipped (no state to pair them with).
@@ -234,7 +237,7 @@ def iter_aligned_samples(bag_path: PathLike, topics: TopicNames = TopicNames(), 
         field_of = {c.id: field for field, conns in selected.items() for c in conns}
         conns = [c for group in selected.values() for c in group]
         yield from _align(_events(reader, path, conns, field_of, alignment), path,
-                          episode_gap)
+                          episode_gap, episode_jump)
     finally:
         reader.close()
 
@@ -278,7 +281,8 @@ def _events(reader, path: Path, conns: list, field_of: Dict[int, str], alignment
 
 
 def _align(events: Iterator[Tuple[str, float, object]], path: Path,
-           episode_gap: Optional[float]) -> Iterator[AlignedSample]:
+           episode_gap: Optional[float], episode_jump: Optional[float] = None
+           ) -> Iterator[AlignedSample]:
     odom = None
     scan = None
     goal = None
@@ -302,6 +306,9 @@ def _align(events: Iterator[Tuple[str, float, object]], path: Path,
             yield AlignedSample(time=time, pose=odom[0], twist=odom[1], scan=scan,
                                 goal=goal, command=payload, episode=episode)
         elif field == 'odom':
+            if (episode_jump is not None and odom is not None
+                    and math.hypot(*(payload[0][:2] - odom[0][:2])) > episode_jump):
+                new_goal = True  # teleported: a reset, so a new episode
             odom = payload
         elif field == 'scan':
             scan = payload
@@ -349,6 +356,7 @@ def load_dataset(bag_paths: Union[PathLike, Iterable[PathLike]],
                  topics: TopicNames = TopicNames(), *,
                  alignment: str = 'receive',
                  episode_gap: Optional[float] = None,
+                 episode_jump: Optional[float] = None,
                  require: Sequence[str] = ('odom', 'cmd_vel')) -> Dataset:
     """(observation, action) arrays from demonstration bags.
 
@@ -360,7 +368,8 @@ def load_dataset(bag_paths: Union[PathLike, Iterable[PathLike]],
         action_table: (K, 2) rows of (v, omega); when given, ``actions`` are the indices
             of the nearest rows (see :func:`nearest_action`), else the raw commands.
         projection: observation indices kept (censoring), e.g. ``[0, 1, 2]``.
-        topics, alignment, episode_gap, require: see :func:`iter_aligned_samples`.
+        topics, alignment, episode_gap, episode_jump, require: see
+            :func:`iter_aligned_samples`.
     """
     table = None
     if action_table is not None:
@@ -379,7 +388,8 @@ def load_dataset(bag_paths: Union[PathLike, Iterable[PathLike]],
     for path in paths:
         last = -1
         for sample in iter_aligned_samples(path, topics, alignment=alignment,
-                                           episode_gap=episode_gap, require=require):
+                                           episode_gap=episode_gap,
+                                           episode_jump=episode_jump, require=require):
             seen += 1
             obs = observation_fn(sample)
             if obs is None:

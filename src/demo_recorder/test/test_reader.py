@@ -132,6 +132,20 @@ def test_load_dataset_maps_to_action_table_projects_and_numbers_episodes(tmp_pat
     assert obs.shape == (20, 3) and actions.tolist() == data.actions.tolist()
 
 
+def test_episodes_split_on_resets_and_gaps(tmp_path, helpers):
+    events = []
+    for i, (t, x) in enumerate([(0.0, 0.0), (0.1, 0.02), (0.2, 0.04),  # drive
+                                (0.3, 0.0), (0.4, 0.02),               # reset: x jumps back
+                                (2.0, 0.04), (2.1, 0.06)]):            # 1.6 s pause
+        events += [(t, '/odom', _odom(x, 0.0, 0.0)), (t + 0.01, '/cmd_vel', _twist(0.2, i))]
+    bag = helpers.write_bag(tmp_path / 'bag', events)
+    assert [s.episode for s in iter_aligned_samples(bag)] == [0] * 7
+    assert [s.episode for s in iter_aligned_samples(bag, episode_jump=0.03)] == [
+        0, 0, 0, 1, 1, 1, 1]
+    assert [s.episode for s in iter_aligned_samples(bag, episode_jump=0.03,
+                                                    episode_gap=1.0)] == [0, 0, 0, 1, 1, 2, 2]
+
+
 def test_nearest_action_recovers_rows_under_noise(helpers):
     table = helpers.ACTION_TABLE
     assert nearest_action(table, table).tolist() == list(range(15))
