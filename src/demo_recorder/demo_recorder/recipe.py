@@ -16,6 +16,7 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from typing import Dict, Iterable, List, Optional, Sequence, Union
@@ -128,23 +129,37 @@ def record_demonstrations(output: PathLike, node_commands: Sequence[Sequence[str
     """
     recorder = RecorderProcess(output, storage=storage, topics=topics, namespace=namespace)
     nodes: List[subprocess.Popen] = []
+    logs = []  # node stderr goes to files: a chatty node must never block on a full pipe
     try:
         for command in node_commands:
+            logs.append(tempfile.TemporaryFile(mode='w+'))
             nodes.append(subprocess.Popen(list(command), stdout=subprocess.DEVNULL,
-                                          stderr=subprocess.PIPE, text=True))
+                                          stderr=logs[-1], text=True))
         ns = f'/{namespace.strip("/")}' if namespace else ''
-        try:
-            recorder.wait_subscribed([f'{ns}/{t.lstrip("/")}' for t in wait_topics],
-                                     timeout=startup_timeout)
-        except (TimeoutError, RuntimeError) as exc:
-            raise RuntimeError(' '.join(str(exc).split())[:300]) from None
-        end = time.monotonic() + duration
-        while time.monotonic() < end:
-            for command, node in zip(node_commands, nodes):
+
+        def check_nodes() -> None:
+            for command, node, log in zip(node_commands, nodes, logs):
                 if node.poll() is not None:
-                    err = (node.stderr.read() if node.stderr else '').strip().splitlines()
+                    log.seek(0)
+                    err = log.read().strip().splitlines()
                     raise RuntimeError(f'{command[0]} exited with {node.returncode} while '
                                        f'recording: {err[-1] if err else "no output"}')
+
+        deadline = time.monotonic() + startup_timeout
+        while True:
+            check_nodes()
+            try:
+                recorder.wait_subscribed([f'{ns}/{t.lstrip("/")}' for t in wait_topics],
+                                         timeout=0.2)
+                break
+            except TimeoutError as exc:
+                if time.monotonic() > deadline:
+                    raise RuntimeError(' '.join(str(exc).split())[:300]) from None
+            except RuntimeError as exc:
+                raise RuntimeError(' '.join(str(exc).split())[:300]) from None
+        end = time.monotonic() + duration
+        while time.monotonic() < end:
+            check_nodes()
             time.sleep(0.1)
     finally:
         for node in nodes:
@@ -157,6 +172,8 @@ def record_demonstrations(output: PathLike, node_commands: Sequence[Sequence[str
                 node.kill()
                 node.wait()
         status = recorder.stop()
+        for log in logs:
+            log.close()
     if status != 0:
         raise RuntimeError(f'recorder exited with {status}: {recorder.log.splitlines()[-1:]}')
     return Path(output)

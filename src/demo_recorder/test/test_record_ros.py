@@ -248,3 +248,10 @@ def test_closed_loop_bag_reproduces_the_policy_choices(tmp_path, helpers):
         agreement[alignment] = float(np.mean(np.asarray(chosen) == data.actions))
     print(f'closed loop agreement: {agreement}')
     assert agreement['header'] >= 0.99 and agreement['receive'] >= 0.90, agreement
+
+
+def test_recipe_reports_a_node_that_dies(tmp_path):
+    from demo_recorder.recipe import record_demonstrations
+    crash = [sys.executable, '-c', 'import sys; sys.stderr.write("no world file\\n"); sys.exit(3)']
+    with pytest.raises(RuntimeError, match='exited with 3 while recording: no world file'):
+        record_demonstrations(tmp_path / 'crash', [crash], duration=5.0, startup_timeout=20)
