@@ -1,0 +1,179 @@
+"""Start and stop the recorder from Python: the recording recipe's building block.
+
+Used by tests, benchmarks and the ``logo`` recipe that records demonstrations while
+a behaviour-policy node drives the sim node::
+
+    with RecorderProcess('demos/run1', storage='mcap') as rec:
+        rec.wait_subscribed(['/odom', '/cmd_vel'], timeout=20)
+        ...  # drive the robot
+    # leaving the block sends SIGINT: the bag is finalised
+
+The recorder runs as its own process (``python -m demo_recorder.record_node``, the
+module behind ``ros2 run demo_recorder record``), inheriting the environment.
+"""
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from typing import Dict, Iterable, List, Optional, Sequence, Union
+
+PathLike = Union[str, Path]
+
+
+def recorder_command(output: PathLike, storage: str = 'mcap',
+                     topics: Optional[Sequence[str]] = None,
+                     topic_types: Optional[Dict[str, str]] = None,
+                     duration: Optional[float] = None, paused: bool = False,
+                     flush_period: Optional[float] = None,
+                     namespace: Optional[str] = None,
+                     params_file: Optional[PathLike] = None) -> List[str]:
+    """Argv of the recorder for these options."""
+    cmd = [sys.executable, '-m', 'demo_recorder.record_node', '-o', str(output),
+           '-s', storage]
+    if topics:
+        cmd += ['--topics', *topics]
+    for topic, msgtype in (topic_types or {}).items():
+        cmd += ['--type', f'{topic}={msgtype}']
+    if duration:
+        cmd += ['--duration', str(duration)]
+    if paused:
+        cmd.append('--paused')
+    if flush_period:
+        cmd += ['--flush-period', str(flush_period)]
+    ros_args = []
+    if namespace:
+        ros_args += ['-r', f'__ns:=/{namespace.strip("/")}']
+    if params_file:
+        ros_args += ['--params-file', str(params_file)]
+    if ros_args:
+        cmd += ['--ros-args', *ros_args]
+    return cmd
+
+
+class RecorderProcess:
+    """A running ``demo_recorder record`` process; its log lines are collected."""
+
+    def __init__(self, output: PathLike, env: Optional[Dict[str, str]] = None,
+                 **options) -> None:
+        self.output = Path(output)
+        self.command = recorder_command(output, **options)
+        self.lines: List[str] = []
+        self._lock = threading.Lock()
+        self.process = subprocess.Popen(
+            self.command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+            env=dict(os.environ if env is None else env))
+        self._reader = threading.Thread(target=self._collect, daemon=True)
+        self._reader.start()
+
+    def _collect(self) -> None:
+        assert self.process.stderr is not None
+        for line in self.process.stderr:
+            with self._lock:
+                self.lines.append(line.rstrip('\n'))
+
+    @property
+    def log(self) -> str:
+        with self._lock:
+            return '\n'.join(self.lines)
+
+    def wait_subscribed(self, topics: Iterable[str], timeout: float = 20.0) -> None:
+        """Block until the recorder logged a subscription to each topic (TimeoutError)."""
+        wanted = {'/' + t.lstrip('/') for t in topics}
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            log = self.log
+            if all(f'subscribed {t} ' in log for t in wanted):
+                return
+            if self.process.poll() is not None:
+                raise RuntimeError(f'recorder exited ({self.process.returncode}): {log}')
+            time.sleep(0.05)
+        raise TimeoutError(f'recorder did not subscribe {sorted(wanted)}: {self.log}')
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 20.0) -> int:
+        """Send ``sig`` (SIGINT finalises the bag) and wait for the exit status."""
+        if self.process.poll() is None:
+            self.process.send_signal(sig)
+        try:
+            status = self.process.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            status = self.process.wait()
+        self._reader.join(timeout=2.0)
+        return status
+
+    def __enter__(self) -> 'RecorderProcess':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+def record_demonstrations(output: PathLike, node_commands: Sequence[Sequence[str]],
+                          duration: float, storage: str = 'mcap',
+                          topics: Optional[Sequence[str]] = None,
+                          namespace: Optional[str] = None,
+                          wait_topics: Sequence[str] = ('odom', 'cmd_vel'),
+                          startup_timeout: float = 30.0) -> Path:
+    """Record ``duration`` seconds while the given nodes run; return the finalised bag.
+
+    The recipe behind "a behaviour policy drives the sim while the recorder records":
+    ``node_commands`` are argv lists (e.g. the sim node and the policy node); the
+    recorder starts first, the nodes next; the clock starts once the recorder has
+    subscribed to ``wait_topics``; then the nodes get SIGINT (a policy node stops the
+    robot on shutdown) and the recorder finalises the bag. RuntimeError (one line) if
+    a node exits early or the topics never appear.
+    """
+    recorder = RecorderProcess(output, storage=storage, topics=topics, namespace=namespace)
+    nodes: List[subprocess.Popen] = []
+    logs = []  # node stderr goes to files: a chatty node must never block on a full pipe
+    try:
+        for command in node_commands:
+            logs.append(tempfile.TemporaryFile(mode='w+'))
+            nodes.append(subprocess.Popen(list(command), stdout=subprocess.DEVNULL,
+                                          stderr=logs[-1], text=True))
+        ns = f'/{namespace.strip("/")}' if namespace else ''
+
+        def check_nodes() -> None:
+            for command, node, log in zip(node_commands, nodes, logs):
+                if node.poll() is not None:
+                    log.seek(0)
+                    err = log.read().strip().splitlines()
+                    raise RuntimeError(f'{command[0]} exited with {node.returncode} while '
+                                       f'recording: {err[-1] if err else "no output"}')
+
+        deadline = time.monotonic() + startup_timeout
+        while True:
+            check_nodes()
+            try:
+                recorder.wait_subscribed([f'{ns}/{t.lstrip("/")}' for t in wait_topics],
+                                         timeout=0.2)
+                break
+            except TimeoutError as exc:
+                if time.monotonic() > deadline:
+                    raise RuntimeError(' '.join(str(exc).split())[:300]) from None
+            except RuntimeError as exc:
+                raise RuntimeError(' '.join(str(exc).split())[:300]) from None
+        end = time.monotonic() + duration
+        while time.monotonic() < end:
+            check_nodes()
+            time.sleep(0.1)
+    finally:
+        for node in nodes:
+            if node.poll() is None:
+                node.send_signal(signal.SIGINT)
+        for node in nodes:
+            try:
+                node.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                node.kill()
+                node.wait()
+        status = recorder.stop()
+        for log in logs:
+            log.close()
+    if status != 0:
+        raise RuntimeError(f'recorder exited with {status}: {recorder.log.splitlines()[-1:]}')
+    return Path(output)
