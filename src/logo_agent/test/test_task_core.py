@@ -1,0 +1,194 @@
+"""Unit tests of the robot tasks against hand-computed values (no simulator, no ROS)."""
+import collections
+import math
+
+from logo_agent.tasks import (
+    dense_reward, load_task, load_task_config, relative_state, RobotTask, sector_minima,
+    TaskConfig, TaskConfigError, track_error, wrap_angle,
+)
+import numpy as np
+import pytest
+
+START = (0.0, 0.0, math.pi / 2)
+
+
+@pytest.mark.parametrize('angle, wrapped', [
+    (0.5, 0.5), (3 * math.pi / 2, -math.pi / 2), (-3 * math.pi / 2, math.pi / 2),
+    (math.pi, -math.pi), (7 * math.pi, -math.pi), (-math.pi, -math.pi),
+    (2 * math.pi + 0.25, 0.25), (-20 * math.pi - 0.1, -0.1),
+])
+def test_wrap_angle_hand_values(angle, wrapped):
+    assert float(wrap_angle(angle)) == pytest.approx(wrapped, abs=1e-12)
+
+
+def test_wrap_angle_vectorised_stays_in_range():
+    angles = np.linspace(-50.0, 50.0, 10001)
+    out = wrap_angle(angles)
+    assert np.all(out >= -math.pi) and np.all(out < math.pi)
+    np.testing.assert_allclose(np.cos(out), np.cos(angles), atol=1e-9)
+    np.testing.assert_allclose(np.sin(out), np.sin(angles), atol=1e-9)
+
+
+def test_relative_state_at_start():
+    # Waypoint (1, 1) from the origin: theta_w = pi/4, heading pi/2 -> error +pi/4.
+    s = relative_state(START, (1.0, 1.0), boundary=2.0)
+    np.testing.assert_allclose(s, [-0.5, -0.5, math.pi / 4], atol=1e-6)
+    assert s.dtype == np.float32
+    # Waypoint straight ahead: zero heading error.
+    np.testing.assert_allclose(relative_state(START, (0.0, 1.0), 2.0), [0.0, -0.5, 0.0],
+                               atol=1e-7)
+
+
+def test_track_error_is_the_papers_d_t():
+    # d = (dx^2 + dy^2) sin^2(e) + |dx| + |dy| = 2 * 0.5 + 1 + 1 = 3 for dx = dy = -1, e = pi/4.
+    assert track_error(-1.0, -1.0, math.pi / 4) == pytest.approx(3.0)
+    assert track_error(0.0, -1.0, 0.0) == pytest.approx(1.0)
+
+
+def test_dense_reward_hand_values():
+    # Shaped case: -0.166 * 3 - 0.3184 * pi/4.
+    assert dense_reward(START, (1.0, 1.0), 2.0, 0.05) == pytest.approx(
+        -0.498 - 0.3184 * math.pi / 4, abs=1e-12)
+    # Straight ahead, 1 m: -0.166 * 1.
+    assert dense_reward(START, (0.0, 1.0), 2.0, 0.05) == pytest.approx(-0.166)
+    # The heading error wraps: theta = -3.0, theta_w = pi -> |e| = 2 pi - pi - 3 = 0.14159...
+    # d = sin^2(0.14159) + 1 = 1.019915; r = -0.166 d - 0.3184 * 0.141593 = -0.214389.
+    assert dense_reward((0.0, 0.0, -3.0), (-1.0, 0.0), 2.0, 0.05) == pytest.approx(
+        -0.214389, abs=1e-6)
+    # Reached (both axes within 5 cm) beats everything: +10.
+    assert dense_reward((0.97, 1.04, 0.0), (1.0, 1.0), 2.0, 0.05) == 10.0
+    # Just outside the tolerance on one axis: shaped, negative.
+    assert dense_reward((0.97, 1.06, 0.0), (1.0, 1.0), 2.0, 0.05) < 0
+    # Boundary: |x| >= G or |y| >= G gives -1.
+    assert dense_reward((2.0, 0.5, 0.0), (1.0, 1.0), 2.0, 0.05) == -1.0
+    assert dense_reward((0.0, -2.5, 0.0), (1.0, 1.0), 2.0, 0.05) == -1.0
+
+
+def test_waypoint_task_outcomes_and_termination():
+    task = load_task('waypoint')
+    assert task.config.max_steps == 200
+    out = task.evaluate((0.99, 1.02, 0.3), (1.0, 1.0), steps=40)
+    assert out.reached and out.terminated and not out.truncated
+    assert (out.dense_reward, out.sparse_reward) == (10.0, 1.0)
+    out = task.evaluate((-2.01, 0.0, 0.0), (1.0, 1.0), steps=40)
+    assert out.out_of_bounds and out.terminated
+    assert (out.dense_reward, out.sparse_reward) == (-1.0, 0.0)
+    out = task.evaluate(START, (0.0, 1.0), steps=199)
+    assert not out.terminated and not out.truncated and out.sparse_reward == 0.0
+    assert out.dense_reward == pytest.approx(-0.166)
+    out = task.evaluate(START, (0.0, 1.0), steps=200)
+    assert out.truncated and not out.terminated
+    # The empty-world task has nothing to collide with: the flag is ignored.
+    assert not task.evaluate(START, (0.0, 1.0), 3, collided=True).terminated
+
+
+def test_obstacle_task_collision_ends_with_minus_one():
+    task = load_task('obstacle')
+    out = task.evaluate((0.0, 0.5, 1.0), (1.0, 1.0), steps=10, collided=True)
+    assert out.collided and out.terminated and not out.reached
+    assert out.dense_reward == -1.0 and out.sparse_reward == -1.0
+    # A collision on the goal is still a collision.
+    out = task.evaluate((1.0, 1.0, 1.0), (1.0, 1.0), steps=10, collided=True)
+    assert out.collided and not out.reached and out.sparse_reward == -1.0
+
+
+def test_sector_minima_hand_values():
+    scan = np.full(360, np.inf)
+    scan[10] = 1.0     # sector 0: [-30, 30) degrees, straight ahead
+    scan[350] = 0.3    # also sector 0 (-10 degrees)
+    scan[45] = 0.5     # sector 1: [30, 90)
+    scan[200] = np.nan  # sector 3: ignored
+    scan[269] = 5.0    # sector 4: [210, 270), beyond range_max -> 3.5
+    scan[270] = 2.0    # sector 5: [270, 330)
+    np.testing.assert_allclose(sector_minima(scan, 6, 3.5), [0.3, 0.5, 3.5, 3.5, 3.5, 2.0])
+    # Boundaries are half-open: beam 30 is sector 1, beam 29 sector 0.
+    edge = np.full(360, 3.0)
+    edge[29], edge[30] = 1.0, 2.0
+    np.testing.assert_allclose(sector_minima(edge, 6, 3.5)[:2], [1.0, 2.0])
+    # A sector of NaN only reads NaN (invalid), the others stay finite.
+    bad = np.full(360, 1.0)
+    bad[90:150] = np.nan
+    out = sector_minima(bad, 6, 3.5)
+    assert np.isnan(out[2]) and np.all(np.isfinite(np.delete(out, 2)))
+    with pytest.raises(ValueError, match='multiple of 6'):
+        sector_minima(np.ones(100), 6, 3.5)
+
+
+def test_obstacle_observation_is_state_plus_sectors():
+    task = load_task('obstacle')
+    scan = np.full(360, np.inf)
+    scan[0] = 0.4
+    obs = task.observe(START, (0.0, 1.0), scan)
+    assert obs.shape == (9,) and obs.dtype == np.float32
+    np.testing.assert_allclose(obs, [0, -0.5, 0, 0.4, 3.5, 3.5, 3.5, 3.5, 3.5], atol=1e-6)
+    assert task.config.observation_names[3] == 'lidar_sector_min_0'
+    with pytest.raises(ValueError, match='needs a lidar scan'):
+        task.observe(START, (0.0, 1.0), None)
+
+
+def test_scan_collision_proxy():
+    task = load_task('obstacle')
+    scan = np.full(360, np.inf)
+    assert not task.collision_from_scan(scan)
+    scan[5] = 0.14
+    assert task.collision_from_scan(scan)
+    scan[5] = np.nan
+    assert not task.collision_from_scan(scan)
+    scan[7] = -np.inf  # REP-117: too close
+    assert task.collision_from_scan(scan)
+
+
+def test_task_frame_follows_the_start_pose():
+    task = load_task('waypoint')
+    # Robot reset at (1, 2) heading +x: 1 m ahead of it is task-frame (0, 1) heading +y.
+    pose = task.to_task_frame((2.0, 2.0, 0.0), start_pose=(1.0, 2.0, 0.0))
+    np.testing.assert_allclose(pose, [0.0, 1.0, math.pi / 2], atol=1e-12)
+    np.testing.assert_allclose(task.to_task_frame((0.3, 0.4, 1.0), START), [0.3, 0.4, 1.0])
+
+
+def test_waypoints_are_drawn_per_the_paper():
+    task = load_task('waypoint')
+    rng = np.random.default_rng(0)
+    wps = np.array([task.sample_waypoint(rng) for _ in range(2000)])
+    assert np.all(wps[:, 1] == 1.0)
+    assert wps[:, 0].min() >= -1.0 and wps[:, 0].max() <= 1.0
+    assert wps[:, 0].min() < -0.95 and wps[:, 0].max() > 0.95
+
+
+Sample = collections.namedtuple('Sample', 'time pose twist scan goal command')
+
+
+def test_observation_from_aligned_sample():
+    task = load_task('obstacle')
+    scan = np.full(360, 2.0)
+    sample = Sample(0.0, np.array(START), np.zeros(2), scan, np.array([0.0, 1.0, 0.0]),
+                    np.zeros(2))
+    np.testing.assert_allclose(task.observation_from_sample(sample),
+                               [0, -0.5, 0, 2, 2, 2, 2, 2, 2], atol=1e-6)
+    assert task.observation_from_sample(sample._replace(goal=None)) is None
+    assert task.observation_from_sample(sample._replace(scan=None)) is None
+    waypoint = load_task('waypoint')
+    assert waypoint.observation_from_sample(sample._replace(scan=None)).shape == (3,)
+    nan_pose = sample._replace(pose=np.array([np.nan, 0.0, 0.0]))
+    assert waypoint.observation_from_sample(nan_pose) is None
+
+
+def test_config_files_load_and_bad_input_names_the_key(tmp_path):
+    for name, dim in (('waypoint', 3), ('obstacle', 9)):
+        cfg = load_task_config(name)
+        assert cfg.observation_dim == dim and cfg.action_table.shape == (15, 2)
+        assert np.all(np.abs(cfg.action_table[:, 0]) <= 0.22)
+        assert np.all(np.abs(cfg.action_table[:, 1]) <= 2.84)
+        assert len({tuple(row) for row in cfg.actions}) == 15
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('task:\n  name: waypoint\n  actions: [[0.0, 0.0], [0.5, 0.0]]\n')
+    with pytest.raises(TaskConfigError, match=r'bad\.yaml: task\.actions: .*Burger'):
+        load_task_config(str(bad))
+    bad.write_text('task:\n  name: waypoint\n  boundry: 3\n  actions: [[0, 0], [0.1, 0]]\n')
+    with pytest.raises(TaskConfigError, match='unknown key task.boundry'):
+        load_task_config(str(bad))
+    with pytest.raises(TaskConfigError, match='not found'):
+        load_task_config('no_such_task')
+    with pytest.raises(TaskConfigError, match='task.boundary'):
+        TaskConfig(name='waypoint', actions=((0, 0), (0.1, 0)), boundary=0.5)
+    assert isinstance(load_task('waypoint'), RobotTask)
