@@ -1,0 +1,225 @@
+"""Torch-free policy inference: the checkpoint's MLP as a numpy forward pass.
+
+A robot's single-board computer should not need torch to drive with a trained policy. This
+module evaluates the network documented in :mod:`logo_agent.policies`::
+
+    x = clip((obs - mean) / sqrt(var + 1e-8), -10, 10)
+    out = W_L (act(... act(W_1 x + b_1) ...)) + b_L      (act = tanh or relu)
+
+and picks ``argmax(out)`` (discrete: an index into the action table) or ``out`` (box: the
+Gaussian mean). Weights come either from a loaded checkpoint dict (any array-like values, so a
+torch state_dict works without this module importing torch) or from an exported ``.npz``:
+
+``.npz`` keys: ``net.<i>.weight`` / ``net.<i>.bias`` (float64, the Linear layers in order),
+``obs_mean``, ``obs_var`` (obs_dim,), ``log_std`` (box only) and ``meta_json`` (a 0-d unicode
+array holding the checkpoint's ``meta`` as JSON). Loaded with ``allow_pickle=False``.
+"""
+import json
+import os
+import re
+import tempfile
+from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
+
+import numpy as np
+
+OBS_CLIP = 10.0
+OBS_EPS = 1e-8
+_LAYER = re.compile(r'^net\.(\d+)\.(weight|bias)$')
+_ACTIVATIONS = {'tanh': np.tanh, 'relu': lambda v: np.maximum(v, 0.0)}
+
+PathLike = Union[str, os.PathLike]
+
+
+class InferenceError(Exception):
+    """Weights cannot be read or do not fit the request (one-line message)."""
+
+
+def _as_array(value: Any) -> np.ndarray:
+    if hasattr(value, 'detach'):  # a torch tensor, without importing torch
+        value = value.detach().cpu().numpy()
+    return np.asarray(value, dtype=np.float64)
+
+
+class NumpyPolicy:
+    """A deterministic policy evaluated with numpy only."""
+
+    def __init__(self, layers: List[Tuple[np.ndarray, np.ndarray]], activation: str,
+                 obs_mean: np.ndarray, obs_var: np.ndarray, meta: Mapping[str, Any],
+                 log_std: Optional[np.ndarray] = None) -> None:
+        if activation not in _ACTIVATIONS:
+            raise InferenceError(f'network.activation {activation!r} is not one of '
+                                 f'{sorted(_ACTIVATIONS)}')
+        if not layers:
+            raise InferenceError('no net.<i>.weight layers in the weights')
+        self.layers = [(np.ascontiguousarray(w), np.ascontiguousarray(b)) for w, b in layers]
+        self.activation = activation
+        self._act = _ACTIVATIONS[activation]
+        self.obs_mean = np.asarray(obs_mean, dtype=np.float64).reshape(-1)
+        self.obs_var = np.asarray(obs_var, dtype=np.float64).reshape(-1)
+        self.obs_scale = 1.0 / np.sqrt(self.obs_var + OBS_EPS)
+        self.meta: Dict[str, Any] = dict(meta)
+        self.log_std = log_std
+        dim = self.layers[0][0].shape[1]
+        if self.obs_mean.shape != (dim,) or self.obs_scale.shape != (dim,):
+            raise InferenceError(f'obs_rms has dim {self.obs_mean.shape[0]}, the network '
+                                 f'takes {dim}')
+        for (w, b), (w_next, _) in zip(self.layers, self.layers[1:]):
+            if b.shape != (w.shape[0],) or w_next.shape[1] != w.shape[0]:
+                raise InferenceError('layer shapes do not chain; the weights are corrupt')
+
+    # -- construction -------------------------------------------------------------------
+    @classmethod
+    def from_checkpoint_dict(cls, obj: Mapping[str, Any]) -> 'NumpyPolicy':
+        """Build from a checkpoint dict (as returned by checkpoint.load_checkpoint)."""
+        try:
+            state = obj['policy']
+            meta = obj['meta']
+            rms = obj['obs_rms']
+        except (KeyError, TypeError):
+            raise InferenceError('not a logo_agent checkpoint (needs policy, meta, obs_rms)')
+        found: Dict[int, Dict[str, np.ndarray]] = {}
+        for key, value in state.items():
+            match = _LAYER.match(key)
+            if match:
+                found.setdefault(int(match.group(1)), {})[match.group(2)] = _as_array(value)
+        try:
+            layers = [(found[i]['weight'], found[i]['bias']) for i in sorted(found)]
+        except KeyError:
+            raise InferenceError('a net.<i> layer lacks its weight or bias')
+        log_std = _as_array(state['log_std']) if 'log_std' in state else None
+        activation = meta.get('network', {}).get('activation', 'tanh')
+        return cls(layers, activation, _as_array(rms['mean']), _as_array(rms['var']), meta,
+                   log_std)
+
+    @classmethod
+    def from_npz(cls, path: PathLike) -> 'NumpyPolicy':
+        """Load an exported ``.npz`` (see the module docstring)."""
+        try:
+            with np.load(os.fspath(path), allow_pickle=False) as data:
+                arrays = {key: data[key] for key in data.files}
+        except (OSError, ValueError) as err:
+            raise InferenceError(f'{path}: not a readable .npz policy ({err})') from None
+        if 'meta_json' not in arrays or 'obs_mean' not in arrays:
+            raise InferenceError(f'{path}: not an exported policy (needs meta_json, obs_mean)')
+        meta = json.loads(str(arrays['meta_json']))
+        obj = {'meta': meta, 'obs_rms': {'mean': arrays['obs_mean'], 'var': arrays['obs_var']},
+               'policy': {k: v for k, v in arrays.items() if _LAYER.match(k) or k == 'log_std'}}
+        return cls.from_checkpoint_dict(obj)
+
+    @classmethod
+    def load(cls, path: PathLike, expect_obs_dim: Optional[int] = None,
+             expect_task: Optional[str] = None,
+             expect_actions: Optional[int] = None) -> 'NumpyPolicy':
+        """Load a ``.npz`` (no torch) or a ``.pt`` checkpoint / run dir (needs torch).
+
+        Refuses weights for another observation size, task or number of actions with a
+        message naming both sides.
+        """
+        path = os.fspath(path)
+        if path.endswith('.npz'):
+            if not os.path.isfile(path):
+                raise InferenceError(f'{path}: no such policy file')
+            policy = cls.from_npz(path)
+        else:
+            from logo_agent.checkpoint import CheckpointError, load_checkpoint
+            try:
+                policy = cls.from_checkpoint_dict(load_checkpoint(path))
+            except CheckpointError as err:
+                raise InferenceError(str(err)) from None
+        policy.check(path, expect_obs_dim, expect_task, expect_actions)
+        return policy
+
+    def check(self, where: str, expect_obs_dim: Optional[int] = None,
+              expect_task: Optional[str] = None, expect_actions: Optional[int] = None) -> None:
+        """Raise InferenceError when the policy does not fit the expectation."""
+        if expect_obs_dim is not None and self.obs_dim != int(expect_obs_dim):
+            raise InferenceError(
+                f'{where}: policy observation dim {self.obs_dim} does not match the task '
+                f'observation dim {int(expect_obs_dim)}; use a policy trained for this task')
+        if expect_task is not None and self.task != expect_task:
+            raise InferenceError(f'{where}: policy task {self.task!r} does not match the '
+                                 f'expected {expect_task!r}; use a policy trained for it')
+        if expect_actions is not None and self.num_actions != int(expect_actions):
+            raise InferenceError(f'{where}: policy has {self.num_actions} actions, the task '
+                                 f'{int(expect_actions)}')
+
+    # -- properties ---------------------------------------------------------------------
+    @property
+    def obs_dim(self) -> int:
+        return int(self.layers[0][0].shape[1])
+
+    @property
+    def discrete(self) -> bool:
+        return self.meta.get('action', {}).get('type', 'discrete') == 'discrete'
+
+    @property
+    def num_actions(self) -> int:
+        return int(self.layers[-1][0].shape[0])
+
+    @property
+    def task(self) -> Optional[str]:
+        return self.meta.get('task')
+
+    @property
+    def action_table(self) -> Optional[np.ndarray]:
+        table = self.meta.get('action', {}).get('table')
+        return None if table is None else np.asarray(table, dtype=np.float64)
+
+    # -- evaluation ---------------------------------------------------------------------
+    def forward(self, obs: np.ndarray) -> np.ndarray:
+        """Return logits (discrete) or the action mean (box), for one obs or a batch."""
+        x = np.clip((np.asarray(obs, dtype=np.float64) - self.obs_mean) * self.obs_scale,
+                    -OBS_CLIP, OBS_CLIP)
+        last = len(self.layers) - 1
+        for i, (w, b) in enumerate(self.layers):
+            x = x @ w.T + b
+            if i < last:
+                x = self._act(x)
+        return x
+
+    def act(self, obs: np.ndarray) -> Union[int, np.ndarray]:
+        """Return the deterministic action: argmax index (discrete) or the mean (box)."""
+        out = self.forward(obs)
+        if self.discrete:
+            return int(np.argmax(out)) if out.ndim == 1 else np.argmax(out, axis=-1)
+        return out
+
+    def command(self, obs: np.ndarray) -> np.ndarray:
+        """Return the (v, omega) command: the action table row, or the box action itself."""
+        action = self.act(obs)
+        if self.discrete:
+            table = self.action_table
+            if table is None:
+                raise InferenceError('the policy has no action table: it cannot drive a robot')
+            return table[action]
+        return np.asarray(action, dtype=np.float64)
+
+    # -- export -------------------------------------------------------------------------
+    def save_npz(self, path: PathLike) -> None:
+        """Write the weights as a torch-free ``.npz`` atomically."""
+        arrays = {f'net.{2 * i}.weight': w for i, (w, _) in enumerate(self.layers)}
+        arrays.update({f'net.{2 * i}.bias': b for i, (_, b) in enumerate(self.layers)})
+        arrays['obs_mean'] = self.obs_mean
+        arrays['obs_var'] = self.obs_var
+        if self.log_std is not None:
+            arrays['log_std'] = self.log_std
+        arrays['meta_json'] = np.array(json.dumps(self.meta, default=float))
+        path = os.fspath(path)
+        directory = os.path.dirname(os.path.abspath(path))
+        os.makedirs(directory, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix='.tmp-', suffix='.npz', dir=directory)
+        try:
+            with os.fdopen(fd, 'wb') as stream:
+                np.savez(stream, **arrays)
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+
+
+def export_npz(checkpoint: PathLike, out_path: PathLike) -> NumpyPolicy:
+    """Export a ``.pt`` checkpoint (or run dir) to a torch-free ``.npz``; needs torch."""
+    policy = NumpyPolicy.load(checkpoint)
+    policy.save_npz(out_path)
+    return policy
