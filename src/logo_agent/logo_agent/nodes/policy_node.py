@@ -1,19 +1,300 @@
-"""``ros2 run logo_agent policy``: deploy a trained policy (filled by later work)."""
+"""``ros2 run logo_agent policy``: drive a robot with a trained policy.
+
+Subscribes ``odom`` (nav_msgs/Odometry) and, for the obstacle task, ``scan``
+(sensor_msgs/LaserScan), both with sensor-data QoS, and ``goal_pose``
+(geometry_msgs/PoseStamped, RViz's goal tool; it replaces the waypoint list). Publishes
+``cmd_vel`` (geometry_msgs/Twist, or TwistStamped with ``cmd_vel_stamped: true``) and
+``~/status`` (std_msgs/String, JSON, transient-local). Serves ``~/reload`` (std_srvs/Trigger)
+and, with ``checkpoint_topic`` set, reloads whenever a new path is published there (the
+learner's latched checkpoint topic). Inference is numpy only (:mod:`logo_agent.inference`).
+
+Parameters (config/policy.yaml):
+  checkpoint       '' = the shipped policy for the task (pretrained/), else a .npz, .pt or
+                   run directory (.pt needs torch)
+  task             'waypoint' or 'obstacle' (or a task YAML path); the policy must match it
+  control_rate     Hz of the control timer (node clock: follows /clock with use_sim_time)
+  trigger          'timer' (control_rate) or 'odom' (one command per odom message; the
+                   lowest latency, and the mode for lockstep simulators)
+  sensor_timeout   s; stale odom/scan -> zero command
+  waypoints        [x1, y1, x2, y2, ...] in the odom frame, tracked in order
+  goal_tolerance   m per axis (<= 0: the task's)
+  max_linear, max_angular   clamp of the command
+  cmd_vel_stamped, cmd_vel_frame_id
+  checkpoint_topic topic of checkpoint paths to hot-reload from ('' = off)
+The robot gets a zero command whenever sensors are stale or invalid, after the last
+waypoint, and on shutdown.
+"""
 import argparse
+import json
+import math
+from pathlib import Path
+import signal
 import sys
 from typing import List, Optional
 
+PRETRAINED = Path(__file__).resolve().parents[1] / 'pretrained'
+
+
+def default_checkpoint(task: str) -> str:
+    """Return the shipped policy for a task: the LOGO one if present, else the behavior one."""
+    for name in (f'{task}_logo.npz', f'{task}_behavior.npz'):
+        if (PRETRAINED / name).is_file():
+            return str(PRETRAINED / name)
+    return ''
+
 
 def build_parser() -> argparse.ArgumentParser:
-    return argparse.ArgumentParser(prog='ros2 run logo_agent policy', description='Drive a robot with a trained policy: odom, scan, goal_pose in; cmd_vel out.')
+    return argparse.ArgumentParser(
+        prog='ros2 run logo_agent policy',
+        description='Drive a robot with a trained policy: odom, scan, goal_pose in; cmd_vel '
+                    'out. Parameters via --ros-args -p name:=value or --params-file '
+                    'config/policy.yaml (node name: policy).')
+
+
+def yaw_from_quaternion(q) -> float:
+    """Yaw [rad] of a geometry_msgs Quaternion (REP-103)."""
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def _make_node_class():
+    from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+    from logo_agent.inference import InferenceError, NumpyPolicy
+    from logo_agent.nodes.policy_controller import (
+        ControllerConfig, parse_waypoints, PolicyController,
+    )
+    from logo_agent.tasks import load_task
+    from nav_msgs.msg import Odometry
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.qos import (
+        DurabilityPolicy, HistoryPolicy, QoSProfile, qos_profile_sensor_data,
+        ReliabilityPolicy,
+    )
+    from sensor_msgs.msg import LaserScan
+    from std_msgs.msg import String
+    from std_srvs.srv import Trigger
+
+    latched = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+    class PolicyNode(Node):
+        """Thin plumbing around PolicyController."""
+
+        def __init__(self) -> None:
+            super().__init__('policy')
+            p = self.declare_parameter
+            p('checkpoint', '')
+            p('task', 'waypoint')
+            p('control_rate', 10.0)
+            p('trigger', 'timer')
+            p('sensor_timeout', 0.5)
+            p('waypoints', Parameter.Type.DOUBLE_ARRAY)
+            p('goal_tolerance', 0.0)
+            p('max_linear', 0.22)
+            p('max_angular', 2.84)
+            p('cmd_vel_stamped', False)
+            p('cmd_vel_frame_id', '')
+            p('checkpoint_topic', '')
+            get = self.get_parameter
+            self.task = load_task(get('task').value)
+            self.controller = PolicyController(self.task, ControllerConfig(
+                sensor_timeout=float(get('sensor_timeout').value),
+                max_linear=float(get('max_linear').value),
+                max_angular=float(get('max_angular').value),
+                goal_tolerance=float(get('goal_tolerance').value)))
+            waypoints = get('waypoints').value
+            if waypoints:
+                self.controller.set_goals(parse_waypoints(waypoints))
+            self.trigger = get('trigger').value
+            if self.trigger not in ('timer', 'odom'):
+                raise ValueError(f"parameter trigger: expected 'timer' or 'odom', got "
+                                 f'{self.trigger!r}')
+            rate = float(get('control_rate').value)
+            if not (math.isfinite(rate) and rate > 0):
+                raise ValueError(f'parameter control_rate: expected a positive rate, got {rate}')
+            self.stamped = bool(get('cmd_vel_stamped').value)
+            self.frame_id = get('cmd_vel_frame_id').value
+            self.policy_path = ''
+            self.reloads = 0
+            self.last_error = ''
+            self.commands_sent = 0
+            self._last_status = None
+            self.load_policy(get('checkpoint').value or default_checkpoint(
+                self.task.config.name))
+            if self.controller.policy is None:
+                raise ValueError(f'no policy: {self.last_error}')
+
+            self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist,
+                                                 'cmd_vel', 10)
+            self.status_pub = self.create_publisher(String, '~/status', latched)
+            self.create_subscription(Odometry, 'odom', self.on_odom, qos_profile_sensor_data)
+            if self.task.config.uses_lidar:
+                self.create_subscription(LaserScan, 'scan', self.on_scan,
+                                         qos_profile_sensor_data)
+            self.create_subscription(PoseStamped, 'goal_pose', self.on_goal, 10)
+            self.create_service(Trigger, '~/reload', self.on_reload)
+            topic = get('checkpoint_topic').value
+            if topic:
+                self.create_subscription(String, topic, self.on_checkpoint, latched)
+            if self.trigger == 'timer':
+                self.create_timer(1.0 / rate, self.tick)
+            else:  # odom-triggered, plus a watchdog so stale sensors still stop the robot
+                self.create_timer(min(1.0 / rate, self.controller.config.sensor_timeout / 2),
+                                  self.watchdog)
+            self.create_timer(1.0, self.publish_status)
+            self.get_logger().info(
+                f'policy {self.policy_path} for task {self.task.config.name!r}, '
+                f'{len(self.controller.goals)} waypoint(s), trigger {self.trigger}')
+
+        # -- policy ---------------------------------------------------------------------
+        def load_policy(self, path: str) -> bool:
+            if not path:
+                self.last_error = ('no checkpoint given and no shipped policy for task '
+                                   f'{self.task.config.name!r}: set the checkpoint parameter')
+                return False
+            cfg = self.task.config
+            try:
+                policy = NumpyPolicy.load(path, expect_obs_dim=cfg.observation_dim,
+                                          expect_task=cfg.name,
+                                          expect_actions=len(cfg.actions))
+                if policy.discrete and policy.action_table is None:
+                    raise InferenceError(f'{path}: the policy has no action table')
+            except (InferenceError, ImportError, OSError) as err:
+                self.last_error = str(err).splitlines()[0]
+                if self.controller.policy is not None:
+                    self.get_logger().error(f'reload refused, keeping the current policy: '
+                                            f'{self.last_error}')
+                return False
+            self.controller.policy = policy
+            self.policy_path = str(path)
+            self.last_error = ''
+            return True
+
+        def on_reload(self, request, response):
+            path = self.get_parameter('checkpoint').value or self.policy_path
+            response.success = self.load_policy(path)
+            if response.success:
+                self.reloads += 1
+            response.message = self.policy_path if response.success else self.last_error
+            self.publish_status(force=True)
+            return response
+
+        def on_checkpoint(self, msg) -> None:
+            # Every message is a new checkpoint, even at the same path (latest.pt rewritten).
+            if msg.data and self.load_policy(msg.data):
+                self.reloads += 1
+                self.get_logger().info(f'reloaded policy {msg.data}')
+            self.publish_status(force=True)
+
+        # -- sensors and goals ----------------------------------------------------------
+        def now(self) -> float:
+            return self.get_clock().now().nanoseconds * 1e-9
+
+        def on_odom(self, msg) -> None:
+            pose = msg.pose.pose
+            self.controller.on_odom(
+                (pose.position.x, pose.position.y, yaw_from_quaternion(pose.orientation)),
+                self.now())
+            if self.trigger == 'odom':
+                self.tick()
+
+        def on_scan(self, msg) -> None:
+            self.controller.on_scan(msg.ranges, self.now())
+
+        def on_goal(self, msg) -> None:
+            goal = (msg.pose.position.x, msg.pose.position.y)
+            if not all(math.isfinite(v) for v in goal):
+                self.get_logger().warning('goal_pose with non-finite position ignored')
+                return
+            self.controller.set_goals([goal])
+            self.get_logger().info(f'new goal ({goal[0]:.2f}, {goal[1]:.2f})')
+            self.publish_status(force=True)
+
+        # -- control --------------------------------------------------------------------
+        def publish_command(self, v: float, w: float) -> None:
+            if self.stamped:
+                msg = TwistStamped()
+                msg.header.stamp = self.get_clock().now().to_msg()
+                msg.header.frame_id = self.frame_id
+                twist = msg.twist
+            else:
+                msg = twist = Twist()
+            twist.linear.x = float(v)
+            twist.angular.z = float(w)
+            self.cmd_pub.publish(msg)
+            self.commands_sent += 1
+
+        def tick(self) -> None:
+            decision = self.controller.decide(self.now())
+            self.publish_command(*decision.command)
+            self.decision = decision
+            self.publish_status()
+
+        def watchdog(self) -> None:
+            decision = self.controller.decide(self.now())
+            if not decision.driving:
+                self.publish_command(0.0, 0.0)
+                self.decision = decision
+                self.publish_status()
+
+        def stop(self) -> None:
+            """Send a zero command (shutdown)."""
+            self.publish_command(0.0, 0.0)
+
+        def publish_status(self, force: bool = False) -> None:
+            decision = getattr(self, 'decision', None)
+            status = {
+                'state': 'driving' if decision is not None and decision.driving else 'stopped',
+                'reason': decision.reason if decision is not None else 'starting',
+                'goal_index': self.controller.goal_index,
+                'num_goals': len(self.controller.goals),
+                'goal': list(self.controller.current_goal or []),
+                'policy': self.policy_path, 'reloads': self.reloads,
+                'error': self.last_error,
+            }
+            key = json.dumps(status, sort_keys=True)
+            if force or key != self._last_status or decision is None:
+                self._last_status = key
+                self.status_pub.publish(String(data=key))
+
+    return PolicyNode
+
+
+def _raise_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
 
 
 def main(args: Optional[List[str]] = None) -> int:
     from rclpy.utilities import remove_ros_args
-    argv = remove_ros_args(sys.argv if args is None else args)[1:]
-    build_parser().parse_args(argv)
-    sys.stderr.write('policy: not implemented yet\n')
-    return 1
+    argv = sys.argv if args is None else args
+    build_parser().parse_args(remove_ros_args(argv)[1:])
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
+
+    # Our own SIGINT/SIGTERM handling, so the context is still alive to send the final stop.
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    node = None
+    code = 0
+    try:
+        node = _make_node_class()()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as err:
+        sys.stderr.write(f'policy: {err}\n')
+        code = 2
+    finally:
+        if node is not None:
+            try:
+                node.stop()
+            except Exception:  # noqa: BLE001 - best effort on the way out
+                pass
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
 
 
 if __name__ == '__main__':

@@ -1,0 +1,220 @@
+"""Gymnasium environments for the TurtleBot tasks, over any backend.
+
+An environment is a task (:mod:`logo_agent.tasks`) plus a backend that turns a (v, omega)
+command into the next pose and scan:
+
+- ``kinematic``: turtlebot_sim's KinematicSim, the paper's low-fidelity equations (analytic
+  lidar and footprint collisions for the obstacle task);
+- ``bullet``: turtlebot_sim's BulletSim, PyBullet physics with a simulated LDS-01;
+- ``ros``: topics of a real robot or a simulator (see :mod:`logo_agent.envs.robot_ros`).
+
+Registered ids (``register()``; kwargs of ``gymnasium.make`` override the defaults):
+
+=====================================  =========  =========  =====  ==========
+id                                     backend    task       obs    default reward
+=====================================  =========  =========  =====  ==========
+``logo_agent/KinematicWaypoint-v0``    kinematic  waypoint   3      sparse
+``logo_agent/KinematicObstacle-v0``    kinematic  obstacle   9      sparse
+``logo_agent/BulletWaypoint-v0``       bullet     waypoint   3      sparse
+``logo_agent/BulletObstacle-v0``       bullet     obstacle   9      sparse
+``logo_agent/RosWaypoint-v0``          ros        waypoint   3      sparse
+``logo_agent/RosObstacle-v0``          ros        obstacle   9      sparse
+=====================================  =========  =========  =====  ==========
+
+Action space: ``Discrete(15)``, an index into the task's (v, omega) table. Observation: the
+task's state (see :mod:`logo_agent.tasks.task`), float32. Reward: ``reward='sparse'`` (+1
+reaching, -1 collision, else 0) or ``reward='dense'`` (the paper's shaped reward). Both are
+always in ``info`` (``dense_reward``, ``sparse_reward``) with ``is_success``, ``collision``,
+``out_of_bounds``, ``distance`` and ``waypoint``. Start: the task's start pose (origin,
+heading +y); the waypoint is drawn from the env's ``np_random`` in the frame of the pose the
+backend reports after reset. Termination: reached, out of bounds, collision; truncation after
+``episode_seconds`` (200 steps).
+
+Arguments: ``task`` (a name or YAML path), ``backend``, ``reward``, ``task_overrides``
+(a dict over the task config), ``backend_kwargs`` (passed to the simulator or ROS link).
+"""
+import dataclasses
+import math
+from typing import Any, Dict, Mapping, Optional, Protocol, Tuple
+
+import gymnasium
+from gymnasium import spaces
+from logo_agent.tasks import load_task, RobotTask
+import numpy as np
+
+ENV_IDS = {
+    'logo_agent/KinematicWaypoint-v0': {'backend': 'kinematic', 'task': 'waypoint'},
+    'logo_agent/KinematicObstacle-v0': {'backend': 'kinematic', 'task': 'obstacle'},
+    'logo_agent/BulletWaypoint-v0': {'backend': 'bullet', 'task': 'waypoint'},
+    'logo_agent/BulletObstacle-v0': {'backend': 'bullet', 'task': 'obstacle'},
+    'logo_agent/RosWaypoint-v0': {'backend': 'ros', 'task': 'waypoint'},
+    'logo_agent/RosObstacle-v0': {'backend': 'ros', 'task': 'obstacle'},
+}
+REWARDS = ('sparse', 'dense')
+
+
+@dataclasses.dataclass(frozen=True)
+class Reading:
+    """What a backend reports after a reset or a step, for one robot."""
+
+    pose: np.ndarray                 # (3,) x, y, yaw in the odom frame
+    scan: Optional[np.ndarray]       # (360,) ranges or None without lidar
+    collision: Optional[bool]        # None: the backend cannot sense contact
+    time: float = 0.0                # backend time [s]
+
+
+class Backend(Protocol):
+    """One robot driven by (v, omega) commands."""
+
+    def reset(self, pose: Tuple[float, float, float], seed: Optional[int]) -> Reading: ...
+
+    def step(self, command: np.ndarray) -> Reading: ...
+
+    def close(self) -> None: ...
+
+
+class SimBackend:
+    """One robot of a turtlebot_sim simulator (KinematicSim or BulletSim)."""
+
+    def __init__(self, sim: Any) -> None:
+        self.sim = sim
+
+    @staticmethod
+    def _reading(state: Any) -> Reading:
+        scan = None if state.scan is None else np.asarray(state.scan[0], dtype=np.float64)
+        return Reading(pose=np.asarray(state.pose[0], dtype=np.float64), scan=scan,
+                       collision=bool(state.collision[0]), time=float(state.time))
+
+    def reset(self, pose: Tuple[float, float, float], seed: Optional[int]) -> Reading:
+        return self._reading(self.sim.reset(poses=np.asarray([pose], dtype=np.float64),
+                                            seed=seed))
+
+    def step(self, command: np.ndarray) -> Reading:
+        return self._reading(self.sim.step(np.asarray(command, dtype=np.float64).reshape(1, 2)))
+
+    def close(self) -> None:
+        self.sim.close()
+
+
+def make_backend(name: str, task: RobotTask, backend_kwargs: Mapping[str, Any]) -> Backend:
+    """Build a backend by name for a task."""
+    cfg = task.config
+    kwargs = dict(backend_kwargs)
+    if name == 'kinematic':
+        from turtlebot_sim.kinematic import KinematicSim
+        kwargs.setdefault('control_period', cfg.control_period)
+        kwargs.setdefault('world', cfg.world)
+        kwargs.setdefault('lidar', cfg.uses_lidar)
+        return SimBackend(KinematicSim(num_robots=1, **kwargs))
+    if name == 'bullet':
+        from turtlebot_sim.bullet import BulletSim
+        kwargs.setdefault('world', cfg.world)
+        kwargs.setdefault('control_period', cfg.control_period)
+        kwargs.setdefault('lidar', cfg.uses_lidar)
+        return SimBackend(BulletSim(**kwargs))
+    if name == 'ros':
+        from logo_agent.envs.robot_ros import RosBackend
+        kwargs.setdefault('control_period', cfg.control_period)
+        kwargs.setdefault('need_scan', cfg.uses_lidar)
+        return RosBackend(**kwargs)
+    raise ValueError(f"backend: expected 'kinematic', 'bullet' or 'ros', got {name!r}")
+
+
+class RobotEnv(gymnasium.Env):
+    """A TurtleBot task over a backend (see the module docstring for the spec)."""
+
+    metadata = {'render_modes': []}
+
+    def __init__(self, task: str = 'waypoint', backend: str = 'kinematic',
+                 reward: str = 'sparse', task_overrides: Optional[Mapping[str, Any]] = None,
+                 backend_kwargs: Optional[Mapping[str, Any]] = None,
+                 render_mode: Optional[str] = None) -> None:
+        if reward not in REWARDS:
+            raise ValueError(f'reward: expected one of {REWARDS}, got {reward!r}')
+        if render_mode is not None:
+            raise ValueError('render_mode: these envs do not render; use render_mode=None')
+        self.task = load_task(task, task_overrides)
+        self.reward_type = reward
+        self.backend_name = backend
+        cfg = self.task.config
+        self.action_table = cfg.action_table.astype(np.float64)
+        self.action_space = spaces.Discrete(len(self.action_table))
+        reach = (cfg.boundary + max(abs(v) for v in cfg.waypoint_x_range)
+                 + abs(cfg.waypoint_y) + 1.0) / cfg.boundary
+        low = [-reach, -reach, -math.pi] + [0.0] * cfg.lidar_sectors
+        high = [reach, reach, math.pi] + [cfg.lidar_range_max] * cfg.lidar_sectors
+        self.observation_space = spaces.Box(np.array(low, np.float32),
+                                            np.array(high, np.float32), dtype=np.float32)
+        self.backend = make_backend(backend, self.task, backend_kwargs or {})
+        self._start = np.asarray(cfg.start_pose, dtype=np.float64)
+        self._waypoint = np.zeros(2)
+        self._steps = 0
+        self._closed = False
+
+    # The waypoint in the odom frame (for logging and the ROS goal).
+    @property
+    def waypoint_odom(self) -> np.ndarray:
+        from logo_agent.tasks.geometry import waypoint_in_start_frame
+        nominal = self.task.config.start_pose
+        offset = (self._waypoint[0] - nominal[0], self._waypoint[1] - nominal[1])
+        return np.array(waypoint_in_start_frame(tuple(self._start), offset, nominal[2]))
+
+    def _observe(self, reading: Reading) -> np.ndarray:
+        pose = self.task.to_task_frame(reading.pose, self._start)
+        scan = reading.scan
+        if self.task.config.uses_lidar and scan is None:
+            raise RuntimeError(f'backend {self.backend_name!r} gave no scan: task '
+                               f'{self.task.config.name!r} needs the lidar')
+        obs = self.task.observe(pose, self._waypoint, scan)
+        # A lidar sector with no valid beam saw nothing: read it as the maximum range.
+        obs = np.nan_to_num(obs, nan=self.task.config.lidar_range_max)
+        return np.clip(obs, self.observation_space.low, self.observation_space.high)
+
+    def reset(self, *, seed: Optional[int] = None,
+              options: Optional[Dict[str, Any]] = None) -> Tuple[np.ndarray, Dict[str, Any]]:
+        super().reset(seed=seed)
+        backend_seed = int(self.np_random.integers(2 ** 31 - 1))
+        reading = self.backend.reset(tuple(self.task.config.start_pose), backend_seed)
+        self._start = np.asarray(reading.pose, dtype=np.float64)
+        if options and 'waypoint' in options:
+            self._waypoint = np.asarray(options['waypoint'], dtype=np.float64).reshape(2)
+        else:
+            self._waypoint = self.task.sample_waypoint(self.np_random)
+        self._steps = 0
+        obs = self._observe(reading)
+        return obs, {'waypoint': self._waypoint.copy(), 'waypoint_odom': self.waypoint_odom}
+
+    def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
+        index = int(action)
+        if not 0 <= index < len(self.action_table):
+            raise ValueError(f'action {action!r} outside Discrete({len(self.action_table)})')
+        reading = self.backend.step(self.action_table[index])
+        self._steps += 1
+        pose = self.task.to_task_frame(reading.pose, self._start)
+        collided = reading.collision
+        if collided is None:
+            collided = self.task.collision_from_scan(reading.scan)
+        outcome = self.task.evaluate(pose, self._waypoint, self._steps, collided)
+        reward = outcome.dense_reward if self.reward_type == 'dense' else outcome.sparse_reward
+        info = {
+            'is_success': outcome.reached, 'collision': outcome.collided,
+            'out_of_bounds': outcome.out_of_bounds, 'distance': outcome.distance,
+            'heading_error': outcome.heading_error, 'dense_reward': outcome.dense_reward,
+            'sparse_reward': outcome.sparse_reward, 'waypoint': self._waypoint.copy(),
+            'pose': pose, 'steps': self._steps,
+        }
+        return (self._observe(reading), float(reward), outcome.terminated, outcome.truncated,
+                info)
+
+    def close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            self.backend.close()
+
+
+def register() -> None:
+    """Register the robot envs with Gymnasium (idempotent)."""
+    for env_id, kwargs in ENV_IDS.items():
+        if env_id not in gymnasium.registry:
+            gymnasium.register(id=env_id, entry_point='logo_agent.envs.robot:RobotEnv',
+                               kwargs=dict(kwargs), disable_env_checker=False)

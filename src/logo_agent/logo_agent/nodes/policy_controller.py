@@ -1,0 +1,151 @@
+"""The policy node's decision logic, free of ROS: sensors and goals in, a safe command out.
+
+The controller keeps the latest odom pose and scan with their arrival times, a list of
+waypoints it tracks in order, and a policy. Each control tick it either drives (the policy's
+command, clamped to the robot's limits) or stops with a reason:
+
+- ``no policy``, ``no goal``, ``goal reached`` (the last waypoint is done);
+- ``odom stale`` / ``scan stale``: the latest message is older than ``sensor_timeout``;
+- ``odom invalid`` / ``scan invalid``: NaN or inf in the pose, or a lidar sector without one
+  valid beam (the obstacle task only needs the scan).
+
+Each waypoint is tracked in the frame anchored at the pose where tracking it began, as in
+training (the env anchors the task frame at the start pose of the episode), so a trained
+policy sees the state distribution it learned on: robot at the origin heading +y, waypoint
+about a metre ahead. A waypoint counts as reached with the task's per-axis tolerance.
+"""
+import dataclasses
+import math
+from typing import Any, List, Optional, Sequence, Tuple
+
+from logo_agent.tasks import RobotTask
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerConfig:
+    """Safety and tracking settings of the policy node (ROS parameters of the same name)."""
+
+    #: Seconds after which odom (and, for the obstacle task, scan) counts as stale.
+    sensor_timeout: float = 0.5
+    #: Clamp of |v| [m/s] (TurtleBot3 Burger: 0.22).
+    max_linear: float = 0.22
+    #: Clamp of |omega| [rad/s] (TurtleBot3 Burger: 2.84).
+    max_angular: float = 2.84
+    #: Per-axis tolerance [m] to call a waypoint reached; <= 0 uses the task's (0.05).
+    goal_tolerance: float = 0.0
+
+    def __post_init__(self) -> None:
+        for key in ('sensor_timeout', 'max_linear', 'max_angular'):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f'{key}: expected a positive number, got {value!r}')
+
+
+@dataclasses.dataclass(frozen=True)
+class Decision:
+    """One control tick's outcome."""
+
+    command: Tuple[float, float]
+    driving: bool
+    reason: str
+    goal_index: int
+    goal: Optional[Tuple[float, float]]
+
+
+def parse_waypoints(flat: Sequence[float]) -> List[Tuple[float, float]]:
+    """Turn the ``waypoints`` parameter [x1, y1, x2, y2, ...] into pairs (odom frame)."""
+    values = [float(v) for v in flat]
+    if len(values) % 2:
+        raise ValueError(f'waypoints: expected pairs [x1, y1, x2, y2, ...], got {len(values)} '
+                         'numbers')
+    if not all(math.isfinite(v) for v in values):
+        raise ValueError('waypoints: every coordinate must be finite')
+    return list(zip(values[0::2], values[1::2]))
+
+
+class PolicyController:
+    """Waypoint tracking with a policy and a stop-on-doubt safety layer."""
+
+    def __init__(self, task: RobotTask, config: ControllerConfig,
+                 policy: Optional[Any] = None) -> None:
+        self.task = task
+        self.config = config
+        self.policy = policy
+        self.tolerance = (config.goal_tolerance if config.goal_tolerance > 0
+                          else task.config.goal_tolerance)
+        self.goals: List[Tuple[float, float]] = []
+        self.goal_index = 0
+        self._anchor: Optional[np.ndarray] = None
+        self._pose: Optional[np.ndarray] = None
+        self._pose_time = -math.inf
+        self._scan: Optional[np.ndarray] = None
+        self._scan_time = -math.inf
+
+    # -- inputs -------------------------------------------------------------------------
+    def set_goals(self, goals: Sequence[Tuple[float, float]]) -> None:
+        """Replace the waypoint list (odom frame); tracking restarts at the first."""
+        self.goals = [(float(x), float(y)) for x, y in goals]
+        self.goal_index = 0
+        self._anchor = None
+
+    def on_odom(self, pose: Sequence[float], now: float) -> None:
+        self._pose = np.asarray(pose, dtype=np.float64)
+        self._pose_time = now
+
+    def on_scan(self, ranges: Sequence[float], now: float) -> None:
+        self._scan = np.asarray(ranges, dtype=np.float64)
+        self._scan_time = now
+
+    @property
+    def current_goal(self) -> Optional[Tuple[float, float]]:
+        return self.goals[self.goal_index] if self.goal_index < len(self.goals) else None
+
+    # -- decision -----------------------------------------------------------------------
+    def _stop(self, reason: str) -> Decision:
+        return Decision((0.0, 0.0), False, reason, self.goal_index, self.current_goal)
+
+    def _reached(self, pose: np.ndarray, goal: Tuple[float, float]) -> bool:
+        local = self.task.to_task_frame(pose, self._anchor)
+        target = self._goal_in_task_frame(goal)
+        return (abs(local[0] - target[0]) <= self.tolerance
+                and abs(local[1] - target[1]) <= self.tolerance)
+
+    def _goal_in_task_frame(self, goal: Tuple[float, float]) -> np.ndarray:
+        return self.task.to_task_frame((goal[0], goal[1], 0.0), self._anchor)[:2]
+
+    def decide(self, now: float) -> Decision:
+        """Return the command for this tick (zero, with a reason, whenever in doubt)."""
+        needs_scan = self.task.config.uses_lidar
+        if self.policy is None:
+            return self._stop('no policy')
+        if self._pose is None or now - self._pose_time > self.config.sensor_timeout:
+            return self._stop('odom stale')
+        if not np.all(np.isfinite(self._pose)):
+            return self._stop('odom invalid')
+        if needs_scan and (self._scan is None
+                           or now - self._scan_time > self.config.sensor_timeout):
+            return self._stop('scan stale')
+        if not self.goals:
+            return self._stop('no goal')
+        while self.current_goal is not None:
+            if self._anchor is None:
+                self._anchor = self._pose.copy()
+            if not self._reached(self._pose, self.current_goal):
+                break
+            self.goal_index += 1
+            self._anchor = None
+        goal = self.current_goal
+        if goal is None:
+            return self._stop('goal reached')
+        local = self.task.to_task_frame(self._pose, self._anchor)
+        scan = self._scan if needs_scan else None
+        obs = self.task.observe(local, self._goal_in_task_frame(goal), scan)
+        if not np.all(np.isfinite(obs)):
+            return self._stop('scan invalid' if needs_scan else 'odom invalid')
+        command = np.asarray(self.policy.command(obs), dtype=np.float64).reshape(2)
+        if not np.all(np.isfinite(command)):
+            return self._stop('policy output invalid')
+        v = float(np.clip(command[0], -self.config.max_linear, self.config.max_linear))
+        w = float(np.clip(command[1], -self.config.max_angular, self.config.max_angular))
+        return Decision((v, w), True, 'tracking', self.goal_index, goal)

@@ -1,0 +1,91 @@
+"""The policy node's decision logic (no ROS): safety stops, waypoint sequencing, clamping."""
+import math
+
+from logo_agent.nodes.policy_controller import (
+    ControllerConfig, parse_waypoints, PolicyController,
+)
+from logo_agent.tasks import load_task
+import numpy as np
+import pytest
+
+START = (0.0, 0.0, math.pi / 2)
+
+
+class GoStraight:
+    """A stand-in policy that records what it saw and asks for more than the limits."""
+
+    def __init__(self, command=(0.5, -5.0)):
+        self.seen = []
+        self.cmd = command
+
+    def command(self, obs):
+        self.seen.append(np.asarray(obs))
+        return np.asarray(self.cmd)
+
+
+def make(task='waypoint', **kw):
+    policy = GoStraight()
+    return PolicyController(load_task(task), ControllerConfig(**kw), policy), policy
+
+
+def test_stops_until_odom_and_goal_arrive_then_clamps():
+    ctl, policy = make()
+    assert ctl.decide(0.0).reason == 'odom stale'
+    ctl.on_odom(START, 0.0)
+    assert ctl.decide(0.1).reason == 'no goal'
+    ctl.set_goals([(0.0, 1.0)])
+    d = ctl.decide(0.2)
+    assert d.driving and d.command == (0.22, -2.84)  # clamped to the Burger limits
+    np.testing.assert_allclose(policy.seen[-1], [0.0, -0.5, 0.0], atol=1e-6)
+
+
+def test_stale_and_invalid_odom_stop():
+    ctl, _ = make(sensor_timeout=0.5)
+    ctl.set_goals([(0.0, 1.0)])
+    ctl.on_odom(START, 10.0)
+    assert ctl.decide(10.5).driving
+    d = ctl.decide(10.51)
+    assert not d.driving and d.command == (0.0, 0.0) and d.reason == 'odom stale'
+    ctl.on_odom((np.nan, 0.0, 0.0), 11.0)
+    assert ctl.decide(11.0).reason == 'odom invalid'
+
+
+def test_obstacle_task_needs_a_fresh_valid_scan():
+    ctl, policy = make('obstacle', sensor_timeout=0.3)
+    ctl.set_goals([(0.0, 1.0)])
+    ctl.on_odom(START, 0.0)
+    assert ctl.decide(0.0).reason == 'scan stale'
+    scan = np.full(360, 2.0)
+    ctl.on_scan(scan, 0.0)
+    assert ctl.decide(0.1).driving and policy.seen[-1].shape == (9,)
+    ctl.on_odom(START, 0.5)
+    assert ctl.decide(0.5).reason == 'scan stale'
+    bad = scan.copy()
+    bad[:40] = np.nan
+    bad[320:] = np.nan  # sector 0 (-30..30 degrees) has no valid beam
+    ctl.on_scan(bad, 0.5)
+    assert ctl.decide(0.5).reason == 'scan invalid'
+
+
+def test_waypoints_are_tracked_in_order_in_their_own_frame():
+    ctl, policy = make()
+    ctl.set_goals(parse_waypoints([0.0, 1.0, 1.0, 1.0]))
+    ctl.on_odom(START, 0.0)
+    assert ctl.decide(0.0).goal_index == 0
+    # Reach the first waypoint facing +x: the second is 1 m straight ahead.
+    ctl.on_odom((0.0, 1.0, 0.0), 0.1)
+    d = ctl.decide(0.1)
+    assert d.driving and d.goal_index == 1 and d.goal == (1.0, 1.0)
+    # Anchored at that pose, the task frame turns it to 'origin heading +y, goal at (0, 1)'.
+    np.testing.assert_allclose(policy.seen[-1], [0.0, -0.5, 0.0], atol=1e-6)
+    ctl.on_odom((1.03, 0.97, 0.0), 0.2)
+    d = ctl.decide(0.2)
+    assert not d.driving and d.reason == 'goal reached' and d.command == (0.0, 0.0)
+
+
+def test_parse_waypoints_rejects_odd_lists():
+    assert parse_waypoints([1, 2, 3, 4]) == [(1.0, 2.0), (3.0, 4.0)]
+    with pytest.raises(ValueError, match='pairs'):
+        parse_waypoints([1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match='sensor_timeout'):
+        ControllerConfig(sensor_timeout=0.0)
