@@ -64,11 +64,17 @@ class Reading:
 
 
 class Backend(Protocol):
-    """One robot driven by (v, omega) commands."""
+    """One robot driven by (v, omega) commands.
+
+    ``step`` is ``send`` then ``receive``; a vector env sends to every robot first and then
+    waits for all, so robots in other processes advance in parallel.
+    """
 
     def reset(self, pose: Tuple[float, float, float], seed: Optional[int]) -> Reading: ...
 
-    def step(self, command: np.ndarray) -> Reading: ...
+    def send(self, command: np.ndarray) -> None: ...
+
+    def receive(self) -> Reading: ...
 
     def close(self) -> None: ...
 
@@ -78,6 +84,7 @@ class SimBackend:
 
     def __init__(self, sim: Any) -> None:
         self.sim = sim
+        self._command = np.zeros((1, 2))
 
     @staticmethod
     def _reading(state: Any) -> Reading:
@@ -89,8 +96,11 @@ class SimBackend:
         return self._reading(self.sim.reset(poses=np.asarray([pose], dtype=np.float64),
                                             seed=seed))
 
-    def step(self, command: np.ndarray) -> Reading:
-        return self._reading(self.sim.step(np.asarray(command, dtype=np.float64).reshape(1, 2)))
+    def send(self, command: np.ndarray) -> None:
+        self._command = np.asarray(command, dtype=np.float64).reshape(1, 2)
+
+    def receive(self) -> Reading:
+        return self._reading(self.sim.step(self._command))
 
     def close(self) -> None:
         self.sim.close()
@@ -128,7 +138,8 @@ class RobotEnv(gymnasium.Env):
     def __init__(self, task: str = 'waypoint', backend: str = 'kinematic',
                  reward: str = 'sparse', task_overrides: Optional[Mapping[str, Any]] = None,
                  backend_kwargs: Optional[Mapping[str, Any]] = None,
-                 render_mode: Optional[str] = None) -> None:
+                 render_mode: Optional[str] = None, backend_instance: Optional[Any] = None
+                 ) -> None:
         if reward not in REWARDS:
             raise ValueError(f'reward: expected one of {REWARDS}, got {reward!r}')
         if render_mode is not None:
@@ -145,7 +156,8 @@ class RobotEnv(gymnasium.Env):
         high = [reach, reach, math.pi] + [cfg.lidar_range_max] * cfg.lidar_sectors
         self.observation_space = spaces.Box(np.array(low, np.float32),
                                             np.array(high, np.float32), dtype=np.float32)
-        self.backend = make_backend(backend, self.task, backend_kwargs or {})
+        self.backend = (backend_instance if backend_instance is not None
+                        else make_backend(backend, self.task, backend_kwargs or {}))
         self._start = np.asarray(cfg.start_pose, dtype=np.float64)
         self._waypoint = np.zeros(2)
         self._steps = 0
@@ -185,10 +197,19 @@ class RobotEnv(gymnasium.Env):
         return obs, {'waypoint': self._waypoint.copy(), 'waypoint_odom': self.waypoint_odom}
 
     def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
+        self.send_action(action)
+        return self.finish_step()
+
+    def send_action(self, action: Any) -> None:
+        """First half of ``step``: hand the action's command to the backend."""
         index = int(action)
         if not 0 <= index < len(self.action_table):
             raise ValueError(f'action {action!r} outside Discrete({len(self.action_table)})')
-        reading = self.backend.step(self.action_table[index])
+        self.backend.send(self.action_table[index])
+
+    def finish_step(self) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
+        """Second half of ``step``: wait for the backend's reading and judge it."""
+        reading = self.backend.receive()
         self._steps += 1
         pose = self.task.to_task_frame(reading.pose, self._start)
         collided = reading.collision
@@ -216,5 +237,7 @@ def register() -> None:
     """Register the robot envs with Gymnasium (idempotent)."""
     for env_id, kwargs in ENV_IDS.items():
         if env_id not in gymnasium.registry:
+            vector = ('logo_agent.envs.robot_ros:RosVectorEnv' if kwargs['backend'] == 'ros'
+                      else None)
             gymnasium.register(id=env_id, entry_point='logo_agent.envs.robot:RobotEnv',
-                               kwargs=dict(kwargs), disable_env_checker=False)
+                               vector_entry_point=vector, kwargs=dict(kwargs))

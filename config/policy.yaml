@@ -1,0 +1,20 @@
+# Parameters of `ros2 run logo_agent policy` (node name: policy). Use with
+#   ros2 run logo_agent policy --ros-args --params-file config/policy.yaml [-p key:=value ...]
+policy:
+  ros__parameters:
+    checkpoint: ''            # '' = the shipped policy for the task (logo_agent/pretrained/);
+                              # else a .npz (torch-free), a .pt checkpoint or a run directory
+    task: waypoint            # waypoint | obstacle | path/to/task.yaml; the policy must match
+    control_rate: 10.0        # Hz (the task's 0.1 s control period); node clock, so it follows
+                              # /clock when use_sim_time is true
+    trigger: timer            # timer | odom (one command per odom: lowest latency; use it with
+                              # lockstep simulators, whose time only advances on commands)
+    sensor_timeout: 0.5       # s: odom (and scan, obstacle task) older than this -> zero command
+    waypoints: [0.0, 1.0, 1.0, 1.0]   # x1, y1, x2, y2, ... [m], odom frame, tracked in order;
+                                      # a goal_pose message replaces the list
+    goal_tolerance: 0.0       # m per axis; <= 0 uses the task's (0.05)
+    max_linear: 0.22          # m/s clamp (TurtleBot3 Burger)
+    max_angular: 2.84         # rad/s clamp
+    cmd_vel_stamped: false    # true: geometry_msgs/TwistStamped (Jazzy TurtleBot3 bringup)
+    cmd_vel_frame_id: ''
+    checkpoint_topic: ''      # e.g. /learner/checkpoint: hot-reload each checkpoint published

@@ -1,0 +1,371 @@
+"""The ROS backend: a robot (or a simulator) behind ``cmd_vel``, ``odom``, ``scan`` topics.
+
+Lockstep protocol (our sim node with ``mode: lockstep``, INTERFACES.md section 2): a step
+publishes one ``cmd_vel`` and waits for an ``odom`` whose stamp is newer than the last one
+seen (and, with the lidar, a ``scan`` with that stamp or newer); a reset calls
+``reset_simulation`` (std_srvs/Empty, Gazebo's name) and waits for the fresh odom of the new
+initial state. ``mode: realtime`` (a real robot or Gazebo) instead holds each command for one
+wall-clock control period and takes the newest odom and scan. A missing topic or service
+ends with a one-line error that says what to start, after ``timeout`` seconds.
+
+All topic names are relative to ``namespace``, so ``namespaces: [/robot1, /robot2]`` drive
+two robots (two sim nodes started with ``-r __ns:=/robot1`` and ``/robot2``).
+:class:`RosVectorEnv` steps them in parallel: it publishes every command, then waits for every
+reply, so the sims advance at the same time in their own processes.
+
+The ROS graph lives in a private rclpy context (its own node and executor thread), so the
+env works inside a process that runs other nodes (the learner node) or none.
+"""
+import math
+import threading
+import time
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import gymnasium
+from gymnasium.vector import AutoresetMode
+from logo_agent.envs.robot import Reading, RobotEnv
+import numpy as np
+
+
+class RosTimeoutError(RuntimeError):
+    """The robot did not answer in time (one-line message naming the topic and the fix)."""
+
+
+def _yaw(q: Any) -> float:
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def _stamp_ns(header: Any) -> int:
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+class RosLink:
+    """A private rclpy context, one node and an executor thread that spins it."""
+
+    def __init__(self, node_name: str = 'logo_env') -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.context = rclpy.Context()
+        rclpy.init(args=[], context=self.context)
+        self.node = rclpy.create_node(node_name, context=self.context,
+                                      start_parameter_services=False)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, name=f'{node_name}-spin',
+                                        daemon=True)
+        self._users = 0
+        self._closed = False
+        self._thread.start()
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+        try:
+            while self.context.ok() and not self._closed:
+                self.executor.spin_once(timeout_sec=0.05)
+        except (ExternalShutdownException, RuntimeError):
+            pass
+
+    def acquire(self) -> 'RosLink':
+        self._users += 1
+        return self
+
+    def release(self) -> None:
+        self._users -= 1
+        if self._users <= 0:
+            self.close()
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        import rclpy
+        self._closed = True
+        self._thread.join(timeout=2.0)
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+class RosBackend:
+    """One robot over ROS topics (see the module docstring)."""
+
+    def __init__(self, namespace: str = '', control_period: float = 0.1,
+                 need_scan: bool = False, mode: str = 'lockstep', timeout: float = 10.0,
+                 cmd_vel_stamped: bool = False, reset_service: str = 'reset_simulation',
+                 link: Optional[RosLink] = None) -> None:
+        from geometry_msgs.msg import Twist, TwistStamped
+        from nav_msgs.msg import Odometry
+        from rclpy.qos import qos_profile_sensor_data
+        from sensor_msgs.msg import LaserScan
+        from std_srvs.srv import Empty
+
+        if mode not in ('lockstep', 'realtime'):
+            raise ValueError(f"mode: expected 'lockstep' or 'realtime', got {mode!r}")
+        if not (timeout > 0 and control_period > 0):
+            raise ValueError('timeout and control_period must be positive seconds')
+        ns = namespace.strip()
+        if ns and not ns.startswith('/'):
+            ns = '/' + ns
+        self.namespace = ns.rstrip('/')
+        self.control_period = float(control_period)
+        self.need_scan = bool(need_scan)
+        self.mode = mode
+        self.timeout = float(timeout)
+        self.stamped = bool(cmd_vel_stamped)
+        self.link = (link or RosLink()).acquire()
+        node = self.link.node
+        self._cond = threading.Condition()
+        self._odom: Optional[Tuple[int, np.ndarray]] = None
+        self._scan: Optional[Tuple[int, np.ndarray]] = None
+        self._odom_count = 0
+        self._seen_odom = -1
+        self._seen_count = 0
+        self._sent_at = 0.0
+        self._twist_cls = TwistStamped if self.stamped else Twist
+        self.topic = lambda name: f'{self.namespace}/{name}' if self.namespace else name
+        self._cmd_pub = node.create_publisher(self._twist_cls, self.topic('cmd_vel'), 10)
+        self._subs = [node.create_subscription(Odometry, self.topic('odom'), self._on_odom,
+                                               qos_profile_sensor_data)]
+        if self.need_scan:
+            self._subs.append(node.create_subscription(
+                LaserScan, self.topic('scan'), self._on_scan, qos_profile_sensor_data))
+        self._reset = (node.create_client(Empty, self.topic(reset_service))
+                       if reset_service else None)
+        self._empty = Empty.Request
+        self._connected = False
+        self._deadline = 0.0
+        self._closed = False
+
+    # -- callbacks (executor thread) ----------------------------------------------------
+    def _on_odom(self, msg: Any) -> None:
+        p = msg.pose.pose
+        pose = np.array([p.position.x, p.position.y, _yaw(p.orientation)])
+        with self._cond:
+            self._odom = (_stamp_ns(msg.header), pose)
+            self._odom_count += 1
+            self._cond.notify_all()
+
+    def _on_scan(self, msg: Any) -> None:
+        ranges = np.asarray(msg.ranges, dtype=np.float64)
+        with self._cond:
+            self._scan = (_stamp_ns(msg.header), ranges)
+            self._cond.notify_all()
+
+    # -- helpers ------------------------------------------------------------------------
+    def _hint(self) -> str:
+        ns = f' -r __ns:={self.namespace}' if self.namespace else ''
+        return (f'is the robot up? (for the sim: ros2 run turtlebot_sim sim --ros-args -p '
+                f'mode:={self.mode}{ns})')
+
+    def _wait(self, predicate, what: str) -> None:
+        deadline = time.monotonic() + self.timeout
+        with self._cond:
+            while not predicate():
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise RosTimeoutError(f'no {what} within {self.timeout:g} s; {self._hint()}')
+                self._cond.wait(timeout=min(left, 0.1))
+
+    def _connect(self) -> None:
+        """Wait until odom flows and cmd_vel has a subscriber (DDS discovery)."""
+        if self._connected:
+            return
+        self._wait(lambda: self._odom is not None, f'message on {self._full("odom")}')
+        deadline = time.monotonic() + self.timeout
+        while self._cmd_pub.get_subscription_count() == 0:
+            if time.monotonic() > deadline:
+                raise RosTimeoutError(f'no subscriber on {self._full("cmd_vel")} within '
+                                      f'{self.timeout:g} s; {self._hint()}')
+            time.sleep(0.01)
+        self._connected = True
+
+    def _full(self, name: str) -> str:
+        return self.topic(name) if self.namespace else '/' + name
+
+    def _fresh_after(self, stamp: int, count: int):
+        """Return a predicate: odom newer than the one seen, and (lidar) a scan as new.
+
+        Lockstep compares stamps; realtime accepts any new odom message and the latest scan.
+        """
+        def ready() -> bool:
+            if self._odom is None:
+                return False
+            if self.mode == 'lockstep':
+                if self._odom[0] <= stamp:
+                    return False
+            elif self._odom_count <= count:
+                return False
+            if not self.need_scan:
+                return True
+            if self._scan is None:
+                return False
+            return self.mode != 'lockstep' or self._scan[0] >= self._odom[0]
+        return ready
+
+    def _reading(self) -> Reading:
+        with self._cond:
+            stamp, pose = self._odom
+            scan = None if self._scan is None else self._scan[1].copy()
+            self._seen_odom = stamp
+            self._seen_count = self._odom_count
+        return Reading(pose=pose.copy(), scan=scan, collision=None, time=stamp * 1e-9)
+
+    # -- Backend protocol ---------------------------------------------------------------
+    def reset(self, pose: Tuple[float, float, float], seed: Optional[int]) -> Reading:
+        """Reset the robot (reset_simulation) and return its fresh initial reading.
+
+        ``pose`` and ``seed`` are the simulator's business (its start_pose / seed parameters);
+        the env draws the waypoint relative to whatever pose the robot reports.
+        """
+        self._connect()
+        if self.mode == 'realtime':
+            self.send((0.0, 0.0))
+        with self._cond:
+            stamp = -1 if self._odom is None else self._odom[0]
+            count = self._odom_count
+        if self._reset is not None:
+            if not self._reset.wait_for_service(timeout_sec=self.timeout):
+                raise RosTimeoutError(f'no service {self._full(self._reset.srv_name)} within '
+                                      f'{self.timeout:g} s; {self._hint()}')
+            future = self._reset.call_async(self._empty())
+            deadline = time.monotonic() + self.timeout
+            while not future.done():
+                if time.monotonic() > deadline:
+                    raise RosTimeoutError(f'{self._reset.srv_name} did not answer within '
+                                          f'{self.timeout:g} s; {self._hint()}')
+                time.sleep(0.001)
+        # Lockstep: the sim publishes the new initial state with a newer stamp.
+        self._wait(self._fresh_after(stamp, count), f'fresh odom on {self._full("odom")} '
+                   'after reset')
+        return self._reading()
+
+    def send(self, command: np.ndarray) -> None:
+        msg = self._twist_cls()
+        twist = msg.twist if self.stamped else msg
+        if self.stamped:
+            msg.header.stamp = self.link.node.get_clock().now().to_msg()
+        twist.linear.x = float(command[0])
+        twist.angular.z = float(command[1])
+        self._sent_at = time.monotonic()
+        self._cmd_pub.publish(msg)
+
+    def receive(self) -> Reading:
+        if self.mode == 'realtime':
+            pause = self._sent_at + self.control_period - time.monotonic()
+            if pause > 0:
+                time.sleep(pause)
+        self._wait(self._fresh_after(self._seen_odom, self._seen_count),
+                   f'fresh odom on {self._full("odom")} after cmd_vel'
+                   + (f' (and scan on {self._full("scan")})' if self.need_scan else ''))
+        return self._reading()
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            if self.link.context.ok():
+                self.send((0.0, 0.0))
+            for sub in self._subs:
+                self.link.node.destroy_subscription(sub)
+            self.link.node.destroy_publisher(self._cmd_pub)
+            if self._reset is not None:
+                self.link.node.destroy_client(self._reset)
+        finally:
+            self.link.release()
+
+
+class RosVectorEnv(gymnasium.vector.VectorEnv):
+    """Several namespaced robots as one vector env, stepped in parallel.
+
+    Same semantics as ``gymnasium.vector.SyncVectorEnv`` (batched obs, rewards, terminations,
+    truncations; per-env info arrays; ``autoreset_mode`` NEXT_STEP by default, or SAME_STEP
+    with ``final_obs``/``final_info``). ``namespaces`` lists the robots; ``num_envs`` (when
+    given, e.g. by ``gymnasium.make_vec``) must agree with it.
+    """
+
+    def __init__(self, namespaces: Sequence[str] = ('',), num_envs: Optional[int] = None,
+                 task: str = 'waypoint', backend: str = 'ros', reward: str = 'sparse',
+                 task_overrides: Optional[Dict[str, Any]] = None,
+                 backend_kwargs: Optional[Dict[str, Any]] = None,
+                 autoreset_mode: AutoresetMode = AutoresetMode.NEXT_STEP) -> None:
+        namespaces = list(namespaces)
+        if num_envs is not None and num_envs != len(namespaces):
+            raise ValueError(f'num_envs {num_envs} does not match the {len(namespaces)} '
+                             f'namespaces {namespaces}: give one namespace per robot')
+        if len(set(namespaces)) != len(namespaces):
+            raise ValueError(f'namespaces: each robot needs its own namespace, got {namespaces}')
+        if backend != 'ros':
+            raise ValueError('RosVectorEnv drives ROS robots: backend must be ros')
+        from logo_agent.tasks import load_task
+        cfg = load_task(task, task_overrides).config
+        kwargs = dict(backend_kwargs or {})
+        kwargs.setdefault('control_period', cfg.control_period)
+        kwargs.setdefault('need_scan', cfg.uses_lidar)
+        self.link = RosLink('logo_vector_env').acquire()  # held until every env is built
+        self.envs: List[RobotEnv] = []
+        try:
+            for ns in namespaces:
+                backend_instance = RosBackend(namespace=ns, link=self.link, **kwargs)
+                self.envs.append(RobotEnv(task=task, backend='ros', reward=reward,
+                                          task_overrides=task_overrides,
+                                          backend_instance=backend_instance))
+        except BaseException:
+            for env in self.envs:
+                env.close()
+            raise
+        finally:
+            self.link.release()
+        self.namespaces = namespaces
+        self.num_envs = len(self.envs)
+        self.autoreset_mode = AutoresetMode(autoreset_mode)
+        self.metadata = {'autoreset_mode': self.autoreset_mode}
+        self.single_observation_space = self.envs[0].observation_space
+        self.single_action_space = self.envs[0].action_space
+        self.observation_space = gymnasium.vector.utils.batch_space(
+            self.single_observation_space, self.num_envs)
+        self.action_space = gymnasium.vector.utils.batch_space(
+            self.single_action_space, self.num_envs)
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._obs = np.zeros((self.num_envs,) + self.single_observation_space.shape,
+                             dtype=np.float32)
+
+    def reset(self, *, seed: Any = None, options: Optional[Dict[str, Any]] = None):
+        seeds = seed if isinstance(seed, (list, tuple)) else (
+            [None] * self.num_envs if seed is None else
+            [seed + i for i in range(self.num_envs)])
+        infos: Dict[str, Any] = {}
+        for i, env in enumerate(self.envs):
+            self._obs[i], info = env.reset(seed=seeds[i], options=options)
+            infos = self._add_info(infos, info, i)
+        self._autoreset[:] = False
+        return self._obs.copy(), infos
+
+    def step(self, actions: Any):
+        actions = np.asarray(actions).reshape(self.num_envs)
+        rewards = np.zeros(self.num_envs)
+        terms = np.zeros(self.num_envs, dtype=bool)
+        truncs = np.zeros(self.num_envs, dtype=bool)
+        infos: Dict[str, Any] = {}
+        stepping = []
+        for i, env in enumerate(self.envs):
+            if self.autoreset_mode == AutoresetMode.NEXT_STEP and self._autoreset[i]:
+                self._obs[i], info = env.reset()
+                infos = self._add_info(infos, info, i)
+            else:
+                env.send_action(actions[i])
+                stepping.append(i)
+        for i in stepping:  # every robot is moving now: collect the replies
+            self._obs[i], rewards[i], terms[i], truncs[i], info = self.envs[i].finish_step()
+            if self.autoreset_mode == AutoresetMode.SAME_STEP and (terms[i] or truncs[i]):
+                infos = self._add_info(infos, {'final_obs': self._obs[i].copy(),
+                                               'final_info': info}, i)
+                self._obs[i], info = self.envs[i].reset()
+            infos = self._add_info(infos, info, i)
+        self._autoreset = terms | truncs
+        return self._obs.copy(), rewards, terms, truncs, infos
+
+    def close_extras(self, **kwargs: Any) -> None:
+        for env in self.envs:
+            env.close()
+        self.envs = []
