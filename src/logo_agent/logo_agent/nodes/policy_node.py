@@ -64,6 +64,7 @@ def _make_node_class():
     )
     from logo_agent.tasks import load_task
     from nav_msgs.msg import Odometry
+    from rclpy.exceptions import ParameterUninitializedException
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.qos import (
@@ -103,7 +104,10 @@ def _make_node_class():
                 max_linear=float(get('max_linear').value),
                 max_angular=float(get('max_angular').value),
                 goal_tolerance=float(get('goal_tolerance').value)))
-            waypoints = get('waypoints').value
+            try:
+                waypoints = get('waypoints').value
+            except ParameterUninitializedException:
+                waypoints = None
             if waypoints:
                 self.controller.set_goals(parse_waypoints(waypoints))
             self.trigger = get('trigger').value

@@ -141,8 +141,8 @@ class TaskConfig:
 
     @property
     def action_table(self) -> np.ndarray:
-        """The (n, 2) action table as float32 (v, omega)."""
-        return np.asarray(self.actions, dtype=np.float32)
+        """The (n, 2) action table (v, omega) as float64."""
+        return np.asarray(self.actions, dtype=np.float64)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,0 +1,229 @@
+"""The policy node across processes: it drives, and it stops when in doubt.
+
+A test-side rclpy node plays the robot (publishes odom, listens to cmd_vel); the policy node
+runs as its installed executable in its own process.
+"""
+import json
+import math
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+from logo_agent.inference import NumpyPolicy
+from logo_agent.tasks import load_task_config
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros
+ROOT = Path(__file__).resolve().parents[3]
+EXE = ROOT / 'install' / 'logo_agent' / 'lib' / 'logo_agent' / 'policy'
+FORWARD, LEFT = 12, 14   # (0.22, 0) and (0.22, 1.5) in config/tasks/waypoint.yaml
+
+
+def fixed_policy(path, action, task='waypoint'):
+    """Write a tiny policy that always picks ``action`` (its last bias dominates)."""
+    cfg = load_task_config(task)
+    dim = cfg.observation_dim
+    rng = np.random.default_rng(0)
+    bias = np.zeros(15)
+    bias[action] = 5.0
+    layers = [(0.01 * rng.normal(size=(8, dim)), np.zeros(8)),
+              (0.01 * rng.normal(size=(15, 8)), bias)]
+    meta = {'env_id': 'test', 'task': cfg.name, 'observation': {'dim': dim},
+            'action': {'type': 'discrete', 'n': 15, 'table': cfg.action_table.tolist()},
+            'network': {'hidden': [8], 'activation': 'tanh'}}
+    NumpyPolicy(layers, 'tanh', np.zeros(dim), np.ones(dim), meta).save_npz(path)
+    return str(path)
+
+
+def command(*extra):
+    exe = [str(EXE)] if EXE.exists() else [sys.executable, '-m', 'logo_agent.nodes.policy_node']
+    return exe + ['--ros-args'] + [a for kv in extra for a in ('-p', kv)]
+
+
+class FakeRobot:
+    """Publishes odom on demand, records every cmd_vel with its arrival time."""
+
+    def __init__(self, namespace='/pt'):
+        import rclpy
+        from geometry_msgs.msg import Twist
+        from nav_msgs.msg import Odometry
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+        from std_msgs.msg import String
+        self.rclpy = rclpy
+        self.ctx = rclpy.Context()
+        rclpy.init(args=[], context=self.ctx)
+        self.node = rclpy.create_node('fake_robot', namespace=namespace, context=self.ctx)
+        self.Odometry = Odometry
+        self.odom_pub = self.node.create_publisher(Odometry, 'odom', qos_profile_sensor_data)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.ckpt_pub = self.node.create_publisher(String, 'new_checkpoint', latched)
+        self.String = String
+        self.cmds = []
+        self.status = []
+        self.lock = threading.Lock()
+        self.node.create_subscription(Twist, 'cmd_vel', self._on_cmd, 10)
+        self.node.create_subscription(String, 'policy/status', self._on_status, latched)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self.running = True
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        while self.running and self.ctx.ok():
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def _on_cmd(self, msg):
+        with self.lock:  # rounded: the action table may have passed through float32
+            self.cmds.append((time.monotonic(), round(msg.linear.x, 5),
+                              round(msg.angular.z, 5)))
+
+    def _on_status(self, msg):
+        with self.lock:
+            self.status.append(json.loads(msg.data))
+
+    def publish_odom(self, x=0.0, y=0.0, yaw=math.pi / 2):
+        msg = self.Odometry()
+        msg.header.frame_id = 'odom'
+        msg.pose.pose.position.x, msg.pose.pose.position.y = float(x), float(y)
+        msg.pose.pose.orientation.z = math.sin(yaw / 2)
+        msg.pose.pose.orientation.w = math.cos(yaw / 2)
+        self.odom_pub.publish(msg)
+
+    def drive_odom(self, seconds, rate=20.0, **pose):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.publish_odom(**pose)
+            time.sleep(1.0 / rate)
+
+    def commands_since(self, t0):
+        with self.lock:
+            return [c for c in self.cmds if c[0] >= t0]
+
+    def close(self):
+        self.running = False
+        self.thread.join(timeout=2)
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.ctx)
+
+
+@pytest.fixture
+def robot():
+    fake = FakeRobot()
+    yield fake
+    fake.close()
+
+
+def start_policy(*params):
+    proc = subprocess.Popen(command('use_sim_time:=false', *params) + ['-r', '__ns:=/pt'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ))
+    return proc
+
+
+def wait_for(predicate, timeout, what):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return
+        time.sleep(0.02)
+    raise AssertionError(f'timed out waiting for {what}')
+
+
+def stop(proc):
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode
+
+
+def test_help_exits_zero():
+    for name in ('policy', 'learner'):
+        exe = ROOT / 'install' / 'logo_agent' / 'lib' / 'logo_agent' / name
+        out = subprocess.run([str(exe), '--help'], capture_output=True, text=True, timeout=60)
+        assert out.returncode == 0 and 'usage' in out.stdout
+
+
+def test_drives_then_stops_within_timeout_when_odom_stops(robot, tmp_path):
+    timeout = 0.5
+    proc = start_policy(f'checkpoint:={fixed_policy(tmp_path / "f.npz", FORWARD)}',
+                        'waypoints:=[0.0, 1.0]', f'sensor_timeout:={timeout}',
+                        'control_rate:=20.0')
+    try:
+        # Odom flows: the robot is told to go straight at full speed.
+        t_start = time.monotonic()
+        wait_for(lambda: any(c[1] > 0.2 for c in robot.commands_since(t_start)) or (
+            robot.publish_odom() or False), 30, 'a driving command')
+        robot.drive_odom(1.0)
+        driving = robot.commands_since(time.monotonic() - 0.5)
+        assert driving and all(c[1:] == (0.22, 0.0) for c in driving)
+        # Odom stops: within the timeout (plus a control period and DDS slack) -> zero.
+        t_stop = time.monotonic()
+        time.sleep(timeout + 1.0)
+        after = robot.commands_since(t_stop)
+        first_zero = next(c[0] for c in after if c[1:] == (0.0, 0.0))
+        assert first_zero - t_stop <= timeout + 0.3
+        assert all(c[1:] == (0.0, 0.0) for c in after if c[0] >= first_zero)
+        # Invalid odom (NaN) stops at once, valid odom drives again.
+        robot.drive_odom(0.5)
+        assert robot.commands_since(time.monotonic() - 0.2)[-1][1] == 0.22
+        robot.drive_odom(0.5, x=float('nan'))
+        assert all(c[1:] == (0.0, 0.0) for c in robot.commands_since(time.monotonic() - 0.3))
+        with robot.lock:
+            reasons = {s['reason'] for s in robot.status}
+        assert {'tracking', 'odom stale', 'odom invalid'} <= reasons
+        # Ctrl-C: a final zero command and a clean exit.
+        robot.drive_odom(0.3)
+        t_int = time.monotonic()
+        assert stop(proc) == 0
+        time.sleep(0.3)
+        assert robot.commands_since(t_int)[-1][1:] == (0.0, 0.0)
+    finally:
+        stop(proc)
+
+
+def test_stops_at_the_last_waypoint_and_hot_reloads(robot, tmp_path):
+    proc = start_policy(f'checkpoint:={fixed_policy(tmp_path / "f.npz", FORWARD)}',
+                        'waypoints:=[0.0, 1.0]', 'control_rate:=20.0',
+                        'checkpoint_topic:=new_checkpoint')
+    try:
+        wait_for(lambda: robot.publish_odom() or any(
+            c[1] > 0 for c in robot.commands_since(0)), 30, 'a driving command')
+        # New checkpoint published by "the learner": the node switches to it.
+        robot.ckpt_pub.publish(robot.String(data=fixed_policy(tmp_path / 'l.npz', LEFT)))
+        wait_for(lambda: robot.publish_odom() or any(
+            c[2] == 1.5 for c in robot.commands_since(time.monotonic() - 0.1)), 10,
+            'the reloaded policy to turn')
+        # A policy for another task is refused; the current one keeps driving.
+        robot.ckpt_pub.publish(robot.String(
+            data=fixed_policy(tmp_path / 'o.npz', FORWARD, task='obstacle')))
+        wait_for(lambda: robot.status and 'does not match' in robot.status[-1]['error'], 10,
+                 'the refusal in the status')
+        robot.drive_odom(0.3)
+        assert robot.commands_since(time.monotonic() - 0.1)[-1][2] == 1.5
+        # At the waypoint (within 5 cm): stop, status says so.
+        robot.drive_odom(0.5, x=0.02, y=0.97)
+        assert robot.commands_since(time.monotonic() - 0.2)[-1][1:] == (0.0, 0.0)
+        assert robot.status[-1]['reason'] == 'goal reached'
+    finally:
+        stop(proc)
+
+
+def test_refuses_a_policy_for_another_task(tmp_path):
+    ckpt = fixed_policy(tmp_path / 'o.npz', FORWARD, task='obstacle')
+    out = subprocess.run(command(f'checkpoint:={ckpt}', 'task:=waypoint'), capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode != 0
+    assert 'observation dim 9 does not match the task observation dim 3' in out.stderr
+    assert 'Traceback' not in out.stderr
