@@ -61,6 +61,7 @@ class Reading:
     scan: Optional[np.ndarray]       # (360,) ranges or None without lidar
     collision: Optional[bool]        # None: the backend cannot sense contact
     time: float = 0.0                # backend time [s]
+    interrupted: bool = False        # someone else reset this robot since our reset
 
 
 class Backend(Protocol):
@@ -217,15 +218,17 @@ class RobotEnv(gymnasium.Env):
             collided = self.task.collision_from_scan(reading.scan)
         outcome = self.task.evaluate(pose, self._waypoint, self._steps, collided)
         reward = outcome.dense_reward if self.reward_type == 'dense' else outcome.sparse_reward
+        truncated = outcome.truncated
+        if reading.interrupted:  # the robot was reset under us: this episode is over
+            reward, truncated = 0.0, not outcome.terminated
         info = {
             'is_success': outcome.reached, 'collision': outcome.collided,
             'out_of_bounds': outcome.out_of_bounds, 'distance': outcome.distance,
             'heading_error': outcome.heading_error, 'dense_reward': outcome.dense_reward,
             'sparse_reward': outcome.sparse_reward, 'waypoint': self._waypoint.copy(),
-            'pose': pose, 'steps': self._steps,
+            'pose': pose, 'steps': self._steps, 'interrupted': reading.interrupted,
         }
-        return (self._observe(reading), float(reward), outcome.terminated, outcome.truncated,
-                info)
+        return self._observe(reading), float(reward), outcome.terminated, truncated, info
 
     def close(self) -> None:
         if not self._closed:

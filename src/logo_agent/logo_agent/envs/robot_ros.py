@@ -86,13 +86,60 @@ class RosLink:
         rclpy.try_shutdown(context=self.context)
 
 
+_SHARED: Dict[str, Any] = {'link': None, 'claims': {}, 'resets': {}}
+_SHARED_LOCK = threading.Lock()
+
+
+def shared_link() -> RosLink:
+    """Return the process-wide RosLink (created on first use, closed with its last user)."""
+    with _SHARED_LOCK:
+        link = _SHARED['link']
+        if link is None or link._closed:
+            link = _SHARED['link'] = RosLink('logo_env')
+        return link
+
+
+def _normalize_namespace(namespace: str) -> str:
+    ns = namespace.strip()
+    if ns and not ns.startswith('/'):
+        ns = '/' + ns
+    return ns.rstrip('/')
+
+
+def claim_namespace(namespaces: Sequence[str]) -> str:
+    """Pick the least-used of ``namespaces`` for a new backend in this process.
+
+    The trainer builds its N rollout envs (and an evaluation env) with identical kwargs;
+    with ``namespaces: [/robot1, /robot2]`` each rollout env gets its own robot, and extra
+    envs share the least busy one.
+    """
+    options = [_normalize_namespace(ns) for ns in namespaces] or ['']
+    with _SHARED_LOCK:
+        claims = _SHARED['claims']
+        best = min(options, key=lambda ns: (claims.get(ns, 0), options.index(ns)))
+        claims[best] = claims.get(best, 0) + 1
+    return best
+
+
+def _release_namespace(ns: str) -> None:
+    with _SHARED_LOCK:
+        claims = _SHARED['claims']
+        claims[ns] = max(0, claims.get(ns, 0) - 1)
+
+
 class RosBackend:
-    """One robot over ROS topics (see the module docstring)."""
+    """One robot over ROS topics (see the module docstring).
+
+    ``namespace`` names the robot, or ``namespaces`` lists robots to pick the least-used
+    one from (see :func:`claim_namespace`). When two envs share a robot and one resets it,
+    the other's running episode ends truncated (``Reading.interrupted``).
+    """
 
     def __init__(self, namespace: str = '', control_period: float = 0.1,
                  need_scan: bool = False, mode: str = 'lockstep', timeout: float = 10.0,
                  cmd_vel_stamped: bool = False, reset_service: str = 'reset_simulation',
-                 link: Optional[RosLink] = None) -> None:
+                 link: Optional[RosLink] = None,
+                 namespaces: Optional[Sequence[str]] = None) -> None:
         from geometry_msgs.msg import Twist, TwistStamped
         from nav_msgs.msg import Odometry
         from rclpy.qos import qos_profile_sensor_data
@@ -103,16 +150,18 @@ class RosBackend:
             raise ValueError(f"mode: expected 'lockstep' or 'realtime', got {mode!r}")
         if not (timeout > 0 and control_period > 0):
             raise ValueError('timeout and control_period must be positive seconds')
-        ns = namespace.strip()
-        if ns and not ns.startswith('/'):
-            ns = '/' + ns
-        self.namespace = ns.rstrip('/')
+        if namespaces is not None and not isinstance(namespaces, (list, tuple)):
+            raise ValueError(f'namespaces: expected a list of robot namespaces, got '
+                             f'{namespaces!r}')
+        self.namespace = (claim_namespace(namespaces) if namespaces
+                          else claim_namespace([namespace]))
+        self._generation = 0
         self.control_period = float(control_period)
         self.need_scan = bool(need_scan)
         self.mode = mode
         self.timeout = float(timeout)
         self.stamped = bool(cmd_vel_stamped)
-        self.link = (link or RosLink()).acquire()
+        self.link = (link or shared_link()).acquire()
         node = self.link.node
         self._cond = threading.Condition()
         self._odom: Optional[Tuple[int, np.ndarray]] = None
@@ -208,7 +257,10 @@ class RosBackend:
             scan = None if self._scan is None else self._scan[1].copy()
             self._seen_odom = stamp
             self._seen_count = self._odom_count
-        return Reading(pose=pose.copy(), scan=scan, collision=None, time=stamp * 1e-9)
+        with _SHARED_LOCK:
+            interrupted = _SHARED['resets'].get(self.namespace, 0) != self._generation
+        return Reading(pose=pose.copy(), scan=scan, collision=None, time=stamp * 1e-9,
+                       interrupted=interrupted)
 
     # -- Backend protocol ---------------------------------------------------------------
     def reset(self, pose: Tuple[float, float, float], seed: Optional[int]) -> Reading:
@@ -234,6 +286,9 @@ class RosBackend:
                     raise RosTimeoutError(f'{self._reset.srv_name} did not answer within '
                                           f'{self.timeout:g} s; {self._hint()}')
                 time.sleep(0.001)
+        with _SHARED_LOCK:
+            resets = _SHARED['resets']
+            resets[self.namespace] = self._generation = resets.get(self.namespace, 0) + 1
         # Lockstep: the sim publishes the new initial state with a newer stamp.
         self._wait(self._fresh_after(stamp, count), f'fresh odom on {self._full("odom")} '
                    'after reset')
@@ -272,6 +327,7 @@ class RosBackend:
             if self._reset is not None:
                 self.link.node.destroy_client(self._reset)
         finally:
+            _release_namespace(self.namespace)
             self.link.release()
 
 
@@ -302,7 +358,7 @@ class RosVectorEnv(gymnasium.vector.VectorEnv):
         kwargs = dict(backend_kwargs or {})
         kwargs.setdefault('control_period', cfg.control_period)
         kwargs.setdefault('need_scan', cfg.uses_lidar)
-        self.link = RosLink('logo_vector_env').acquire()  # held until every env is built
+        self.link = shared_link().acquire()  # held until every env is built
         self.envs: List[RobotEnv] = []
         try:
             for ns in namespaces:
