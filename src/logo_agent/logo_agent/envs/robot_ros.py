@@ -139,11 +139,13 @@ class RosBackend:
                  need_scan: bool = False, mode: str = 'lockstep', timeout: float = 10.0,
                  cmd_vel_stamped: bool = False, reset_service: str = 'reset_simulation',
                  link: Optional[RosLink] = None,
-                 namespaces: Optional[Sequence[str]] = None) -> None:
+                 namespaces: Optional[Sequence[str]] = None,
+                 collision_topic: str = 'collision') -> None:
         from geometry_msgs.msg import Twist, TwistStamped
         from nav_msgs.msg import Odometry
         from rclpy.qos import qos_profile_sensor_data
         from sensor_msgs.msg import LaserScan
+        from std_msgs.msg import Bool
         from std_srvs.srv import Empty
 
         if mode not in ('lockstep', 'realtime'):
@@ -178,6 +180,10 @@ class RosBackend:
         if self.need_scan:
             self._subs.append(node.create_subscription(
                 LaserScan, self.topic('scan'), self._on_scan, qos_profile_sensor_data))
+        self._collided = False
+        if collision_topic:  # our sim node reports contacts; others fall back to the scan
+            self._subs.append(node.create_subscription(
+                Bool, self.topic(collision_topic), self._on_collision, 10))
         self._reset = (node.create_client(Empty, self.topic(reset_service))
                        if reset_service else None)
         self._empty = Empty.Request
@@ -193,6 +199,11 @@ class RosBackend:
             self._odom = (_stamp_ns(msg.header), pose)
             self._odom_count += 1
             self._cond.notify_all()
+
+    def _on_collision(self, msg: Any) -> None:
+        if msg.data:
+            with self._cond:
+                self._collided = True
 
     def _on_scan(self, msg: Any) -> None:
         ranges = np.asarray(msg.ranges, dtype=np.float64)
@@ -257,10 +268,12 @@ class RosBackend:
             scan = None if self._scan is None else self._scan[1].copy()
             self._seen_odom = stamp
             self._seen_count = self._odom_count
+            collided, self._collided = self._collided, False
         with _SHARED_LOCK:
             interrupted = _SHARED['resets'].get(self.namespace, 0) != self._generation
-        return Reading(pose=pose.copy(), scan=scan, collision=None, time=stamp * 1e-9,
-                       interrupted=interrupted)
+        # A reported contact counts; without one the env falls back to the scan proxy.
+        return Reading(pose=pose.copy(), scan=scan, collision=True if collided else None,
+                       time=stamp * 1e-9, interrupted=interrupted)
 
     # -- Backend protocol ---------------------------------------------------------------
     def reset(self, pose: Tuple[float, float, float], seed: Optional[int]) -> Reading:
@@ -275,6 +288,7 @@ class RosBackend:
         with self._cond:
             stamp = -1 if self._odom is None else self._odom[0]
             count = self._odom_count
+            self._collided = False
         if self._reset is not None:
             if not self._reset.wait_for_service(timeout_sec=self.timeout):
                 raise RosTimeoutError(f'no service {self._full(self._reset.srv_name)} within '

@@ -1,0 +1,125 @@
+"""The ROS backend env against sim nodes in lockstep, in other processes."""
+import os
+from pathlib import Path
+import subprocess
+import sys
+import time
+import warnings
+
+import gymnasium
+from gymnasium.utils.env_checker import check_env
+from logo_agent.envs.robot import register
+from logo_agent.envs.robot_ros import RosTimeoutError, RosVectorEnv
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros
+ROOT = Path(__file__).resolve().parents[3]
+SIM = ROOT / 'install' / 'turtlebot_sim' / 'lib' / 'turtlebot_sim' / 'sim'
+FORWARD = 12
+
+
+def start_sim(tmp, namespace, **params):
+    cmd = [str(SIM)] if SIM.exists() else [sys.executable, '-m', 'turtlebot_sim.sim_node']
+    cmd += ['--ros-args', '-r', f'__ns:={namespace}', '-p', 'mode:=lockstep',
+            '-p', 'publish_clock:=false']
+    for key, value in params.items():
+        cmd += ['-p', f'{key}:={value}']
+    log = open(tmp / f'{namespace.strip("/")}.log', 'w')
+    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ))
+
+
+@pytest.fixture(scope='module')
+def sims(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp('ros_env')
+    procs = [start_sim(tmp, '/e1', world='empty', lidar='false'),
+             start_sim(tmp, '/e2', world='empty', lidar='false'),
+             start_sim(tmp, '/o1', world='obstacle', lidar_noise_std=0.0)]
+    register()
+    yield
+    for proc in procs:
+        proc.terminate()
+    for proc in procs:
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
+def test_check_env_and_reach_a_waypoint_over_ros(sims):
+    env = gymnasium.make('logo_agent/RosWaypoint-v0',
+                         backend_kwargs={'namespace': '/e1', 'timeout': 30.0})
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        check_env(env.unwrapped, skip_render_check=True)
+    obs, info = env.reset(seed=0, options={'waypoint': (0.0, 1.0)})
+    np.testing.assert_allclose(obs, [0.0, -0.5, 0.0], atol=0.01)
+    steps, term, trunc = 0, False, False
+    while not (term or trunc):
+        obs, reward, term, trunc, info = env.step(FORWARD)
+        steps += 1
+    # The same physics in-process takes 44 steps (test_env_robot); lockstep loses none.
+    assert term and info['is_success'] and reward == 1.0 and 42 <= steps <= 46
+    # Reset through reset_simulation: back at the start.
+    obs, _ = env.reset(seed=1, options={'waypoint': (0.0, 1.0)})
+    np.testing.assert_allclose(obs, [0.0, -0.5, 0.0], atol=0.01)
+    env.close()
+
+
+def test_obstacle_over_ros_collides(sims):
+    env = gymnasium.make('logo_agent/RosObstacle-v0',
+                         backend_kwargs={'namespace': 'o1', 'timeout': 30.0})
+    obs, _ = env.reset(seed=0, options={'waypoint': (0.0, 1.0)})
+    assert obs.shape == (9,) and obs[3] < 0.5
+    term = trunc = False
+    while not (term or trunc):
+        obs, reward, term, trunc, info = env.step(FORWARD)
+    assert term and info['collision'] and reward == -1.0
+    env.close()
+
+
+def test_vector_env_steps_two_robots_and_autoresets(sims):
+    venv = RosVectorEnv(namespaces=['/e1', '/e2'], backend_kwargs={'timeout': 30.0})
+    obs, infos = venv.reset(seed=3)
+    assert obs.shape == (2, 3)
+    assert not np.allclose(infos['waypoint'][0], infos['waypoint'][1])
+    done_at = None
+    for t in range(120):
+        obs, rewards, terms, truncs, infos = venv.step(np.array([2, FORWARD]))
+        if terms[1] and done_at is None:
+            done_at = t
+            assert not terms[0]
+        if done_at is not None and t == done_at + 1:
+            # NEXT_STEP autoreset: robot 2 is back at its start, robot 1 still turns idle.
+            assert rewards[1] == 0.0 and not terms[1]
+            assert obs[1][1] == pytest.approx(-0.5, abs=0.01)
+            break
+    assert done_at is not None
+    venv.close()
+
+
+def test_trainer_style_copies_claim_distinct_robots(sims):
+    kwargs = {'backend_kwargs': {'namespaces': ['/e1', '/e2'], 'timeout': 30.0}}
+    a = gymnasium.make('logo_agent/RosWaypoint-v0', **kwargs)
+    b = gymnasium.make('logo_agent/RosWaypoint-v0', **kwargs)
+    c = gymnasium.make('logo_agent/RosWaypoint-v0', **kwargs)
+    names = [e.unwrapped.backend.namespace for e in (a, b, c)]
+    assert names[:2] == ['/e1', '/e2'] and names[2] == '/e1'
+    a.reset(seed=0)
+    a.step(FORWARD)
+    c.reset(seed=0)  # c shares /e1 and resets it: a's episode is over
+    *_, trunc, info = a.step(FORWARD)
+    assert trunc and info['interrupted']
+    for env in (a, b, c):
+        env.close()
+
+
+def test_missing_robot_times_out_with_a_clear_message(sims):
+    env = gymnasium.make('logo_agent/RosWaypoint-v0',
+                         backend_kwargs={'namespace': '/nobody', 'timeout': 1.0})
+    t0 = time.monotonic()
+    with pytest.raises(RosTimeoutError, match=r'no message on /nobody/odom within 1 s.*'
+                                              r'turtlebot_sim sim'):
+        env.reset(seed=0)
+    assert time.monotonic() - t0 < 5.0
+    env.close()
