@@ -13,6 +13,10 @@ torch state_dict works without this module importing torch) or from an exported 
 ``.npz`` keys: ``net.<i>.weight`` / ``net.<i>.bias`` (float64, the Linear layers in order),
 ``obs_mean``, ``obs_var`` (obs_dim,), ``log_std`` (box only) and ``meta_json`` (a 0-d unicode
 array holding the checkpoint's ``meta`` as JSON). Loaded with ``allow_pickle=False``.
+
+A censored policy (the paper's o(s): e.g. the 3-dim behavior policy driving the 9-dim
+obstacle task) carries ``meta['input_projection']``, the observation indices its network
+reads; ``meta['observation']['dim']`` is then the full observation it accepts.
 """
 import json
 import os
@@ -60,6 +64,12 @@ class NumpyPolicy:
         self.meta: Dict[str, Any] = dict(meta)
         self.log_std = log_std
         dim = self.layers[0][0].shape[1]
+        projection = self.meta.get('input_projection')
+        self.projection = None if projection is None else np.asarray(projection, dtype=int)
+        if self.projection is not None and (self.projection.shape != (dim,) or np.any(
+                self.projection < 0) or np.any(self.projection >= self.obs_dim)):
+            raise InferenceError(f'meta.input_projection {projection} does not fit a network '
+                                 f'of input dim {dim} and observation dim {self.obs_dim}')
         if self.obs_mean.shape != (dim,) or self.obs_scale.shape != (dim,):
             raise InferenceError(f'obs_rms has dim {self.obs_mean.shape[0]}, the network '
                                  f'takes {dim}')
@@ -106,6 +116,12 @@ class NumpyPolicy:
                'policy': {k: v for k, v in arrays.items() if _LAYER.match(k) or k == 'log_std'}}
         return cls.from_checkpoint_dict(obj)
 
+    def with_meta(self, **updates: Any) -> 'NumpyPolicy':
+        """Return a copy whose meta is updated (e.g. task, action table, input_projection)."""
+        meta = dict(self.meta, **updates)
+        return NumpyPolicy(self.layers, self.activation, self.obs_mean, self.obs_var, meta,
+                           self.log_std)
+
     @classmethod
     def load(cls, path: PathLike, expect_obs_dim: Optional[int] = None,
              expect_task: Optional[str] = None,
@@ -146,6 +162,9 @@ class NumpyPolicy:
     # -- properties ---------------------------------------------------------------------
     @property
     def obs_dim(self) -> int:
+        """Dimension of the observation the policy accepts (before any projection)."""
+        if self.meta.get('input_projection') is not None:
+            return int(self.meta['observation']['dim'])
         return int(self.layers[0][0].shape[1])
 
     @property
@@ -168,8 +187,10 @@ class NumpyPolicy:
     # -- evaluation ---------------------------------------------------------------------
     def forward(self, obs: np.ndarray) -> np.ndarray:
         """Return logits (discrete) or the action mean (box), for one obs or a batch."""
-        x = np.clip((np.asarray(obs, dtype=np.float64) - self.obs_mean) * self.obs_scale,
-                    -OBS_CLIP, OBS_CLIP)
+        x = np.asarray(obs, dtype=np.float64)
+        if self.projection is not None:
+            x = x[..., self.projection]
+        x = np.clip((x - self.obs_mean) * self.obs_scale, -OBS_CLIP, OBS_CLIP)
         last = len(self.layers) - 1
         for i, (w, b) in enumerate(self.layers):
             x = x @ w.T + b
@@ -211,6 +232,7 @@ class NumpyPolicy:
         try:
             with os.fdopen(fd, 'wb') as stream:
                 np.savez(stream, **arrays)
+            os.chmod(tmp, 0o644)  # mkstemp makes 0600; a policy file is shared data
             os.replace(tmp, path)
         except BaseException:
             if os.path.exists(tmp):

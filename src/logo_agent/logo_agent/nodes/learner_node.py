@@ -1,19 +1,210 @@
-"""``ros2 run logo_agent learner``: the learner node (filled by later work)."""
+"""``ros2 run logo_agent learner``: train LOGO from a config, in-process or over ROS topics.
+
+Parameters (config/learner.yaml; see :mod:`logo_agent.nodes.learner_setup`): ``config``,
+``overrides``, ``backend`` ('' / inprocess / ros), ``namespaces``, ``ros_mode``,
+``ros_timeout``, ``run_dir``, ``iterations``. With none it trains LOGO on the waypoint task in
+the in-process PyBullet sim, guided by the shipped behavior policy.
+
+Publishes ``~/progress`` (diagnostic_msgs/DiagnosticArray, one status per iteration whose
+values are the metrics.csv row) and ``~/checkpoint`` (std_msgs/String, transient-local: the
+path of the newest checkpoint, checkpoints/latest.pt; a torch-free checkpoints/latest.npz is
+exported next to it). Training runs in a worker thread; Ctrl-C (or SIGTERM) lets the running
+iteration finish, writes a final checkpoint and exits 0; a second Ctrl-C aborts at once.
+Starting again with the same ``run_dir`` resumes.
+"""
 import argparse
+import logging
+import math
+import os
+import signal
 import sys
-from typing import List, Optional
+import threading
+import time
+import traceback
+from typing import Any, Dict, List, Optional
 
 
 def build_parser() -> argparse.ArgumentParser:
-    return argparse.ArgumentParser(prog='ros2 run logo_agent learner', description='Train a LOGO policy from a config, in-process or over ROS topics.')
+    return argparse.ArgumentParser(
+        prog='ros2 run logo_agent learner',
+        description='Train a LOGO policy from a config, in-process or over ROS topics. '
+                    'Parameters via --ros-args -p name:=value or --params-file '
+                    'config/learner.yaml (node name: learner).')
+
+
+def _make_node_class():
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from logo_agent.nodes.learner_setup import as_tuple, LearnerSettings, progress_values
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+    class LearnerNode(Node):
+        """Publishes progress and checkpoints of a Trainer running in a worker thread."""
+
+        def __init__(self) -> None:
+            super().__init__('learner')
+            self.declare_parameter('config', '')
+            self.declare_parameter('overrides', Parameter.Type.STRING_ARRAY)
+            self.declare_parameter('backend', '')
+            self.declare_parameter('namespaces', Parameter.Type.STRING_ARRAY)
+            self.declare_parameter('ros_mode', 'lockstep')
+            self.declare_parameter('ros_timeout', 10.0)
+            self.declare_parameter('run_dir', '')
+            self.declare_parameter('iterations', 0)
+            self.settings = LearnerSettings(
+                config=self._param('config'),
+                overrides=as_tuple(self._param('overrides')),
+                backend=self._param('backend'),
+                namespaces=as_tuple(self._param('namespaces')) or ('',),
+                ros_mode=self._param('ros_mode'),
+                ros_timeout=float(self._param('ros_timeout')),
+                run_dir=self._param('run_dir'),
+                iterations=int(self._param('iterations')))
+            self.progress_pub = self.create_publisher(DiagnosticArray, '~/progress', 10)
+            self.checkpoint_pub = self.create_publisher(String, '~/checkpoint', latched)
+            self.stop_requested = threading.Event()
+            self.done = threading.Event()
+            self.error: Optional[str] = None
+            self.trainer = None
+            self.worker = threading.Thread(target=self._train, name='learner-train',
+                                           daemon=True)
+
+        def _param(self, name: str) -> Any:
+            from rclpy.exceptions import ParameterUninitializedException
+            try:
+                return self.get_parameter(name).value
+            except ParameterUninitializedException:
+                return None
+
+        # -- worker thread ------------------------------------------------------------
+        def _train(self) -> None:
+            from logo_agent.config import ConfigError
+            from logo_agent.envs.robot import register
+            from logo_agent.nodes.learner_setup import resolve_experiment
+            from logo_agent.trainer import TrainError, Trainer
+            try:
+                register()  # the robot envs (idempotent; register_all() may add them too)
+                cfg, run_dir, resume = resolve_experiment(self.settings)
+                self.get_logger().info(
+                    f"{'resuming' if resume else 'starting'} {cfg.name} ({cfg.algorithm.name} "
+                    f'on {cfg.env.id} x{cfg.env.num_envs}) in {run_dir}')
+                self.trainer = trainer = Trainer(
+                    dataclasses_replace_progress(cfg), run_dir, resume=resume)
+                try:
+                    self._loop(trainer, cfg.train.iterations)
+                finally:
+                    trainer.close()
+            except (ConfigError, TrainError) as err:
+                self.error = str(err).splitlines()[0]
+            except Exception as err:  # noqa: BLE001 - report one line, keep the trace at debug
+                text = str(err).strip()
+                self.error = f'{type(err).__name__}: {text.splitlines()[0] if text else ""}'
+                logging.getLogger(__name__).debug(traceback.format_exc())
+            finally:
+                self.done.set()
+
+        def _loop(self, trainer: Any, iterations: int) -> None:
+            # Trainer.run() without its progress bar, with a stop flag and a hook per
+            # iteration (it has no public per-iteration callback yet).
+            trainer._t_start = time.perf_counter()
+            saved_at = trainer.iteration
+            if trainer.iteration:  # resumed: the robot side can load it right away
+                self._publish_checkpoint(trainer)
+            for k in range(trainer.iteration, iterations):
+                if self.stop_requested.is_set():
+                    break
+                row = trainer._iteration(k)
+                self._publish_progress(row, iterations)
+                if (k + 1) % trainer.cfg.train.checkpoint_every == 0 or k + 1 == iterations:
+                    saved_at = trainer.iteration
+                    self._publish_checkpoint(trainer)
+            if trainer.iteration != saved_at:  # stopped between checkpoints: save now
+                trainer._save('latest', True, {'eval_return': trainer.last_eval.get(
+                    'eval_return', math.nan), 'stopped': True})
+                self._publish_checkpoint(trainer)
+            if trainer.cfg.train.plot:
+                trainer.plot()
+            self.get_logger().info(f'stopped after iteration {trainer.iteration} in '
+                                   f'{trainer.run_dir}')
+
+        # -- publishing ---------------------------------------------------------------
+        def _publish_progress(self, row: Dict[str, Any], iterations: int) -> None:
+            status = DiagnosticStatus()
+            status.level = DiagnosticStatus.OK
+            status.name = 'logo_agent/learner'
+            status.hardware_id = self.trainer.cfg.env.id
+            status.message = (f"iteration {row['iteration'] + 1}/{iterations}: eval_return "
+                              f"{row.get('eval_return', math.nan):.3g}")
+            status.values = [KeyValue(key=k, value=v) for k, v in progress_values(row)]
+            msg = DiagnosticArray()
+            msg.header.stamp = self.get_clock().now().to_msg()
+            msg.status = [status]
+            self.progress_pub.publish(msg)
+
+        def _publish_checkpoint(self, trainer: Any) -> None:
+            path = os.path.join(trainer.ckpt_dir, 'latest.pt')
+            try:
+                from logo_agent.inference import export_npz
+                export_npz(path, os.path.join(trainer.ckpt_dir, 'latest.npz'))
+            except Exception as err:  # noqa: BLE001 - the .pt is the checkpoint; npz extra
+                self.get_logger().warning(f'could not export latest.npz: {err}')
+            self.checkpoint_pub.publish(String(data=path))
+
+    return LearnerNode
+
+
+def dataclasses_replace_progress(cfg: Any) -> Any:
+    """Turn off the tqdm bar inside the node (its log is the ROS log and ~/progress)."""
+    import dataclasses
+    return dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, progress=False))
+
+
+def _raise_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
 
 
 def main(args: Optional[List[str]] = None) -> int:
     from rclpy.utilities import remove_ros_args
-    argv = remove_ros_args(sys.argv if args is None else args)[1:]
-    build_parser().parse_args(argv)
-    sys.stderr.write('learner: not implemented yet\n')
-    return 1
+    argv = sys.argv if args is None else args
+    build_parser().parse_args(remove_ros_args(argv)[1:])
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    node = None
+    code = 0
+    try:
+        node = _make_node_class()()
+        node.worker.start()
+        while not node.done.is_set():
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        if node is not None:
+            node.get_logger().info('stopping: finishing the iteration, then a final checkpoint '
+                                   '(Ctrl-C again to abort)')
+            node.stop_requested.set()
+            try:
+                node.done.wait()
+            except KeyboardInterrupt:
+                code = 130
+    except ValueError as err:
+        sys.stderr.write(f'learner: {err}\n')
+        code = 2
+    finally:
+        if node is not None:
+            if node.error:
+                sys.stderr.write(f'learner: {node.error}\n')
+                code = 2
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
 
 
 if __name__ == '__main__':

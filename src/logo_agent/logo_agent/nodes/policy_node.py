@@ -27,6 +27,7 @@ waypoint, and on shutdown.
 import argparse
 import json
 import math
+import os
 from pathlib import Path
 import signal
 import sys
@@ -158,12 +159,20 @@ def _make_node_class():
                                    f'{self.task.config.name!r}: set the checkpoint parameter')
                 return False
             cfg = self.task.config
+            path = str(path)
+            if path.endswith('.pt') and os.path.isfile(path[:-3] + '.npz'):
+                try:  # a torch-free robot reads the numpy export next to the checkpoint
+                    import torch  # noqa: F401
+                except ImportError:
+                    path = path[:-3] + '.npz'
             try:
                 policy = NumpyPolicy.load(path, expect_obs_dim=cfg.observation_dim,
                                           expect_task=cfg.name,
                                           expect_actions=len(cfg.actions))
                 if policy.discrete and policy.action_table is None:
-                    raise InferenceError(f'{path}: the policy has no action table')
+                    # Trainer checkpoints may omit the table: the task's is the contract.
+                    policy = policy.with_meta(action=dict(
+                        policy.meta.get('action', {}), table=cfg.action_table.tolist()))
             except (InferenceError, ImportError, OSError) as err:
                 self.last_error = str(err).splitlines()[0]
                 if self.controller.policy is not None:

@@ -1,0 +1,26 @@
+# LOGO on obstacle avoidance with the sparse reward (+1 reaching, -1 collision), in the
+# in-process PyBullet world with the fixed cylinder, guided by the waypoint behavior policy
+# that never saw the lidar: the guidance sees only the first 3 state dims (censored, o(s)).
+# Paper, table "Hyperparameters": delta_0 0.008, alpha 0.9, K_delta 5, batch 2048.
+#   logo train config/experiments/logo_obstacle.yaml
+name: logo_obstacle
+env:
+  id: logo_agent/BulletObstacle-v0
+  kwargs: {reward: sparse}
+  num_envs: 4
+  task: obstacle
+algorithm:
+  name: logo
+  max_kl: 0.01
+guidance:
+  type: policy
+  checkpoint: ../../src/logo_agent/logo_agent/pretrained/waypoint_behavior.pt
+  projection: [0, 1, 2]
+  delta_0: 0.008
+  alpha: 0.9
+  k_delta: 5
+train:
+  iterations: 80
+  batch_size: 2048
+  eval_every: 1
+  eval_episodes: 10

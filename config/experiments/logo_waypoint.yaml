@@ -1,0 +1,26 @@
+# LOGO on waypoint tracking with the sparse reward (+1 on reaching), in the in-process PyBullet
+# TurtleBot3 (our Gazebo stand-in), guided by the shipped sub-optimal behavior policy (TRPO on
+# the dense reward in the kinematic sim, config/experiments/behavior_waypoint.yaml).
+# Paper, table "Hyperparameters": delta_0 0.01, alpha 0.95, K_delta 5, batch 2048.
+# The learner node's default experiment.
+#   logo train config/experiments/logo_waypoint.yaml
+name: logo_waypoint
+env:
+  id: logo_agent/BulletWaypoint-v0
+  kwargs: {reward: sparse}
+  num_envs: 4
+  task: waypoint
+algorithm:
+  name: logo
+  max_kl: 0.01
+guidance:
+  type: policy
+  checkpoint: ../../src/logo_agent/logo_agent/pretrained/waypoint_behavior.pt
+  delta_0: 0.01
+  alpha: 0.95
+  k_delta: 5
+train:
+  iterations: 60
+  batch_size: 2048
+  eval_every: 1
+  eval_episodes: 10

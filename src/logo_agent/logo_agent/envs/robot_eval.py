@@ -1,0 +1,141 @@
+"""Measure a policy on a robot env (success rate, collision rate, time to goal); ship one.
+
+    python -m logo_agent.envs.robot_eval POLICY [--env ID] [--episodes N] [--seed S]
+        [--json OUT]
+    python -m logo_agent.envs.robot_eval POLICY --ship OUT_STEM --task TASK
+        [--projection 0 1 2]
+
+``--ship`` writes OUT_STEM.npz (torch-free, for the policy node) and, for an uncensored
+policy, OUT_STEM.pt (the checkpoint, for LOGO's guidance), both stamped with the task's
+name and action table; ``--projection`` makes a censored policy for a larger task (the
+3-dim behavior policy on the 9-dim obstacle task).
+
+POLICY is a ``.npz`` (torch-free), a ``.pt`` checkpoint or a run directory. Episodes use
+seeds ``seed .. seed + N - 1`` (the waypoint draw), the deterministic action (argmax), and
+the env's sparse reward; ``time_to_goal`` is the mean over successful episodes of the
+controlled time [s] until the waypoint was reached.
+"""
+import argparse
+import json
+import logging
+import math
+import os
+import sys
+from typing import Any, Dict, List, Optional
+
+import numpy as np
+
+LOG = logging.getLogger(__name__)
+
+
+def evaluate_policy(policy: Any, env_id: str, episodes: int = 100, seed: int = 0,
+                    env_kwargs: Optional[Dict[str, Any]] = None) -> Dict[str, float]:
+    """Run ``episodes`` deterministic episodes of ``policy`` (a NumpyPolicy) on ``env_id``."""
+    import gymnasium
+    from logo_agent.envs.robot import register
+
+    register()
+    env = gymnasium.make(env_id, **(env_kwargs or {}))
+    period = env.unwrapped.task.config.control_period
+    policy.check(env_id, expect_obs_dim=env.observation_space.shape[0],
+                 expect_actions=env.action_space.n)
+    successes: List[float] = []
+    collisions: List[float] = []
+    times: List[float] = []
+    path_lengths: List[float] = []
+    try:
+        for ep in range(episodes):
+            obs, _ = env.reset(seed=seed + ep)
+            done, info, length, last = False, {}, 0.0, None
+            while not done:
+                obs, _, term, trunc, info = env.step(int(policy.act(obs)))
+                done = term or trunc
+                pose = info['pose'][:2]
+                if last is not None:
+                    length += float(np.hypot(*(pose - last)))
+                last = pose
+            successes.append(float(info['is_success']))
+            collisions.append(float(info['collision']))
+            if info['is_success']:
+                times.append(info['steps'] * period)
+                path_lengths.append(length)
+    finally:
+        env.close()
+    return {
+        'env_id': env_id, 'episodes': episodes, 'seed': seed,
+        'success_rate': float(np.mean(successes)),
+        'collision_rate': float(np.mean(collisions)),
+        'time_to_goal_mean': float(np.mean(times)) if times else math.nan,
+        'time_to_goal_p90': float(np.percentile(times, 90)) if times else math.nan,
+        'path_length_mean': float(np.mean(path_lengths)) if path_lengths else math.nan,
+    }
+
+
+def ship_policy(checkpoint: str, out_stem: str, task: str,
+                projection: Optional[List[int]] = None) -> List[str]:
+    """Write OUT_STEM.npz (and OUT_STEM.pt without projection); return the paths."""
+    from logo_agent.inference import NumpyPolicy
+    from logo_agent.tasks import load_task_config
+
+    cfg = load_task_config(task)
+    policy = NumpyPolicy.load(checkpoint)
+    action = dict(policy.meta['action'], table=cfg.action_table.tolist())
+    updates: Dict[str, Any] = {'task': cfg.name, 'action': action}
+    if projection is not None:
+        updates['input_projection'] = [int(i) for i in projection]
+        updates['observation'] = {'dim': cfg.observation_dim, 'names': cfg.observation_names}
+    shipped = policy.with_meta(**updates)
+    shipped.check(out_stem, expect_obs_dim=cfg.observation_dim, expect_task=cfg.name,
+                  expect_actions=len(cfg.actions))
+    paths = [out_stem + '.npz']
+    shipped.save_npz(paths[0])
+    if projection is None:
+        from logo_agent.checkpoint import atomic_torch_save, load_checkpoint
+        obj = load_checkpoint(checkpoint)
+        obj['meta'] = dict(obj['meta'], task=cfg.name, action=action)
+        obj.pop('trainer', None)  # the optimiser state is not part of a shipped policy
+        atomic_torch_save(obj, out_stem + '.pt')
+        os.chmod(out_stem + '.pt', 0o644)
+        paths.append(out_stem + '.pt')
+    return paths
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    parser = argparse.ArgumentParser(prog='python -m logo_agent.envs.robot_eval',
+                                     description=__doc__.split('\n\n')[0])
+    parser.add_argument('policy')
+    parser.add_argument('--env', default='logo_agent/BulletWaypoint-v0')
+    parser.add_argument('--episodes', type=int, default=100)
+    parser.add_argument('--seed', type=int, default=1000)
+    parser.add_argument('--json', help='also write the result to this JSON file')
+    parser.add_argument('--ship', metavar='OUT_STEM', help='export instead of evaluating')
+    parser.add_argument('--task', default='waypoint', help='task of the shipped policy')
+    parser.add_argument('--projection', type=int, nargs='+', help='censored input indices')
+    args = parser.parse_args(argv)
+    from logo_agent.inference import InferenceError, NumpyPolicy
+    if args.ship:
+        try:
+            print('\n'.join(ship_policy(args.policy, args.ship, args.task, args.projection)))
+        except (InferenceError, ValueError) as err:
+            sys.stderr.write(f'robot_eval: {err}\n')
+            return 2
+        return 0
+    try:
+        policy = NumpyPolicy.load(args.policy)
+        result = dict(evaluate_policy(policy, args.env, args.episodes, args.seed),
+                      policy=os.path.abspath(args.policy))
+    except (InferenceError, ValueError) as err:
+        sys.stderr.write(f'robot_eval: {err}\n')
+        return 2
+    text = json.dumps(result, indent=2)
+    if args.json:
+        os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
+        with open(args.json + '.tmp', 'w', encoding='utf-8') as stream:
+            stream.write(text + '\n')
+        os.replace(args.json + '.tmp', args.json)
+    print(text)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

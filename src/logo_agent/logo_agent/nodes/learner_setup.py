@@ -1,0 +1,139 @@
+"""The learner node's configuration logic, free of ROS: which experiment, which backend.
+
+``resolve_experiment`` turns the node's parameters into an ``ExperimentConfig`` and a run
+directory:
+
+- ``config``: an experiment YAML; '' = config/experiments/logo_waypoint.yaml (LOGO on the
+  waypoint task, in-process PyBullet, guided by the shipped behavior policy);
+- ``overrides``: ``key=value`` strings, as ``logo train --set``;
+- ``backend``: '' keeps the config's env; ``inprocess`` maps a ROS env id to its PyBullet
+  twin; ``ros`` maps a Kinematic/Bullet id to its ROS twin, with one rollout env per
+  robot namespace (``namespaces``) and the evaluation env on the least busy robot;
+- ``run_dir``: '' = runs/<name>-<UTC time>; a directory that already holds
+  checkpoints/latest.pt is resumed.
+
+A guidance checkpoint that is not found where the config says is looked up by file name in
+the package's pretrained/ directory (installed trees do not keep the source layout).
+"""
+import dataclasses
+import os
+from pathlib import Path
+import time
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+PRETRAINED = Path(__file__).resolve().parents[1] / 'pretrained'
+BACKENDS = ('', 'inprocess', 'ros')
+_ROS_TWIN = {'Kinematic': 'Ros', 'Bullet': 'Ros'}
+
+
+@dataclasses.dataclass(frozen=True)
+class LearnerSettings:
+    """The learner node's parameters (config/learner.yaml)."""
+
+    #: Experiment YAML ('' = config/experiments/logo_waypoint.yaml).
+    config: str = ''
+    #: ``key=value`` overrides of the experiment.
+    overrides: Tuple[str, ...] = ()
+    #: '' (as configured), 'inprocess' or 'ros'.
+    backend: str = ''
+    #: Robot namespaces for the ros backend (one rollout env each).
+    namespaces: Tuple[str, ...] = ('',)
+    #: 'lockstep' (our sim node) or 'realtime' (Gazebo, a real robot).
+    ros_mode: str = 'lockstep'
+    #: Seconds to wait for a robot before failing with a clear error.
+    ros_timeout: float = 10.0
+    #: Run directory ('' = runs/<name>-<time>); an existing run resumes.
+    run_dir: str = ''
+    #: Iterations (0 = the experiment's).
+    iterations: int = 0
+
+    def __post_init__(self) -> None:
+        if self.backend not in BACKENDS:
+            raise ValueError(f"parameter backend: expected '', 'inprocess' or 'ros', got "
+                             f'{self.backend!r}')
+        if self.ros_mode not in ('lockstep', 'realtime'):
+            raise ValueError(f"parameter ros_mode: expected 'lockstep' or 'realtime', got "
+                             f'{self.ros_mode!r}')
+        if not self.namespaces:
+            raise ValueError("parameter namespaces: give at least one (use [''] for the root)")
+        if len(set(self.namespaces)) != len(self.namespaces):
+            raise ValueError(f'parameter namespaces: duplicates in {list(self.namespaces)}')
+        if self.iterations < 0:
+            raise ValueError('parameter iterations: expected >= 0 (0 = the experiment value)')
+        if not self.ros_timeout > 0:
+            raise ValueError('parameter ros_timeout: expected a positive number of seconds')
+
+
+def default_config_path() -> str:
+    from logo_agent.tasks import config_dir
+    return str(config_dir() / 'experiments' / 'logo_waypoint.yaml')
+
+
+def _twin(env_id: str, backend: str) -> str:
+    prefix, _, name = env_id.rpartition('/')
+    if backend == 'ros':
+        for src, dst in _ROS_TWIN.items():
+            if name.startswith(src):
+                return f'{prefix}/{dst}{name[len(src):]}'
+        if name.startswith('Ros'):
+            return env_id
+    elif backend == 'inprocess' and name.startswith('Ros'):
+        return f'{prefix}/Bullet{name[3:]}'
+    elif backend == 'inprocess':
+        return env_id
+    raise ValueError(f'backend {backend}: env.id {env_id!r} is not a logo_agent robot env '
+                     '(logo_agent/Kinematic*, Bullet* or Ros*)')
+
+
+def resolve_experiment(settings: LearnerSettings) -> Tuple[Any, str, bool]:
+    """Return (ExperimentConfig, run_dir, resume) for the node's settings."""
+    from logo_agent.config import ConfigError, ExperimentConfig, from_dict, load_config, to_dict
+
+    path = settings.config or default_config_path()
+    cfg = load_config(path, list(settings.overrides))
+    data: Dict[str, Any] = to_dict(cfg)
+    env = data['env']
+    if settings.backend:
+        env['id'] = _twin(env['id'], settings.backend)
+        if env.get('eval_id'):
+            env['eval_id'] = _twin(env['eval_id'], settings.backend)
+    if env['id'].rpartition('/')[2].startswith('Ros'):
+        ros = {'namespaces': list(settings.namespaces), 'mode': settings.ros_mode,
+               'timeout': float(settings.ros_timeout)}
+        for key in ('kwargs', 'eval_kwargs'):
+            kwargs = dict(env.get(key) or {})
+            kwargs['backend_kwargs'] = dict(kwargs.get('backend_kwargs') or {}, **ros)
+            env[key] = kwargs
+        env['num_envs'] = len(settings.namespaces)
+        if data['train']['batch_size'] < env['num_envs']:
+            data['train']['batch_size'] = env['num_envs']
+    if settings.iterations:
+        data['train']['iterations'] = int(settings.iterations)
+    checkpoint = data['guidance'].get('checkpoint')
+    if checkpoint and not os.path.exists(checkpoint):
+        shipped = PRETRAINED / os.path.basename(checkpoint)
+        if shipped.is_file():
+            data['guidance']['checkpoint'] = str(shipped)
+    try:
+        cfg = from_dict(ExperimentConfig, data)
+    except ConfigError as err:
+        raise ConfigError(f'{err} (in {path})') from None
+    run_dir = settings.run_dir or os.path.join(
+        'runs', f"{cfg.name}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}")
+    resume = os.path.isfile(os.path.join(run_dir, 'checkpoints', 'latest.pt'))
+    return cfg, os.path.abspath(run_dir), resume
+
+
+def progress_values(row: Dict[str, Any]) -> List[Tuple[str, str]]:
+    """Return an iteration's metrics row as (key, value) strings for a DiagnosticStatus."""
+    out = []
+    for key, value in row.items():
+        if isinstance(value, float):
+            out.append((key, f'{value:.6g}'))
+        else:
+            out.append((key, str(value)))
+    return out
+
+
+def as_tuple(values: Optional[Sequence[str]]) -> Tuple[str, ...]:
+    return tuple(str(v) for v in (values or ()))
