@@ -9,16 +9,20 @@ command, clamped to the robot's limits) or stops with a reason:
 - ``odom invalid`` / ``scan invalid``: NaN or inf in the pose, or a lidar sector without one
   valid beam (the obstacle task only needs the scan).
 
-Each waypoint is tracked in the frame anchored at the pose where tracking it began, as in
-training (the env anchors the task frame at the start pose of the episode), so a trained
-policy sees the state distribution it learned on: robot at the origin heading +y, waypoint
-about a metre ahead. A waypoint counts as reached with the task's per-axis tolerance.
+Each waypoint is tracked in a task frame anchored where tracking it began, as in training
+(the env anchors the task frame at the episode's start pose), so a trained policy sees the
+states it learned on: robot at the origin heading +y, waypoint about a metre ahead. The
+anchor is the robot's pose when the waypoint lies within the training cone (x_w in
+[-1, 1] at y_w = 1: 45 degrees either side of the heading); otherwise the anchor keeps the
+robot's position but faces the waypoint, which then appears straight ahead, the turn
+showing in the heading error. A waypoint counts as reached with the task's per-axis
+tolerance, in that frame.
 """
 import dataclasses
 import math
 from typing import Any, List, Optional, Sequence, Tuple
 
-from logo_agent.tasks import RobotTask
+from logo_agent.tasks import RobotTask, wrap_angle
 import numpy as np
 
 
@@ -111,6 +115,12 @@ class PolicyController:
         return (abs(local[0] - target[0]) <= self.tolerance
                 and abs(local[1] - target[1]) <= self.tolerance)
 
+    def _make_anchor(self, pose: np.ndarray, goal: Tuple[float, float]) -> np.ndarray:
+        bearing = math.atan2(goal[1] - pose[1], goal[0] - pose[0])
+        if abs(float(wrap_angle(bearing - pose[2]))) <= math.pi / 4:
+            return pose.copy()
+        return np.array([pose[0], pose[1], bearing])
+
     def _goal_in_task_frame(self, goal: Tuple[float, float]) -> np.ndarray:
         return self.task.to_task_frame((goal[0], goal[1], 0.0), self._anchor)[:2]
 
@@ -130,7 +140,7 @@ class PolicyController:
             return self._stop('no goal')
         while self.current_goal is not None:
             if self._anchor is None:
-                self._anchor = self._pose.copy()
+                self._anchor = self._make_anchor(self._pose, self.current_goal)
             if not self._reached(self._pose, self.current_goal):
                 break
             self.goal_index += 1

@@ -240,8 +240,15 @@ def _make_node_class():
 
         def tick(self) -> None:
             decision = self.controller.decide(self.now())
-            self.publish_command(*decision.command)
+            previous = getattr(self, 'decision', None)
             self.decision = decision
+            # Odom-triggered and already stopped: leave the repeats to the watchdog timer,
+            # or a lockstep sim (which steps on every command) would spin at full speed.
+            if (self.trigger == 'odom' and not decision.driving and previous is not None
+                    and not previous.driving):
+                self.publish_status()
+                return
+            self.publish_command(*decision.command)
             self.publish_status()
 
         def watchdog(self) -> None:

@@ -1,0 +1,106 @@
+"""End to end across processes: sim node (lockstep) plus policy node reach the waypoints.
+
+The policy node runs the shipped trained policy (its default checkpoint).
+"""
+import json
+import math
+import os
+from pathlib import Path
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+pytestmark = pytest.mark.ros
+ROOT = Path(__file__).resolve().parents[3]
+SIM = ROOT / 'install' / 'turtlebot_sim' / 'lib' / 'turtlebot_sim' / 'sim'
+POLICY = ROOT / 'install' / 'logo_agent' / 'lib' / 'logo_agent' / 'policy'
+
+
+def launch(exe, module, namespace, params):
+    cmd = [str(exe)] if exe.exists() else [sys.executable, '-m', module]
+    cmd += ['--ros-args', '-r', f'__ns:={namespace}']
+    for kv in params:
+        cmd += ['-p', kv]
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ))
+
+
+class Watcher:
+    def __init__(self, namespace):
+        import rclpy
+        from nav_msgs.msg import Odometry
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+        from std_msgs.msg import String
+        self.rclpy = rclpy
+        self.ctx = rclpy.Context()
+        rclpy.init(args=[], context=self.ctx)
+        self.node = rclpy.create_node('watcher', namespace=namespace, context=self.ctx)
+        self.pose = None
+        self.status = {}
+        self.node.create_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.node.create_subscription(
+            String, 'policy/status', lambda m: setattr(self, 'status', json.loads(m.data)),
+            latched)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self.running = True
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _on_odom(self, msg):
+        p = msg.pose.pose
+        q = p.orientation
+        yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+        self.pose = (p.position.x, p.position.y, yaw)
+
+    def _spin(self):
+        while self.running and self.ctx.ok():
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def close(self):
+        self.running = False
+        self.thread.join(timeout=2)
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.ctx)
+
+
+@pytest.mark.parametrize('trigger, rate, waypoints', [
+    ('odom', 10.0, (0.3, 1.0, 0.3, 2.0)),     # two waypoints, as fast as lockstep goes
+    ('timer', 50.0, (0.5, 1.0)),              # the control timer drives the lockstep sim
+])
+def test_sim_and_policy_node_reach_the_waypoints(trigger, rate, waypoints):
+    ns = f'/e2e_{trigger}'
+    sim = launch(SIM, 'turtlebot_sim.sim_node', ns,
+                 ['mode:=lockstep', 'world:=empty', 'lidar:=false', 'publish_clock:=false'])
+    wp = '[' + ', '.join(str(v) for v in waypoints) + ']'
+    policy = launch(POLICY, 'logo_agent.nodes.policy_node', ns,
+                    [f'trigger:={trigger}', f'control_rate:={rate}', f'waypoints:={wp}',
+                     'sensor_timeout:=1.0'])
+    watcher = Watcher(ns)
+    try:
+        deadline = time.monotonic() + 90
+        while watcher.status.get('reason') != 'goal reached' and time.monotonic() < deadline:
+            assert policy.poll() is None, policy.stderr.read()
+            time.sleep(0.05)
+        assert watcher.status.get('reason') == 'goal reached', watcher.status
+        assert watcher.status['goal_index'] == len(waypoints) // 2
+        assert 'waypoint_' in watcher.status['policy']  # the shipped policy by default
+        time.sleep(0.3)
+        x, y, _ = watcher.pose
+        # Within the task's tolerance (5 cm per axis, in the tracking frame) of the goal;
+        # the frame may be rotated, so allow the diagonal.
+        assert math.hypot(x - waypoints[-2], y - waypoints[-1]) <= 0.05 * math.sqrt(2) + 0.01
+    finally:
+        watcher.close()
+        for proc in (policy, sim):
+            proc.terminate()
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
