@@ -1,0 +1,156 @@
+"""Learning over ROS: environment steps per second with one and two lockstep sim nodes.
+
+    python benchmarks/learner_ros.py [--steps 1000] [--iterations 2]
+
+Three figures per robot count, all against ``ros2 run turtlebot_sim sim`` nodes in lockstep
+(PyBullet, lidar off, waypoint task), in their own processes:
+
+- ``env_sequential``: one RobotEnv per robot, stepped in turn (what the trainer's
+  VectorRollout does), random actions;
+- ``env_parallel``: RosVectorEnv, every robot's command sent before waiting for any reply;
+- ``learner``: the LOGO trainer over ROS (rollout steps / rollout time, from metrics.csv),
+  i.e. with policy sampling in the loop.
+
+In-process PyBullet (no ROS) is measured the same way for reference. Writes
+benchmarks/results/learner_ros.json.
+"""
+import argparse
+import csv
+import json
+import os
+from pathlib import Path
+import platform
+import random
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+# Loopback discovery and a random domain before rclpy is imported (DESIGN.md network rule).
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 100)))
+os.environ.setdefault('OMP_NUM_THREADS', '1')
+
+ROOT = Path(__file__).resolve().parents[1]
+SIM = ROOT / 'install' / 'turtlebot_sim' / 'lib' / 'turtlebot_sim' / 'sim'
+RESULTS = ROOT / 'benchmarks' / 'results' / 'learner_ros.json'
+
+
+def start_sims(namespaces):
+    exe = [str(SIM)] if SIM.exists() else [sys.executable, '-m', 'turtlebot_sim.sim_node']
+    return [subprocess.Popen(exe + ['--ros-args', '-r', f'__ns:={ns}', '-p', 'mode:=lockstep',
+                                    '-p', 'lidar:=false', '-p', 'publish_clock:=false'],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            for ns in namespaces]
+
+
+def stop(procs):
+    for proc in procs:
+        proc.terminate()
+    for proc in procs:
+        proc.wait(timeout=10)
+
+
+def sequential_rate(env_id, kwargs_per_env, steps):
+    import gymnasium
+    envs = [gymnasium.make(env_id, **kw) for kw in kwargs_per_env]
+    rng = np.random.default_rng(0)
+    for i, env in enumerate(envs):
+        env.reset(seed=i)
+    t0 = time.perf_counter()
+    done = 0
+    while done < steps:
+        for env in envs:
+            _, _, term, trunc, _ = env.step(int(rng.integers(15)))
+            if term or trunc:
+                env.reset()
+            done += 1
+    rate = done / (time.perf_counter() - t0)
+    for env in envs:
+        env.close()
+    return rate
+
+
+def parallel_rate(namespaces, steps):
+    from logo_agent.envs.robot_ros import RosVectorEnv
+    venv = RosVectorEnv(namespaces=namespaces, backend_kwargs={'timeout': 30.0})
+    venv.reset(seed=0)
+    rng = np.random.default_rng(0)
+    t0 = time.perf_counter()
+    done = 0
+    while done < steps:
+        venv.step(rng.integers(15, size=len(namespaces)))
+        done += len(namespaces)
+    rate = done / (time.perf_counter() - t0)
+    venv.close()
+    return rate
+
+
+def learner_rate(backend, namespaces, iterations, batch):
+    from logo_agent.nodes.learner_setup import LearnerSettings, resolve_experiment
+    from logo_agent.trainer import Trainer
+    with tempfile.TemporaryDirectory() as tmp:
+        settings = LearnerSettings(
+            backend=backend, namespaces=tuple(namespaces), ros_timeout=30.0,
+            run_dir=os.path.join(tmp, 'run'), iterations=iterations,
+            overrides=(f'train.batch_size={batch}', 'train.eval_every=1000',
+                       'train.tensorboard=false', 'train.plot=false',
+                       'train.progress=false'))
+        cfg, run_dir, _ = resolve_experiment(settings)
+        trainer = Trainer(cfg, run_dir)
+        try:
+            trainer.run()
+        finally:
+            trainer.close()
+        with open(os.path.join(run_dir, 'metrics.csv'), encoding='utf-8') as stream:
+            rows = list(csv.DictReader(stream))
+    steps = sum(int(cfg.env.num_envs * trainer.steps_per_env) for _ in rows)
+    return steps / sum(float(r['rollout_time']) for r in rows)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--steps', type=int, default=1000)
+    parser.add_argument('--iterations', type=int, default=2)
+    parser.add_argument('--batch', type=int, default=1024)
+    args = parser.parse_args(argv)
+    from logo_agent.envs.robot import register
+    register()
+    result = {'machine': f'{platform.node()}, {os.cpu_count()} cpus, load '
+                         f'{os.getloadavg()[0]:.1f}', 'steps': args.steps, 'rows': []}
+    ref = {'robots': 'in-process', 'backend': 'bullet',
+           'env_sequential': sequential_rate('logo_agent/BulletWaypoint-v0', [{}],
+                                             args.steps),
+           'env_parallel': float('nan'),
+           'learner': learner_rate('inprocess', [''], args.iterations, args.batch)}
+    result['rows'].append(ref)
+    for count in (1, 2):
+        namespaces = [f'/bench_lr{i}' for i in range(count)]
+        sims = start_sims(namespaces)
+        try:
+            kws = [{'backend_kwargs': {'namespace': ns, 'timeout': 30.0}} for ns in namespaces]
+            row = {'robots': count, 'backend': 'ros lockstep',
+                   'env_sequential': sequential_rate('logo_agent/RosWaypoint-v0', kws,
+                                                     args.steps),
+                   'env_parallel': parallel_rate(namespaces, args.steps),
+                   'learner': learner_rate('ros', namespaces, args.iterations, args.batch)}
+        finally:
+            stop(sims)
+        result['rows'].append(row)
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    tmp = RESULTS.with_suffix('.tmp')
+    tmp.write_text(json.dumps(result, indent=2) + '\n')
+    os.replace(tmp, RESULTS)
+    print(f"{'robots':<11} {'backend':<13} {'env seq':>9} {'env par':>9} {'learner':>9}"
+          '   (steps/s)')
+    for r in result['rows']:
+        print(f"{str(r['robots']):<11} {r['backend']:<13} {r['env_sequential']:9.0f} "
+              f"{r['env_parallel']:9.0f} {r['learner']:9.0f}")
+    print(f"machine: {result['machine']}; wrote {RESULTS}")
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
