@@ -18,3 +18,6 @@ policy:
     cmd_vel_stamped: false    # true: geometry_msgs/TwistStamped (Jazzy TurtleBot3 bringup)
     cmd_vel_frame_id: ''
     checkpoint_topic: ''      # e.g. /learner/checkpoint: hot-reload each checkpoint published
+    action_selection: argmax  # argmax (deterministic) | sample (draw from the policy, as in
+                              # training: escapes the dithering a weak argmax policy can show)
+    seed: 0                   # of the sampling generator

@@ -205,9 +205,27 @@ class NumpyPolicy:
             return int(np.argmax(out)) if out.ndim == 1 else np.argmax(out, axis=-1)
         return out
 
-    def command(self, obs: np.ndarray) -> np.ndarray:
-        """Return the (v, omega) command: the action table row, or the box action itself."""
-        action = self.act(obs)
+    def sample(self, obs: np.ndarray, rng: np.random.Generator) -> Union[int, np.ndarray]:
+        """Draw an action from the policy's distribution (categorical or Gaussian)."""
+        out = self.forward(obs)
+        if self.discrete:
+            z = out - np.max(out, axis=-1, keepdims=True)
+            p = np.exp(z)
+            p /= p.sum(axis=-1, keepdims=True)
+            if out.ndim == 1:
+                return int(rng.choice(len(p), p=p))
+            return np.array([rng.choice(p.shape[-1], p=row) for row in p])
+        if self.log_std is None:
+            return out
+        return out + np.exp(self.log_std) * rng.standard_normal(out.shape)
+
+    def command(self, obs: np.ndarray, rng: Optional[np.random.Generator] = None
+                ) -> np.ndarray:
+        """Return the (v, omega) command: the action table row, or the box action itself.
+
+        The action is the argmax (the mean), or drawn from the policy with ``rng``.
+        """
+        action = self.act(obs) if rng is None else self.sample(obs, rng)
         if self.discrete:
             table = self.action_table
             if table is None:

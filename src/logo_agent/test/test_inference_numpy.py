@@ -91,3 +91,20 @@ def test_npz_inference_runs_without_torch(tmp_path):
                          env=dict(os.environ), timeout=60)
     assert out.returncode == 0, out.stderr
     assert int(out.stdout.strip()) == want
+
+
+def test_sampling_follows_the_softmax(tmp_path):
+    ckpt = tmp_path / 'best.pt'
+    policy, rms = _random_checkpoint(ckpt)
+    npol = NumpyPolicy.load(ckpt)
+    obs = np.full(9, 0.5)
+    with torch.no_grad():
+        probs = torch.softmax(policy.net(torch.as_tensor(rms.normalize(obs),
+                                                         dtype=torch.float32)), -1).numpy()
+    rng = np.random.default_rng(0)
+    draws = np.array([npol.sample(obs, rng) for _ in range(20000)])
+    freq = np.bincount(draws, minlength=15) / len(draws)
+    np.testing.assert_allclose(freq, probs, atol=0.015)
+    # Seeded: the same generator state gives the same commands.
+    a = [npol.command(obs, rng=np.random.default_rng(5)) for _ in range(3)]
+    assert all(np.array_equal(a[0], c) for c in a)

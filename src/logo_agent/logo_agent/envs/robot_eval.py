@@ -29,8 +29,14 @@ LOG = logging.getLogger(__name__)
 
 
 def evaluate_policy(policy: Any, env_id: str, episodes: int = 100, seed: int = 0,
-                    env_kwargs: Optional[Dict[str, Any]] = None) -> Dict[str, float]:
-    """Run ``episodes`` deterministic episodes of ``policy`` (a NumpyPolicy) on ``env_id``."""
+                    env_kwargs: Optional[Dict[str, Any]] = None,
+                    stochastic: bool = False) -> Dict[str, float]:
+    """Run ``episodes`` episodes of ``policy`` (a NumpyPolicy) on ``env_id``.
+
+    Deterministic (argmax, how the policy node drives) unless ``stochastic`` (actions drawn
+    from the policy's distribution, how the trainer collects its batches).
+    """
+    rng = np.random.default_rng(seed)
     import gymnasium
     from logo_agent.envs.robot import register
 
@@ -48,7 +54,8 @@ def evaluate_policy(policy: Any, env_id: str, episodes: int = 100, seed: int = 0
             obs, _ = env.reset(seed=seed + ep)
             done, info, length, last = False, {}, 0.0, None
             while not done:
-                obs, _, term, trunc, info = env.step(int(policy.act(obs)))
+                action = policy.sample(obs, rng) if stochastic else policy.act(obs)
+                obs, _, term, trunc, info = env.step(int(action))
                 done = term or trunc
                 pose = info['pose'][:2]
                 if last is not None:
@@ -63,6 +70,7 @@ def evaluate_policy(policy: Any, env_id: str, episodes: int = 100, seed: int = 0
         env.close()
     return {
         'env_id': env_id, 'episodes': episodes, 'seed': seed,
+        'actions': 'sampled' if stochastic else 'argmax',
         'success_rate': float(np.mean(successes)),
         'collision_rate': float(np.mean(collisions)),
         'time_to_goal_mean': float(np.mean(times)) if times else math.nan,
@@ -108,6 +116,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--episodes', type=int, default=100)
     parser.add_argument('--seed', type=int, default=1000)
     parser.add_argument('--json', help='also write the result to this JSON file')
+    parser.add_argument('--stochastic', action='store_true',
+                        help='sample actions from the policy instead of argmax')
     parser.add_argument('--ship', metavar='OUT_STEM', help='export instead of evaluating')
     parser.add_argument('--task', default='waypoint', help='task of the shipped policy')
     parser.add_argument('--projection', type=int, nargs='+', help='censored input indices')
@@ -122,7 +132,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         return 0
     try:
         policy = NumpyPolicy.load(args.policy)
-        result = dict(evaluate_policy(policy, args.env, args.episodes, args.seed),
+        result = dict(evaluate_policy(policy, args.env, args.episodes, args.seed,
+                                      stochastic=args.stochastic),
                       policy=os.path.abspath(args.policy))
     except (InferenceError, ValueError) as err:
         sys.stderr.write(f'robot_eval: {err}\n')

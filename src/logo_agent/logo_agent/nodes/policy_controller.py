@@ -38,8 +38,15 @@ class ControllerConfig:
     max_angular: float = 2.84
     #: Per-axis tolerance [m] to call a waypoint reached; <= 0 uses the task's (0.05).
     goal_tolerance: float = 0.0
+    #: 'argmax' (deterministic) or 'sample' (draw from the policy, as during training).
+    action_selection: str = 'argmax'
+    #: Seed of the sampling generator.
+    seed: int = 0
 
     def __post_init__(self) -> None:
+        if self.action_selection not in ('argmax', 'sample'):
+            raise ValueError(f"action_selection: expected 'argmax' or 'sample', got "
+                             f'{self.action_selection!r}')
         for key in ('sensor_timeout', 'max_linear', 'max_angular'):
             value = getattr(self, key)
             if not (math.isfinite(value) and value > 0):
@@ -78,6 +85,8 @@ class PolicyController:
         self.policy = policy
         self.tolerance = (config.goal_tolerance if config.goal_tolerance > 0
                           else task.config.goal_tolerance)
+        self._rng = (np.random.default_rng(config.seed)
+                     if config.action_selection == 'sample' else None)
         self.goals: List[Tuple[float, float]] = []
         self.goal_index = 0
         self._anchor: Optional[np.ndarray] = None
@@ -153,7 +162,9 @@ class PolicyController:
         obs = self.task.observe(local, self._goal_in_task_frame(goal), scan)
         if not np.all(np.isfinite(obs)):
             return self._stop('scan invalid' if needs_scan else 'odom invalid')
-        command = np.asarray(self.policy.command(obs), dtype=np.float64).reshape(2)
+        raw = (self.policy.command(obs) if self._rng is None
+               else self.policy.command(obs, rng=self._rng))
+        command = np.asarray(raw, dtype=np.float64).reshape(2)
         if not np.all(np.isfinite(command)):
             return self._stop('policy output invalid')
         v = float(np.clip(command[0], -self.config.max_linear, self.config.max_linear))

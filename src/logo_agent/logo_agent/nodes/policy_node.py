@@ -21,6 +21,7 @@ Parameters (config/policy.yaml):
   max_linear, max_angular   clamp of the command
   cmd_vel_stamped, cmd_vel_frame_id
   checkpoint_topic topic of checkpoint paths to hot-reload from ('' = off)
+  action_selection 'argmax' (deterministic) or 'sample' (from the policy, seeded by seed)
 The robot gets a zero command whenever sensors are stale or invalid, after the last
 waypoint, and on shutdown.
 """
@@ -98,13 +99,17 @@ def _make_node_class():
             p('cmd_vel_stamped', False)
             p('cmd_vel_frame_id', '')
             p('checkpoint_topic', '')
+            p('action_selection', 'argmax')
+            p('seed', 0)
             get = self.get_parameter
             self.task = load_task(get('task').value)
             self.controller = PolicyController(self.task, ControllerConfig(
                 sensor_timeout=float(get('sensor_timeout').value),
                 max_linear=float(get('max_linear').value),
                 max_angular=float(get('max_angular').value),
-                goal_tolerance=float(get('goal_tolerance').value)))
+                goal_tolerance=float(get('goal_tolerance').value),
+                action_selection=get('action_selection').value,
+                seed=int(get('seed').value)))
             try:
                 waypoints = get('waypoints').value
             except ParameterUninitializedException:
