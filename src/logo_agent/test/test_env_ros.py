@@ -69,6 +69,9 @@ def test_check_env_and_reach_a_waypoint_over_ros(sims):
 def test_obstacle_over_ros_collides(sims):
     env = gymnasium.make('logo_agent/RosObstacle-v0',
                          backend_kwargs={'namespace': 'o1', 'timeout': 30.0})
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        check_env(env.unwrapped, skip_render_check=True)
     obs, _ = env.reset(seed=0, options={'waypoint': (0.0, 1.0)})
     assert obs.shape == (9,) and obs[3] < 0.5
     term = trunc = False

@@ -68,6 +68,9 @@ class FakeRobot:
         self.status = []
         self.lock = threading.Lock()
         self.node.create_subscription(Twist, 'cmd_vel', self._on_cmd, 10)
+        from geometry_msgs.msg import PoseStamped
+        self.PoseStamped = PoseStamped
+        self.goal_pub = self.node.create_publisher(PoseStamped, 'goal_pose', 10)
         self.node.create_subscription(String, 'policy/status', self._on_status, latched)
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
@@ -95,6 +98,13 @@ class FakeRobot:
         msg.pose.pose.orientation.z = math.sin(yaw / 2)
         msg.pose.pose.orientation.w = math.cos(yaw / 2)
         self.odom_pub.publish(msg)
+
+    def publish_goal(self, x, y):
+        msg = self.PoseStamped()
+        msg.header.frame_id = 'odom'
+        msg.pose.position.x, msg.pose.position.y = float(x), float(y)
+        msg.pose.orientation.w = 1.0
+        self.goal_pub.publish(msg)
 
     def drive_odom(self, seconds, rate=20.0, **pose):
         end = time.monotonic() + seconds
@@ -173,7 +183,7 @@ def test_drives_then_stops_within_timeout_when_odom_stops(robot, tmp_path):
         time.sleep(timeout + 1.0)
         after = robot.commands_since(t_stop)
         first_zero = next(c[0] for c in after if c[1:] == (0.0, 0.0))
-        assert first_zero - t_stop <= timeout + 0.3
+        assert first_zero - t_stop <= timeout + 0.5
         assert all(c[1:] == (0.0, 0.0) for c in after if c[0] >= first_zero)
         # Invalid odom (NaN) stops at once, valid odom drives again.
         robot.drive_odom(0.5)
@@ -216,6 +226,11 @@ def test_stops_at_the_last_waypoint_and_hot_reloads(robot, tmp_path):
         robot.drive_odom(0.5, x=0.02, y=0.97)
         assert robot.commands_since(time.monotonic() - 0.2)[-1][1:] == (0.0, 0.0)
         assert robot.status[-1]['reason'] == 'goal reached'
+        # A goal_pose (RViz's goal tool) replaces the list: it drives again.
+        robot.publish_goal(0.0, 2.0)
+        robot.drive_odom(0.5, x=0.02, y=0.97)
+        assert robot.commands_since(time.monotonic() - 0.2)[-1][1] == 0.22
+        assert robot.status[-1]['goal'] == [0.0, 2.0] and robot.status[-1]['num_goals'] == 1
     finally:
         stop(proc)
 

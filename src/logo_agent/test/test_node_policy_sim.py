@@ -70,18 +70,20 @@ class Watcher:
         self.rclpy.try_shutdown(context=self.ctx)
 
 
-@pytest.mark.parametrize('trigger, rate, waypoints', [
-    ('odom', 10.0, (0.3, 1.0, 0.3, 2.0)),     # two waypoints, as fast as lockstep goes
-    ('timer', 50.0, (0.5, 1.0)),              # the control timer drives the lockstep sim
+@pytest.mark.parametrize('trigger, rate, waypoints, stamped', [
+    ('odom', 10.0, (0.3, 1.0, 0.3, 2.0), False),  # two waypoints, as fast as lockstep goes
+    ('timer', 50.0, (0.5, 1.0), True),            # the timer drives; TwistStamped cmd_vel
 ])
-def test_sim_and_policy_node_reach_the_waypoints(trigger, rate, waypoints):
+def test_sim_and_policy_node_reach_the_waypoints(trigger, rate, waypoints, stamped):
     ns = f'/e2e_{trigger}'
+    flag = str(stamped).lower()
     sim = launch(SIM, 'turtlebot_sim.sim_node', ns,
-                 ['mode:=lockstep', 'world:=empty', 'lidar:=false', 'publish_clock:=false'])
+                 ['mode:=lockstep', 'world:=empty', 'lidar:=false', 'publish_clock:=false',
+                  f'cmd_vel_stamped:={flag}'])
     wp = '[' + ', '.join(str(v) for v in waypoints) + ']'
     policy = launch(POLICY, 'logo_agent.nodes.policy_node', ns,
                     [f'trigger:={trigger}', f'control_rate:={rate}', f'waypoints:={wp}',
-                     'sensor_timeout:=1.0'])
+                     'sensor_timeout:=1.0', f'cmd_vel_stamped:={flag}'])
     watcher = Watcher(ns)
     try:
         deadline = time.monotonic() + 90
@@ -93,9 +95,10 @@ def test_sim_and_policy_node_reach_the_waypoints(trigger, rate, waypoints):
         assert 'waypoint_' in watcher.status['policy']  # the shipped policy by default
         time.sleep(0.3)
         x, y, _ = watcher.pose
-        # Within the task's tolerance (5 cm per axis, in the tracking frame) of the goal;
-        # the frame may be rotated, so allow the diagonal.
-        assert math.hypot(x - waypoints[-2], y - waypoints[-1]) <= 0.05 * math.sqrt(2) + 0.01
+        # Within the task's tolerance (5 cm per axis, in the tracking frame, so up to the
+        # diagonal) of the goal, plus the one period (2.2 cm) a command already in flight
+        # can still move the robot in timer mode.
+        assert math.hypot(x - waypoints[-2], y - waypoints[-1]) <= 0.05 * math.sqrt(2) + 0.03
     finally:
         watcher.close()
         for proc in (policy, sim):

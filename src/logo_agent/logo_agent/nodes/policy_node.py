@@ -32,6 +32,7 @@ import os
 from pathlib import Path
 import signal
 import sys
+import time
 from typing import List, Optional
 
 PRETRAINED = Path(__file__).resolve().parents[1] / 'pretrained'
@@ -264,8 +265,13 @@ def _make_node_class():
                 self.publish_status()
 
         def stop(self) -> None:
-            """Send a zero command (shutdown)."""
+            """Send a zero command (shutdown) and give DDS a moment to deliver it."""
+            from rclpy.duration import Duration
             self.publish_command(0.0, 0.0)
+            try:
+                self.cmd_pub.wait_for_all_acked(Duration(seconds=1.0))
+            except Exception:  # noqa: BLE001 - older rmw without acks: best effort
+                time.sleep(0.1)
 
         def publish_status(self, force: bool = False) -> None:
             decision = getattr(self, 'decision', None)
