@@ -85,11 +85,17 @@ def _make_node_class():
         def _train(self) -> None:
             from logo_agent.config import ConfigError
             from logo_agent.envs.robot import register
-            from logo_agent.nodes.learner_setup import resolve_experiment
+            from logo_agent.nodes.learner_setup import ensure_guidance, resolve_experiment
             from logo_agent.trainer import TrainError, Trainer
             try:
                 register()  # the robot envs (idempotent; register_all() may add them too)
                 cfg, run_dir, resume = resolve_experiment(self.settings)
+                if not resume:
+                    missing = cfg.guidance.checkpoint
+                    cfg = ensure_guidance(cfg, run_dir)
+                    if cfg.guidance.checkpoint != missing:
+                        self.get_logger().info(f'no behavior policy at {missing}: trained one '
+                                               f'into {cfg.guidance.checkpoint}')
                 self.get_logger().info(
                     f"{'resuming' if resume else 'starting'} {cfg.name} ({cfg.algorithm.name} "
                     f'on {cfg.env.id} x{cfg.env.num_envs}) in {run_dir}')

@@ -124,6 +124,37 @@ def resolve_experiment(settings: LearnerSettings) -> Tuple[Any, str, bool]:
     return cfg, os.path.abspath(run_dir), resume
 
 
+def ensure_guidance(cfg: Any, run_dir: str, behavior_overrides: Sequence[str] = ()) -> Any:
+    """Train the behavior policy first when the guidance checkpoint is missing.
+
+    Applies to a missing ``guidance.checkpoint`` whose file name ends in ``_behavior.pt``
+    (the shipped policy deleted, or a fresh install without it): TRPO on
+    config/experiments/behavior_waypoint.yaml is run into ``<run_dir>/behavior`` and its
+    latest checkpoint becomes the guidance. Returns the (possibly updated) config.
+    """
+    import dataclasses as dc
+    from logo_agent.config import load_config
+    from logo_agent.tasks import config_dir
+    from logo_agent.trainer import Trainer
+
+    path = cfg.guidance.checkpoint
+    if cfg.guidance.type != 'policy' or not path or os.path.exists(path):
+        return cfg
+    if not os.path.basename(path).endswith('_behavior.pt'):
+        return cfg  # the trainer reports the missing file
+    behavior_dir = os.path.join(run_dir, 'behavior')
+    latest = os.path.join(behavior_dir, 'checkpoints', 'latest.pt')
+    if not os.path.isfile(latest):
+        behavior = load_config(str(config_dir() / 'experiments' / 'behavior_waypoint.yaml'),
+                               ['train.progress=false', *behavior_overrides])
+        trainer = Trainer(behavior, behavior_dir)
+        try:
+            trainer.run()
+        finally:
+            trainer.close()
+    return dc.replace(cfg, guidance=dc.replace(cfg.guidance, checkpoint=latest))
+
+
 def progress_values(row: Dict[str, Any]) -> List[Tuple[str, str]]:
     """Return an iteration's metrics row as (key, value) strings for a DiagnosticStatus."""
     out = []
