@@ -31,8 +31,9 @@ def test_start_pose_and_drive_one_metre(empty_sim: BulletSim) -> None:
     state = run(empty_sim, [0.2, 0.0], 20)
     assert state.time == pytest.approx(5.5)
     dx, dy = state.pose[0, :2] - start.pose[0, :2]
-    assert dy == pytest.approx(1.0, rel=0.05)
-    assert abs(dx) < 0.05
+    # Acceptance is 5%; the physics does far better, so guard against regressions at 1%.
+    assert dy == pytest.approx(1.0, rel=0.01)
+    assert abs(dx) < 0.01
     assert abs(state.twist[0, 0]) < 0.01
 
 
@@ -40,7 +41,7 @@ def test_turn_pi(empty_sim: BulletSim) -> None:
     start = empty_sim.reset()
     state = run(empty_sim, [0.0, 1.0], 31)   # 3.1 s of 1 rad/s; then stop
     turned = (state.pose[0, 2] - start.pose[0, 2]) % (2 * math.pi)
-    assert turned == pytest.approx(3.1, rel=0.05)
+    assert turned == pytest.approx(3.1, rel=0.01)
     assert np.linalg.norm(state.pose[0, :2]) < 0.02   # turns on the spot
 
 
@@ -117,12 +118,22 @@ def rollout(seed: int, reset_twice: bool = False):
     try:
         commands = np.random.default_rng(7).uniform([-0.22, -2.84], [0.22, 2.84], (40, 2))
         if reset_twice:
-            sim.reset()
+            sim.reset(seed=seed + 1)
             for cmd in commands[:13]:
                 sim.step(cmd[None])
-        states = [sim.reset()] + [sim.step(cmd[None]) for cmd in commands]
+        states = [sim.reset(seed=seed)] + [sim.step(cmd[None]) for cmd in commands]
         return (np.array([s.pose for s in states]), np.array([s.scan for s in states]),
                 np.array([s.twist for s in states]))
+    finally:
+        sim.close()
+
+
+def test_noise_stream_continues_across_resets() -> None:
+    sim = BulletSim(world='cluttered', lidar=True, seed=2)
+    try:
+        first, second = sim.reset(seed=2).scan, sim.reset().scan
+        assert not np.array_equal(first, second)
+        np.testing.assert_array_equal(sim.reset(seed=2).scan, first)
     finally:
         sim.close()
 
@@ -135,7 +146,8 @@ def test_determinism() -> None:
     c = rollout(seed=6)
     np.testing.assert_array_equal(a[0], c[0])          # noise does not change physics
     assert not np.array_equal(a[1], c[1])             # but the scans differ
-    assert np.abs(a[0][-1, 0, :2]).max() > 0.05       # the robot moved
+    path = np.linalg.norm(np.diff(a[0][:, 0, :2], axis=0), axis=1).sum()
+    assert path > 0.2                                  # the robot moved
 
 
 def test_bad_arguments() -> None:
@@ -150,3 +162,33 @@ def test_bad_arguments() -> None:
     finally:
         sim.close()
     sim.close()   # idempotent
+
+
+def test_box_collision_in_cluttered_world() -> None:
+    sim = BulletSim(world='cluttered', lidar=False)
+    try:
+        # Facing the east wall (inner face x = 2.0) from x = 1.6, nothing in between.
+        sim.reset(poses=np.array([[1.6, -0.2, 0.0]]))
+        flags = [bool(sim.step(np.array([[0.2, 0.0]])).collision[0]) for _ in range(40)]
+        first = flags.index(True)
+        # The front of the robot (0.038 m ahead of the axle) meets the wall at x = 1.962.
+        assert 1.962 - 0.03 < 1.6 + 0.02 * first < 1.962 + 0.03
+        assert sim.state.pose[0, 0] < 1.97
+    finally:
+        sim.close()
+
+
+def test_physics_agrees_with_kinematics_within_wheel_limits() -> None:
+    """For commands the wheels can follow, the two fidelities differ only by the ramp/slip."""
+    sim, kin = BulletSim(lidar=False), KinematicSim()
+    try:
+        for command in ([0.15, 0.5], [0.1, -1.5], [0.2, 0.2], [-0.1, 0.8]):
+            physics, ideal = sim.reset(), kin.reset()
+            for _ in range(30):
+                physics = sim.step(np.array([command]))
+                ideal = kin.step(np.array([command]))
+            assert np.linalg.norm(physics.pose[0, :2] - ideal.pose[0, :2]) < 0.03
+            yaw_error = (physics.pose[0, 2] - ideal.pose[0, 2] + math.pi) % (2 * math.pi) - math.pi
+            assert abs(yaw_error) < 0.12
+    finally:
+        sim.close()

@@ -277,8 +277,11 @@ def test_obstacle_bearing_and_range(graph) -> None:
     for v, omega, steps in ((0.0, 0.0, 1), (0.0, 1.2, 8), (-0.15, 0.0, 6), (0.1, -0.8, 5)):
         odom = drive(robot, v, omega, steps, settle=2)
         assert robot.spin_until(lambda: stamp_ns(robot.scans[-1]) == stamp_ns(odom))
-        scan = np.array(robot.scans[-1].ranges)
-        assert robot.scans[-1].header.frame_id == 'base_scan'
+        msg = robot.scans[-1]
+        scan = np.array(msg.ranges)
+        assert msg.header.frame_id == 'base_scan' and len(scan) == 360
+        assert (msg.angle_min, msg.range_min, msg.range_max) == pytest.approx((0.0, 0.12, 3.5))
+        assert msg.angle_increment == pytest.approx(math.pi / 180)
         exact = kin.reset(poses=pose_of(odom)[None]).scan[0]
         assert abs(int(np.argmin(scan)) - int(np.argmin(exact))) <= 1      # bearing
         assert float(scan.min()) == pytest.approx(float(exact.min()), abs=0.03)   # range
@@ -325,6 +328,7 @@ def test_bad_commands_rejected_with_reason(graph) -> None:
 def test_realtime_stops_after_command_timeout(graph) -> None:
     robot = graph[0]['rt']
     start = pose_of(robot.reset())
+    stamp0, wall0 = robot.last_stamp, time.monotonic()
     count, scans = len(robot.odoms), len(robot.scans)
     t_end = time.monotonic() + 1.5
     while time.monotonic() < t_end:
@@ -340,6 +344,9 @@ def test_realtime_stops_after_command_timeout(graph) -> None:
     robot.spin_for(0.4)
     assert np.linalg.norm(pose_of(robot.odom)[:2] - stopped[:2]) < 0.002
     assert np.linalg.norm(stopped[:2] - start[:2]) > 0.15
+    # Paced by the wall clock: sim time never runs ahead of it (a loaded machine may lag).
+    sim_elapsed = (stamp_ns(robot.odom) - stamp0) * 1e-9
+    assert 0.5 < sim_elapsed <= time.monotonic() - wall0 + 0.1
 
 
 def test_two_namespaced_sims_without_cross_talk(graph) -> None:
@@ -375,3 +382,30 @@ def test_help_and_bad_parameters(tmp_path) -> None:
     assert 'Traceback' not in result.stderr
     result = run_cli('--ros-args', '-p', 'mode:=turbo')
     assert result.returncode == 2 and 'mode must be one of' in result.stderr
+
+
+def test_shipped_params_file_starts(tmp_path) -> None:
+    # The shipped file, with two values changed to see that it is applied.
+    text = (ROOT / 'config' / 'sim.yaml').read_text()
+    assert 'mode: realtime' in text and 'world: empty' in text
+    params = tmp_path / 'sim.yaml'
+    params.write_text(text.replace('mode: realtime', 'mode: lockstep')
+                      .replace('world: empty', 'world: cluttered'))
+    # `turtlebot_sim:` keys match the node at the root namespace (use `/**/turtlebot_sim:` to
+    # match it under any namespace); clock off so the module's sims keep the only /clock.
+    args = sim_command() + ['--ros-args', '--params-file', str(params),
+                            '-p', 'publish_clock:=false']
+    with open(tmp_path / 'params.log', 'w') as log:
+        child = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT,
+                                 env=dict(os.environ, RCUTILS_LOGGING_BUFFERED_STREAM='0'))
+        try:
+            deadline = time.monotonic() + 20
+            while 'sim ready' not in (tmp_path / 'params.log').read_text():
+                assert child.poll() is None, (tmp_path / 'params.log').read_text()
+                assert time.monotonic() < deadline, 'the sim did not start'
+                time.sleep(0.1)
+        finally:
+            child.terminate()
+            child.wait(timeout=10)
+    text = (tmp_path / 'params.log').read_text()
+    assert 'mode lockstep, world cluttered, step 0.1 s (12 x 0.008333 s physics)' in text

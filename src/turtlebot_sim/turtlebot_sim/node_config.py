@@ -58,6 +58,8 @@ class SimNodeConfig:
     #: PyBullet physics step [s] and solver iterations.
     physics_timestep: float = 1.0 / 120.0
     solver_iterations: int = 50
+    #: PyBullet constraint solver: 'dantzig' (MLCP) or 'pgs'.
+    solver: str = 'dantzig'
     #: Frame ids (prefix them in multi-robot setups that share one TF tree).
     odom_frame: str = 'odom'
     base_frame: str = 'base_footprint'
@@ -89,6 +91,8 @@ class SimNodeConfig:
             raise ConfigError('start_randomization must be [dx, dy, dyaw] >= 0, got %r'
                               % (list(self.start_randomization),))
         object.__setattr__(self, 'start_randomization', spread)
+        if self.solver not in ('dantzig', 'pgs'):
+            raise ConfigError('solver must be dantzig or pgs, got %r' % (self.solver,))
         for key in ('world', 'robot', 'odom_frame', 'base_frame', 'scan_frame'):
             if not isinstance(getattr(self, key), str) or not getattr(self, key):
                 raise ConfigError('%s must be a non-empty string' % key)
@@ -121,3 +125,14 @@ def check_command(linear: Sequence[float], angular: Sequence[float], limits: np.
         return np.zeros(2), ('angular.z = %g rad/s is absurd (more than %g x the %g rad/s '
                              'limit)' % (omega, reject_factor, limits[1]))
     return np.clip(np.array([v, omega]), -limits, limits), None
+
+
+def draw_start_pose(start: Sequence[float], spread: Sequence[float],
+                    rng: Optional[np.random.Generator]) -> np.ndarray:
+    """Return the reset pose: ``start`` or, with an rng, start + U(-spread, spread)."""
+    pose = np.asarray(start, dtype=np.float64).copy()
+    if rng is not None:
+        spread_arr = np.asarray(spread, dtype=np.float64)
+        pose = pose + rng.uniform(-spread_arr, spread_arr)
+        pose[2] = (pose[2] + math.pi) % (2.0 * math.pi) - math.pi
+    return pose

@@ -31,7 +31,7 @@ from typing import Any, Dict, List, Optional
 
 import numpy as np
 
-from turtlebot_sim.node_config import check_command, SimNodeConfig
+from turtlebot_sim.node_config import check_command, draw_start_pose, SimNodeConfig
 from turtlebot_sim.types import ConfigError, SimState
 
 NODE_NAME = 'turtlebot_sim'
@@ -142,7 +142,8 @@ class SimNode(Node):
         self.sim = BulletSim(world=cfg.world, control_period=period, lidar=cfg.lidar,
                              lidar_noise_std=cfg.lidar_noise_std, seed=cfg.seed,
                              robot=cfg.robot, physics_timestep=cfg.physics_timestep,
-                             solver_iterations=cfg.solver_iterations, start_pose=start)
+                             solver_iterations=cfg.solver_iterations, start_pose=start,
+                             solver=cfg.solver)
         self.period = self.sim.substeps * self.sim.physics_timestep
         self._rng = np.random.default_rng(cfg.seed)
         self._limits = self.sim.robot.command_limits
@@ -231,10 +232,8 @@ class SimNode(Node):
     # -- simulation and publishing ----------------------------------------------------------
     def _reset_robot(self) -> SimState:
         cfg = self.config
-        pose = np.asarray(self.sim.start_pose, dtype=np.float64)
-        if cfg.randomize_start:
-            spread = np.asarray(cfg.start_randomization)
-            pose = pose + self._rng.uniform(-spread, spread)
+        pose = draw_start_pose(self.sim.start_pose, cfg.start_randomization,
+                               self._rng if cfg.randomize_start else None)
         return self.sim.reset(poses=pose[None])
 
     def _advance(self, scan: bool) -> None:
