@@ -85,12 +85,20 @@ def test_twist_stamped_and_header_alignment(tmp_path, helpers):
         (10.00, '/odom', _odom(0.0, 0.0, 0.0, stamp=2.0)),
         (10.09, '/odom', _odom(0.5, 0.0, 0.0, stamp=2.1)),
         (10.10, '/cmd_vel', _twist_stamped(0.22, 0.5, stamp=2.0)),
+        # ... and this one was received before the odom it answers
+        (10.19, '/cmd_vel', _twist_stamped(0.11, 0.0, stamp=2.2)),
+        (10.20, '/odom', _odom(0.7, 0.0, 0.0, stamp=2.2)),
     ])
     by_receive = list(iter_aligned_samples(bag))
     by_header = list(iter_aligned_samples(bag, alignment='header'))
-    assert by_receive[0].pose[0] == 0.5 and by_header[0].pose[0] == 0.0
+    assert [s.pose[0] for s in by_receive] == [0.5, 0.5]
+    assert [s.pose[0] for s in by_header] == [0.0, 0.7]
     np.testing.assert_allclose(by_header[0].command, [0.22, 0.5])
     assert by_header[0].time == pytest.approx(2.0)
+    plain = helpers.write_bag(tmp_path / 'plain', [(1.0, '/odom', _odom(0, 0, 0)),
+                                                   (1.1, '/cmd_vel', _twist(0.1, 0.0))])
+    with pytest.raises(BagError, match='needs TwistStamped'):
+        list(iter_aligned_samples(plain, alignment='header'))
 
 
 def test_load_dataset_maps_to_action_table_projects_and_numbers_episodes(tmp_path, helpers):
@@ -409,7 +417,8 @@ def test_repair_rebuilds_an_unfinalised_bag(tmp_path, helpers, storage):
 def test_repair_of_a_truncated_mcap_keeps_whole_chunks(tmp_path, helpers):
     events = [(0.01 * i, '/odom', _odom(i, 0, 0)) for i in range(3000)]
     bag = helpers.write_bag(tmp_path / 'bag', events)
-    (bag / 'metadata.yaml').unlink()
+    with pytest.raises(BagError, match='complete and readable; nothing to repair'):
+        repair_bag(bag)
     file = bag / 'bag.mcap'
     data = file.read_bytes()
     file.write_bytes(data[:int(len(data) * 0.7)])
