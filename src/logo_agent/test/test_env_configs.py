@@ -1,0 +1,27 @@
+"""The robot experiment configs load, name registered robot envs and existing guidance."""
+import os
+
+import gymnasium
+from logo_agent.config import load_config
+from logo_agent.envs.robot import ENV_IDS, register
+from logo_agent.tasks import config_dir
+import pytest
+
+ROBOT_CONFIGS = ['behavior_waypoint', 'logo_waypoint', 'logo_obstacle', 'trpo_waypoint']
+
+
+@pytest.mark.parametrize('name', ROBOT_CONFIGS)
+def test_robot_experiment_configs(name):
+    register()
+    cfg = load_config(str(config_dir() / 'experiments' / f'{name}.yaml'))
+    assert cfg.env.id in ENV_IDS and cfg.env.id in gymnasium.registry
+    assert cfg.env.task == ENV_IDS[cfg.env.id]['task']
+    assert cfg.train.batch_size == 2048  # the paper's batch for the TurtleBot tasks
+    if cfg.guidance.type == 'policy':
+        assert os.path.isfile(cfg.guidance.checkpoint), cfg.guidance.checkpoint
+    if name == 'behavior_waypoint':
+        assert cfg.env.kwargs['reward'] == 'dense'
+        assert cfg.env.id == 'logo_agent/KinematicWaypoint-v0'
+        assert cfg.algorithm.name == 'trpo'
+    if name == 'logo_obstacle':
+        assert cfg.guidance.projection == [0, 1, 2]
