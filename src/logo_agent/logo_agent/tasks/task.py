@@ -297,7 +297,7 @@ def config_dir() -> Path:
         return Path(env)
     here = Path(__file__).resolve().parents[2] / 'config'
     if here.is_dir():
-        return here
+        return here.resolve()  # the workspace's config/, so relative paths in it work
     try:
         from ament_index_python.packages import get_package_share_directory
         return Path(get_package_share_directory('logo_agent')) / 'config'
