@@ -173,7 +173,6 @@ class RosBackend:
         self._seen_count = 0
         self._sent_at = 0.0
         self._twist_cls = TwistStamped if self.stamped else Twist
-        self.topic = lambda name: f'{self.namespace}/{name}' if self.namespace else name
         self._cmd_pub = node.create_publisher(self._twist_cls, self.topic('cmd_vel'), 10)
         self._subs = [node.create_subscription(Odometry, self.topic('odom'), self._on_odom,
                                                qos_profile_sensor_data)]
@@ -188,8 +187,11 @@ class RosBackend:
                        if reset_service else None)
         self._empty = Empty.Request
         self._connected = False
-        self._deadline = 0.0
         self._closed = False
+
+    def topic(self, name: str) -> str:
+        """Return ``name`` under this robot's namespace (relative when there is none)."""
+        return f'{self.namespace}/{name}' if self.namespace else name
 
     # -- callbacks (executor thread) ----------------------------------------------------
     def _on_odom(self, msg: Any) -> None:
