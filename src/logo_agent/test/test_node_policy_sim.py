@@ -70,20 +70,25 @@ class Watcher:
         self.rclpy.try_shutdown(context=self.ctx)
 
 
-@pytest.mark.parametrize('trigger, rate, waypoints, stamped', [
-    ('odom', 10.0, (0.3, 1.0, 0.3, 2.0), False),  # two waypoints, as fast as lockstep goes
-    ('timer', 50.0, (0.5, 1.0), True),            # the timer drives; TwistStamped cmd_vel
+@pytest.mark.parametrize('task, trigger, rate, waypoints, stamped', [
+    # Two waypoints, as fast as lockstep goes.
+    ('waypoint', 'odom', 10.0, (0.3, 1.0, 0.3, 2.0), False),
+    # The control timer drives the sim; TwistStamped cmd_vel.
+    ('waypoint', 'timer', 50.0, (0.5, 1.0), True),
+    # Obstacle world, lidar on: the censored behavior policy on the 9-dim observation.
+    ('obstacle', 'odom', 10.0, (0.8, 1.0), False),
 ])
-def test_sim_and_policy_node_reach_the_waypoints(trigger, rate, waypoints, stamped):
-    ns = f'/e2e_{trigger}'
+def test_sim_and_policy_node_reach_the_waypoints(task, trigger, rate, waypoints, stamped):
+    ns = f'/e2e_{task}_{trigger}'
     flag = str(stamped).lower()
+    world, lidar = ('obstacle', 'true') if task == 'obstacle' else ('empty', 'false')
     sim = launch(SIM, 'turtlebot_sim.sim_node', ns,
-                 ['mode:=lockstep', 'world:=empty', 'lidar:=false', 'publish_clock:=false',
-                  f'cmd_vel_stamped:={flag}'])
+                 ['mode:=lockstep', f'world:={world}', f'lidar:={lidar}',
+                  'publish_clock:=false', f'cmd_vel_stamped:={flag}'])
     wp = '[' + ', '.join(str(v) for v in waypoints) + ']'
     policy = launch(POLICY, 'logo_agent.nodes.policy_node', ns,
-                    [f'trigger:={trigger}', f'control_rate:={rate}', f'waypoints:={wp}',
-                     'sensor_timeout:=1.0', f'cmd_vel_stamped:={flag}'])
+                    [f'task:={task}', f'trigger:={trigger}', f'control_rate:={rate}',
+                     f'waypoints:={wp}', 'sensor_timeout:=1.0', f'cmd_vel_stamped:={flag}'])
     watcher = Watcher(ns)
     try:
         deadline = time.monotonic() + 90
@@ -92,7 +97,7 @@ def test_sim_and_policy_node_reach_the_waypoints(trigger, rate, waypoints, stamp
             time.sleep(0.05)
         assert watcher.status.get('reason') == 'goal reached', watcher.status
         assert watcher.status['goal_index'] == len(waypoints) // 2
-        assert 'waypoint_' in watcher.status['policy']  # the shipped policy by default
+        assert f'{task}_' in watcher.status['policy']  # the shipped policy by default
         time.sleep(0.3)
         x, y, _ = watcher.pose
         # Within the task's tolerance (5 cm per axis, in the tracking frame, so up to the
