@@ -226,11 +226,19 @@ def test_stops_at_the_last_waypoint_and_hot_reloads(robot, tmp_path):
         robot.drive_odom(0.5, x=0.02, y=0.97)
         assert robot.commands_since(time.monotonic() - 0.2)[-1][1:] == (0.0, 0.0)
         assert robot.status[-1]['reason'] == 'goal reached'
+        # The ~/reload service re-reads the checkpoint parameter (the forward policy).
+        from std_srvs.srv import Trigger
+        client = robot.node.create_client(Trigger, 'policy/reload')
+        assert client.wait_for_service(timeout_sec=10)
+        future = client.call_async(Trigger.Request())
+        wait_for(future.done, 10, 'the reload service')
+        assert future.result().success and future.result().message.endswith('f.npz')
         # A goal_pose (RViz's goal tool) replaces the list: it drives again.
         robot.publish_goal(0.0, 2.0)
         robot.drive_odom(0.5, x=0.02, y=0.97)
-        assert robot.commands_since(time.monotonic() - 0.2)[-1][1] == 0.22
+        assert robot.commands_since(time.monotonic() - 0.2)[-1][1:] == (0.22, 0.0)
         assert robot.status[-1]['goal'] == [0.0, 2.0] and robot.status[-1]['num_goals'] == 1
+        assert robot.status[-1]['reloads'] == 2
     finally:
         stop(proc)
 
@@ -242,3 +250,47 @@ def test_refuses_a_policy_for_another_task(tmp_path):
     assert out.returncode != 0
     assert 'observation dim 9 does not match the task observation dim 3' in out.stderr
     assert 'Traceback' not in out.stderr
+
+
+def test_control_timer_follows_sim_time(robot, tmp_path):
+    from rosgraph_msgs.msg import Clock
+    clock_pub = robot.node.create_publisher(Clock, '/clock', 10)
+    sim_ns = [0]
+
+    def advance(seconds, step=0.01):
+        for _ in range(int(round(seconds / step))):
+            sim_ns[0] += int(step * 1e9)
+            msg = Clock()
+            msg.clock.sec, msg.clock.nanosec = divmod(sim_ns[0], 1_000_000_000)
+            clock_pub.publish(msg)
+            if (sim_ns[0] // 10_000_000) % 5 == 0:
+                robot.publish_odom()
+            time.sleep(0.001)
+
+    proc = subprocess.Popen(
+        command(f'checkpoint:={fixed_policy(tmp_path / "f.npz", FORWARD)}',
+                'waypoints:=[0.0, 1.0]', 'control_rate:=10.0', 'sensor_timeout:=0.5')
+        + ['-r', '__ns:=/pt', '-p', 'use_sim_time:=true'],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+    try:
+        end = time.monotonic() + 30
+        while not any(c[1] == 0.22 for c in robot.commands_since(0)):
+            assert time.monotonic() < end, 'no driving command under sim time'
+            advance(0.2)
+        # 2 s of sim time -> about 20 ticks at 10 Hz, however long it takes on the wall.
+        t0 = time.monotonic()
+        advance(2.0)
+        time.sleep(0.2)
+        ticks = len(robot.commands_since(t0))
+        assert 15 <= ticks <= 25, ticks
+        # Sim time frozen for a wall second, odom still flowing: the timer does not fire.
+        t1 = time.monotonic()
+        robot.drive_odom(1.0)
+        assert len(robot.commands_since(t1 + 0.1)) == 0
+        # Frozen clock and no odom either: the wall-clock watchdog stops the robot anyway.
+        t2 = time.monotonic()
+        time.sleep(1.0)
+        late = robot.commands_since(t2)
+        assert late and all(c[1:] == (0.0, 0.0) for c in late)
+    finally:
+        stop(proc)

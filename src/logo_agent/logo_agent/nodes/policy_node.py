@@ -63,10 +63,11 @@ def _make_node_class():
     from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
     from logo_agent.inference import InferenceError, NumpyPolicy
     from logo_agent.nodes.policy_controller import (
-        ControllerConfig, parse_waypoints, PolicyController,
+        ControllerConfig, Decision, parse_waypoints, PolicyController,
     )
     from logo_agent.tasks import load_task
     from nav_msgs.msg import Odometry
+    from rclpy.clock import Clock, ClockType
     from rclpy.exceptions import ParameterUninitializedException
     from rclpy.node import Node
     from rclpy.parameter import Parameter
@@ -150,9 +151,11 @@ def _make_node_class():
                 self.create_subscription(String, topic, self.on_checkpoint, latched)
             if self.trigger == 'timer':
                 self.create_timer(1.0 / rate, self.tick)
-            else:  # odom-triggered, plus a watchdog so stale sensors still stop the robot
-                self.create_timer(min(1.0 / rate, self.controller.config.sensor_timeout / 2),
-                                  self.watchdog)
+            # A wall-clock watchdog: stops the robot when sensors go quiet even if the node
+            # clock (sim time) stands still, and keeps the executor waking for Ctrl-C.
+            self._odom_wall = self._scan_wall = -math.inf
+            self.create_timer(min(0.1, self.controller.config.sensor_timeout / 2),
+                              self.watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME))
             self.create_timer(1.0, self.publish_status)
             self.get_logger().info(
                 f'policy {self.policy_path} for task {self.task.config.name!r}, '
@@ -212,6 +215,7 @@ def _make_node_class():
 
         def on_odom(self, msg) -> None:
             pose = msg.pose.pose
+            self._odom_wall = time.monotonic()
             self.controller.on_odom(
                 (pose.position.x, pose.position.y, yaw_from_quaternion(pose.orientation)),
                 self.now())
@@ -219,6 +223,7 @@ def _make_node_class():
                 self.tick()
 
         def on_scan(self, msg) -> None:
+            self._scan_wall = time.monotonic()
             self.controller.on_scan(msg.ranges, self.now())
 
         def on_goal(self, msg) -> None:
@@ -258,11 +263,22 @@ def _make_node_class():
             self.publish_status()
 
         def watchdog(self) -> None:
-            decision = self.controller.decide(self.now())
-            if not decision.driving:
-                self.publish_command(0.0, 0.0)
-                self.decision = decision
-                self.publish_status()
+            timeout = self.controller.config.sensor_timeout
+            wall = time.monotonic()
+            reason = None
+            if wall - self._odom_wall > timeout:
+                reason = 'odom stale'
+            elif self.task.config.uses_lidar and wall - self._scan_wall > timeout:
+                reason = 'scan stale'
+            elif self.trigger == 'odom':
+                decision = self.controller.decide(self.now())
+                reason = None if decision.driving else decision.reason
+            if reason is None:
+                return
+            self.publish_command(0.0, 0.0)
+            self.decision = Decision((0.0, 0.0), False, reason, self.controller.goal_index,
+                                     self.controller.current_goal)
+            self.publish_status()
 
         def stop(self) -> None:
             """Send a zero command (shutdown) and give DDS a moment to deliver it."""
