@@ -98,7 +98,11 @@ def test_sim_and_policy_node_reach_the_waypoints(task, trigger, rate, waypoints,
         assert watcher.status.get('reason') == 'goal reached', watcher.status
         assert watcher.status['goal_index'] == len(waypoints) // 2
         assert f'{task}_' in watcher.status['policy']  # the shipped policy by default
-        time.sleep(0.3)
+        # The lockstep sim republishes its last state every second while idle.
+        watcher.pose = None
+        deadline = time.monotonic() + 5
+        while watcher.pose is None and time.monotonic() < deadline:
+            time.sleep(0.05)
         x, y, _ = watcher.pose
         # Within the task's tolerance (5 cm per axis, in the tracking frame, so up to the
         # diagonal) of the goal, plus the one period (2.2 cm) a command already in flight
