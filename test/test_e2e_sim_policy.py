@@ -14,7 +14,7 @@ import time
 import pytest
 
 pytestmark = pytest.mark.ros
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[1]
 SIM = ROOT / 'install' / 'turtlebot_sim' / 'lib' / 'turtlebot_sim' / 'sim'
 POLICY = ROOT / 'install' / 'logo_agent' / 'lib' / 'logo_agent' / 'policy'
 
