@@ -138,7 +138,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     except (InferenceError, ValueError) as err:
         sys.stderr.write(f'robot_eval: {err}\n')
         return 2
-    text = json.dumps(result, indent=2)
+    # JSON has no NaN: an undefined figure (no successful episode) is null.
+    text = json.dumps({k: None if isinstance(v, float) and math.isnan(v) else v
+                       for k, v in result.items()}, indent=2)
     if args.json:
         os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
         with open(args.json + '.tmp', 'w', encoding='utf-8') as stream:

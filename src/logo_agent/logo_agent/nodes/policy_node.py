@@ -67,6 +67,7 @@ def _make_node_class():
     )
     from logo_agent.tasks import load_task
     from nav_msgs.msg import Odometry
+    import numpy as np
     from rclpy.clock import Clock, ClockType
     from rclpy.exceptions import ParameterUninitializedException
     from rclpy.node import Node
@@ -224,7 +225,12 @@ def _make_node_class():
 
         def on_scan(self, msg) -> None:
             self._scan_wall = time.monotonic()
-            self.controller.on_scan(msg.ranges, self.now())
+            ranges = msg.ranges  # array.array('f'): view it, no per-element copy
+            try:
+                ranges = np.frombuffer(ranges, dtype=np.float32)
+            except (TypeError, ValueError):
+                ranges = np.asarray(ranges, dtype=np.float32)
+            self.controller.on_scan(ranges, self.now())
 
         def on_goal(self, msg) -> None:
             goal = (msg.pose.position.x, msg.pose.position.y)
