@@ -11,8 +11,8 @@ Three figures per robot count, all against ``ros2 run turtlebot_sim sim`` nodes 
 - ``learner``: the LOGO trainer over ROS (rollout steps / rollout time, from metrics.csv),
   i.e. with policy sampling in the loop.
 
-In-process PyBullet (no ROS) is measured the same way for reference. Writes
-benchmarks/results/learner_ros.json.
+In-process PyBullet (no ROS) is measured the same way for reference. Each figure is the
+median of ``--repeats`` runs (the machine is shared). Writes benchmarks/results/learner_ros.json.
 """
 import argparse
 import csv
@@ -110,21 +110,32 @@ def learner_rate(backend, namespaces, iterations, batch):
     return steps / sum(float(r['rollout_time']) for r in rows)
 
 
+def median(measure, repeats):
+    return float(np.median([measure() for _ in range(repeats)]))
+
+
+def fmt(value):
+    return '      n/a' if value is None else f'{value:9.0f}'
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--steps', type=int, default=1000)
     parser.add_argument('--iterations', type=int, default=2)
     parser.add_argument('--batch', type=int, default=1024)
+    parser.add_argument('--repeats', type=int, default=3, help='median of this many runs')
     args = parser.parse_args(argv)
     from logo_agent.envs.robot import register
     register()
     result = {'machine': f'{platform.node()}, {os.cpu_count()} cpus, load '
-                         f'{os.getloadavg()[0]:.1f}', 'steps': args.steps, 'rows': []}
+                         f'{os.getloadavg()[0]:.1f} at start', 'steps': args.steps,
+              'repeats': args.repeats, 'rows': []}
     ref = {'robots': 'in-process', 'backend': 'bullet',
-           'env_sequential': sequential_rate('logo_agent/BulletWaypoint-v0', [{}],
-                                             args.steps),
-           'env_parallel': float('nan'),
-           'learner': learner_rate('inprocess', [''], args.iterations, args.batch)}
+           'env_sequential': median(lambda: sequential_rate(
+               'logo_agent/BulletWaypoint-v0', [{}], args.steps), args.repeats),
+           'env_parallel': None,
+           'learner': median(lambda: learner_rate('inprocess', [''], args.iterations,
+                                                  args.batch), args.repeats)}
     result['rows'].append(ref)
     for count in (1, 2):
         namespaces = [f'/bench_lr{i}' for i in range(count)]
@@ -132,10 +143,12 @@ def main(argv=None):
         try:
             kws = [{'backend_kwargs': {'namespace': ns, 'timeout': 30.0}} for ns in namespaces]
             row = {'robots': count, 'backend': 'ros lockstep',
-                   'env_sequential': sequential_rate('logo_agent/RosWaypoint-v0', kws,
-                                                     args.steps),
-                   'env_parallel': parallel_rate(namespaces, args.steps),
-                   'learner': learner_rate('ros', namespaces, args.iterations, args.batch)}
+                   'env_sequential': median(lambda: sequential_rate(
+                       'logo_agent/RosWaypoint-v0', kws, args.steps), args.repeats),
+                   'env_parallel': median(lambda: parallel_rate(namespaces, args.steps),
+                                          args.repeats),
+                   'learner': median(lambda: learner_rate('ros', namespaces, args.iterations,
+                                                          args.batch), args.repeats)}
         finally:
             stop(sims)
         result['rows'].append(row)
@@ -146,8 +159,8 @@ def main(argv=None):
     print(f"{'robots':<11} {'backend':<13} {'env seq':>9} {'env par':>9} {'learner':>9}"
           '   (steps/s)')
     for r in result['rows']:
-        print(f"{str(r['robots']):<11} {r['backend']:<13} {r['env_sequential']:9.0f} "
-              f"{r['env_parallel']:9.0f} {r['learner']:9.0f}")
+        print(f"{str(r['robots']):<11} {r['backend']:<13} {fmt(r['env_sequential'])} "
+              f"{fmt(r['env_parallel'])} {fmt(r['learner'])}")
     print(f"machine: {result['machine']}; wrote {RESULTS}")
     return 0
 

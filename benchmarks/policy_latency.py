@@ -138,7 +138,8 @@ def main(argv=None):
     parser.add_argument('--samples', type=int, default=2000)
     args = parser.parse_args(argv)
     result = {'machine': f'{platform.node()} {platform.processor() or platform.machine()}, '
-                         f'{os.cpu_count()} cpus', 'samples': args.samples, 'tasks': {}}
+                         f'{os.cpu_count()} cpus, load {os.getloadavg()[0]:.1f} at start',
+              'samples': args.samples, 'tasks': {}}
     rows = []
     for task in ('waypoint', 'obstacle'):
         decide, forward = inference_times(task, args.samples)
