@@ -82,7 +82,10 @@ def test_obstacle_over_ros_collides(sims):
 
 
 def test_vector_env_steps_two_robots_and_autoresets(sims):
-    venv = RosVectorEnv(namespaces=['/e1', '/e2'], backend_kwargs={'timeout': 30.0})
+    venv = gymnasium.make_vec('logo_agent/RosWaypoint-v0', num_envs=2,
+                              vectorization_mode='vector_entry_point',
+                              namespaces=['/e1', '/e2'], backend_kwargs={'timeout': 30.0})
+    assert isinstance(venv, RosVectorEnv)
     obs, infos = venv.reset(seed=3)
     assert obs.shape == (2, 3)
     assert not np.allclose(infos['waypoint'][0], infos['waypoint'][1])
