@@ -6,10 +6,11 @@ Batch: 5000 samples of DelayedInvertedDoublePendulum-v5 (LOGO) / InvertedDoubleP
 both. One LOGO update = discriminator step + TRPO improvement step (V_R fit, CG, line search) +
 guidance step (V_C fit, CG, line search), i.e. ``Learner.update``. sb3-contrib's ``train()``
 is its TRPO step + 10 critic epochs of 128-sample minibatches (its defaults). Both are timed
-on the same collected buffer, repeated, median reported. Single thread.
+on the same collected buffer, interleaved repeats; min and median reported (min = the least
+disturbed by other load on a shared machine). Single thread.
 
 Usage (after ``source scripts/env.sh``):
-``OMP_NUM_THREADS=1 nice -n 10 python benchmarks/update_speed.py [--repeats 5]``.
+``OMP_NUM_THREADS=1 nice -n 10 python benchmarks/update_speed.py [--repeats 7]``.
 Writes benchmarks/results/update_speed.json and prints a table.
 """
 import argparse
@@ -26,7 +27,6 @@ from logo_agent.config import AlgoConfig, GuidanceConfig
 from logo_agent.demos import load_demonstrations
 from logo_agent.policies import RunningMeanStd
 from logo_agent.trainer import VectorRollout
-import numpy as np
 import torch
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -35,7 +35,8 @@ BATCH = 5000
 DEMOS = os.path.join(ROOT, 'benchmarks', 'results', 'idp_behavior_demos.npz')
 
 
-def time_logo(dtype: str, fvp: str, repeats: int) -> list:
+def make_logo(dtype: str, fvp: str):
+    """Return a zero-argument function that runs one LOGO update on a fixed batch."""
     rollout = VectorRollout('DelayedInvertedDoublePendulum-v5', {}, 5, seed=0)
     rms = RunningMeanStd(9)
     demos = load_demonstrations(DEMOS)
@@ -46,17 +47,16 @@ def time_logo(dtype: str, fvp: str, repeats: int) -> list:
     rms.update(demos[0])
     batch, _, _ = rollout.collect(learner.policy, rms, BATCH // 5, torch.Generator())
     rollout.close()
-    times = []
-    for _ in range(repeats + 1):
-        trial = copy.deepcopy(learner)
-        t0 = time.perf_counter()
+
+    def run() -> None:
+        trial = copy.deepcopy(learner)  # every repeat starts from the same state
         stats = trial.update(batch, delta_k=0.2)
-        times.append(time.perf_counter() - t0)
         assert 'guide_kl' in stats
-    return times[1:]  # first call warms up allocators
+    return run
 
 
-def time_sb3(repeats: int) -> list:
+def make_sb3():
+    """Return a zero-argument function that runs sb3-contrib TRPO.train() on its buffer."""
     import gymnasium
     from sb3_contrib import TRPO
     from stable_baselines3.common.logger import configure
@@ -67,42 +67,44 @@ def time_sb3(repeats: int) -> list:
                                 'activation_fn': torch.nn.Tanh})
     model.set_logger(configure(None, []))
     model.learn(total_timesteps=BATCH)  # collects one buffer and runs one train()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        model.train()
-        times.append(time.perf_counter() - t0)
-    env.close()
-    return times
+    return model.train
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--repeats', type=int, default=5)
+    parser.add_argument('--repeats', type=int, default=7)
     parser.add_argument('--out', default=os.path.join(ROOT, 'benchmarks', 'results',
                                                       'update_speed.json'))
     args = parser.parse_args()
     torch.set_num_threads(1)
-    results = {'batch': BATCH, 'repeats': args.repeats, 'machine': platform.processor()
-               or platform.machine(), 'torch': torch.__version__,
-               'cpu_count': os.cpu_count(), 'load_avg_1min': os.getloadavg()[0]}
-    sb3 = time_sb3(args.repeats)
-    results['sb3_contrib_trpo_train_s'] = statistics.median(sb3)
-    rows = [('sb3-contrib TRPO train() float32', statistics.median(sb3))]
-    for dtype in ('float32', 'float64'):
-        for fvp in ('analytic', 'hessian'):
-            t = time_logo(dtype, fvp, args.repeats)
-            key = f'logo_update_{dtype}_{fvp}_s'
-            results[key] = statistics.median(t)
-            rows.append((f'LOGO update {dtype} fvp={fvp}', statistics.median(t)))
-    base = results['sb3_contrib_trpo_train_s']
-    results['ratio_default'] = results['logo_update_float64_analytic_s'] / base
-    print(f"{'what':<40} {'median s':>9} {'ratio':>7}")
-    for name, t in rows:
-        print(f'{name:<40} {t:>9.3f} {t / base:>7.2f}')
+    fns = {'sb3-contrib TRPO train() float32': make_sb3()}
+    for dtype in ('float64', 'float32'):
+        for fvp in ('hessian', 'analytic'):
+            fns[f'LOGO update {dtype} fvp={fvp}'] = make_logo(dtype, fvp)
+    for fn in fns.values():  # warm-up
+        fn()
+    times = {name: [] for name in fns}
+    for _ in range(args.repeats):  # interleaved, so load changes hit every variant alike
+        for name, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - t0)
+    base_name = 'sb3-contrib TRPO train() float32'
+    base_min, base_med = min(times[base_name]), statistics.median(times[base_name])
+    results = {'batch': BATCH, 'repeats': args.repeats, 'torch': torch.__version__,
+               'machine': platform.machine(), 'cpu_count': os.cpu_count(),
+               'load_avg_1min_at_end': os.getloadavg()[0], 'variants': {}}
+    print(f"{'what':<36} {'min s':>7} {'median s':>9} {'ratio(min)':>11} {'ratio(med)':>11}")
+    for name, t in times.items():
+        mn, md = min(t), statistics.median(t)
+        results['variants'][name] = {'min_s': mn, 'median_s': md, 'all_s': t,
+                                     'ratio_min': mn / base_min, 'ratio_median': md / base_med}
+        print(f'{name:<36} {mn:>7.3f} {md:>9.3f} {mn / base_min:>11.2f} {md / base_med:>11.2f}')
+    default = results['variants']['LOGO update float64 fvp=hessian']
+    results['ratio_default_min'] = default['ratio_min']
+    results['ratio_default_median'] = default['ratio_median']
     with open(args.out, 'w') as f:
         json.dump(results, f, indent=2)
-    np.set_printoptions()
     return 0
 
 

@@ -6,6 +6,7 @@ env:
   eval_id: HalfCheetah-v5
   num_envs: 8
 algorithm:
+  dtype: float64  # as the authors' code (and the benchmark runs)
   name: logo
 guidance:
   type: demonstrations

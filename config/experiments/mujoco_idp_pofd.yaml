@@ -5,6 +5,7 @@ env:
   eval_id: InvertedDoublePendulum-v5
   num_envs: 5
 algorithm:
+  dtype: float64  # as the authors' code (and the benchmark runs)
   name: pofd
 guidance:
   type: demonstrations

@@ -5,6 +5,7 @@ env:
   id: Walker2d-v5
   num_envs: 8
 algorithm:
+  dtype: float64  # as the authors' code (and the benchmark runs)
   name: trpo
 guidance:
   type: none

@@ -127,7 +127,7 @@ def test_behavior_cloning_fits_demonstrations():
                       GuidanceConfig(type='demonstrations', path='x.npz'), RunningMeanStd(4),
                       demonstrations=(obs, actions))
     learner.behavior_cloning(epochs=60, lr=3e-3, batch_size=64)
-    x = torch.as_tensor(learner.obs_rms.normalize(obs))
+    x = torch.as_tensor(learner.obs_rms.normalize(obs), dtype=learner.dtype)
     with torch.no_grad():
         pred = learner.policy.mean_action(x).numpy()
     assert np.mean((pred - actions) ** 2) < 0.01

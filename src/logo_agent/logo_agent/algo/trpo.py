@@ -95,8 +95,8 @@ def fisher_vector_product(policy: Policy, obs: torch.Tensor, damping: float = 0.
     M the Fisher of the output distribution: ``diag(p) - p p^T`` for a categorical,
     ``diag(1 / sigma^2)`` for the Gaussian mean, and 2 per log-std entry.
     ``method='hessian'`` differentiates the KL twice instead (same value; on a 5000-sample
-    batch of the 128x128 net it measured 40 ms per product vs 53 ms for the forward-mode
-    ``analytic`` one, so it is the default of ``AlgoConfig.fvp``).
+    batch of the 128x128 net, min of 5: 24 ms vs 22 ms analytic in float32, 69 vs 58 ms in
+    float64, so ``analytic`` is the default of ``AlgoConfig.fvp``).
     """
     params = list(policy.parameters())
     if method == 'hessian':
@@ -181,7 +181,7 @@ def trust_region_step(policy: Policy, obs: torch.Tensor, actions: torch.Tensor,
                       advantages: torch.Tensor, max_kl: float,
                       sample_log_probs: Optional[torch.Tensor] = None,
                       damping: float = 0.1, cg_iters: int = 10, backtrack_iters: int = 10,
-                      backtrack_coeff: float = 0.8, fvp_method: str = 'hessian') -> StepInfo:
+                      backtrack_coeff: float = 0.8, fvp_method: str = 'analytic') -> StepInfo:
     """Maximise ``mean(pi_theta(a|s) / pi_sample(a|s) * A)`` s.t. mean KL(pi_cur || pi) <= max_kl.
 
     ``sample_log_probs`` are log-probabilities of the policy that collected the samples (for the
