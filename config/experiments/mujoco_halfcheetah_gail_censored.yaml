@@ -1,0 +1,19 @@
+# GAIL: TRPO generator on the reward -log(1 - B(s, a)); environment reward unused.
+# Censored: the discriminator sees o(s) = the first 14 observation entries.
+name: halfcheetah_gail_censored
+env:
+  id: SparseHalfCheetah-v5
+  eval_id: HalfCheetah-v5
+  num_envs: 8
+algorithm:
+  dtype: float64  # as the authors' code (and the benchmark runs)
+  name: gail
+guidance:
+  type: demonstrations
+  path: /work/shared/data/logo_official_demos/HalfCheetah.npz
+  projection: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]
+train:
+  iterations: 2500
+  batch_size: 20000
+  eval_every: 5
+  eval_episodes: 5

@@ -1,0 +1,19 @@
+# POfD: environment reward + lambda * -log(1 - B(s, a)).
+# Censored: the discriminator sees o(s) = the first 7 observation entries.
+name: hopper_pofd_censored
+env:
+  id: SparseHopper-v5
+  eval_id: Hopper-v5
+  num_envs: 8
+algorithm:
+  dtype: float64  # as the authors' code (and the benchmark runs)
+  name: pofd
+guidance:
+  type: demonstrations
+  path: /work/shared/data/logo_official_demos/Hopper.npz
+  projection: [0, 1, 2, 3, 4, 5, 6]
+train:
+  iterations: 500
+  batch_size: 20000
+  eval_every: 5
+  eval_episodes: 5

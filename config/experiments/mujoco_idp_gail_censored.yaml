@@ -1,0 +1,19 @@
+# GAIL: TRPO generator on the reward -log(1 - B(s, a)); environment reward unused.
+# Censored: the discriminator sees o(s) = the first 7 observation entries.
+name: idp_gail_censored
+env:
+  id: DelayedInvertedDoublePendulum-v5
+  eval_id: InvertedDoublePendulum-v5
+  num_envs: 5
+algorithm:
+  dtype: float64  # as the authors' code (and the benchmark runs)
+  name: gail
+guidance:
+  type: demonstrations
+  path: ../../benchmarks/results/idp_behavior_demos.npz
+  projection: [0, 1, 2, 3, 4, 5, 6]
+train:
+  iterations: 40
+  batch_size: 5000
+  eval_every: 1
+  eval_episodes: 5

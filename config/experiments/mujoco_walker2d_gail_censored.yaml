@@ -1,0 +1,19 @@
+# GAIL: TRPO generator on the reward -log(1 - B(s, a)); environment reward unused.
+# Censored: the discriminator sees o(s) = the first 10 observation entries.
+name: walker2d_gail_censored
+env:
+  id: SparseWalker2d-v5
+  eval_id: Walker2d-v5
+  num_envs: 8
+algorithm:
+  dtype: float64  # as the authors' code (and the benchmark runs)
+  name: gail
+guidance:
+  type: demonstrations
+  path: /work/shared/data/logo_official_demos/Walker2d.npz
+  projection: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+train:
+  iterations: 1500
+  batch_size: 20000
+  eval_every: 5
+  eval_episodes: 5
