@@ -221,7 +221,10 @@ class Trainer:
                                  cfg.env.eval_kwargs if cfg.env.eval_id else cfg.env.kwargs)
         space = self.rollout.space
         obs_dim = int(np.prod(self.rollout.obs.shape[1:]))
-        self.action_spec = action_spec_from_space(space)
+        # Robot envs may expose their action table and observation names; they go into meta.
+        unwrapped = self.rollout.envs[0].unwrapped
+        self.action_spec = action_spec_from_space(space, getattr(unwrapped, 'action_table',
+                                                                 None))
         action_dim = int(space.n) if self.rollout.discrete else int(space.shape[0])
         kwargs: Dict[str, Any] = {}
         load_guidance(cfg, obs_dim, space, kwargs)
@@ -231,8 +234,10 @@ class Trainer:
             self.learner = Learner(obs_dim, action_dim, self.rollout.discrete, cfg.algorithm,
                                    cfg.guidance, self.obs_rms, **kwargs)
         self.generator = torch.Generator().manual_seed(tr.seed)
+        names = getattr(unwrapped, 'observation_names', None)
         self.meta = make_meta(cfg.env.id, obs_dim, self.action_spec, cfg.algorithm.hidden,
                               cfg.algorithm.activation, task=cfg.env.task,
+                              obs_names=None if names is None else [str(n) for n in names],
                               eval_env_id=cfg.env.eval_id or cfg.env.id,
                               algorithm=cfg.algorithm.name, experiment=cfg.name)
         self.iteration = 0

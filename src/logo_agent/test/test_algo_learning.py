@@ -21,6 +21,9 @@ ENV_ID = 'TestSparseCorridor-v0'
 
 
 class SparseCorridor(gymnasium.Env):
+    action_table = [[-1.0, 0.0], [0.0, 0.0], [1.0, 0.0]]  # goes into checkpoint meta
+    observation_names = ['x', 'goal_side']
+
     def __init__(self, distance: int = 25) -> None:
         self.distance = distance
         self.observation_space = gymnasium.spaces.Box(-2.0, 2.0, (2,), np.float64)
@@ -111,3 +114,6 @@ def test_same_seed_same_run(tmp_path):
     pa = torch.load(tmp_path / 'a' / 'checkpoints' / 'latest.pt', weights_only=True)['policy']
     pb = torch.load(tmp_path / 'b' / 'checkpoints' / 'latest.pt', weights_only=True)['policy']
     assert all(torch.equal(pa[k], pb[k]) for k in pa)
+    meta = torch.load(tmp_path / 'a' / 'checkpoints' / 'best.pt', weights_only=True)['meta']
+    assert meta['action'] == {'type': 'discrete', 'n': 3, 'table': SparseCorridor.action_table}
+    assert meta['observation'] == {'dim': 2, 'names': ['x', 'goal_side']}
