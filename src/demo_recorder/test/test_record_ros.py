@@ -194,6 +194,11 @@ def test_params_file_configures_the_recorder(tmp_path, helpers):
                             timeout=60)
     assert result.returncode == 2 and 'Traceback' not in result.stderr
     assert "storage: expected 'mcap' or 'sqlite3', got 'zip'" in result.stderr
+    assert 'recorder.yaml' in result.stderr  # names the file the bad value came from
+    # an existing output is refused, not overwritten
+    result = helpers.run_cli('demo_recorder.record_node', '-o', str(tmp_path / 'from_yaml'))
+    assert result.returncode == 2 and 'Traceback' not in result.stderr
+    assert 'exists already' in result.stderr.strip().splitlines()[-1]
 
 
 def test_record_demonstrations_recipe(tmp_path, helpers):
@@ -243,3 +248,10 @@ def test_closed_loop_bag_reproduces_the_policy_choices(tmp_path, helpers):
         agreement[alignment] = float(np.mean(np.asarray(chosen) == data.actions))
     print(f'closed loop agreement: {agreement}')
     assert agreement['header'] >= 0.99 and agreement['receive'] >= 0.90, agreement
+
+
+def test_recipe_reports_a_node_that_dies(tmp_path):
+    from demo_recorder.recipe import record_demonstrations
+    crash = [sys.executable, '-c', 'import sys; sys.stderr.write("no world file\\n"); sys.exit(3)']
+    with pytest.raises(RuntimeError, match='exited with 3 while recording: no world file'):
+        record_demonstrations(tmp_path / 'crash', [crash], duration=5.0, startup_timeout=20)

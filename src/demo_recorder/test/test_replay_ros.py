@@ -95,6 +95,7 @@ def test_replay_keeps_order_and_timing_with_remap_and_clock(tmp_path, helpers):
         assert [(t, raw) for t, _, raw in messages] == [
             ('/replayed/odom' if t == '/odom' else t, raw) for t, _, raw in events]
         gaps = np.diff([a for _, a, _ in messages])
+        print('replay gap errors [ms]:', np.round((gaps - GAPS) * 1e3, 1).tolist())
         if _within(gaps, GAPS):
             break
     np.testing.assert_allclose(gaps, GAPS, rtol=0.10)
@@ -150,11 +151,12 @@ def test_replay_loops(tmp_path, helpers):
             rclpy.spin_once(node, timeout_sec=0.05)
         assert process.poll() is None  # still looping
     finally:
-        process.send_signal(subprocess.signal.SIGINT)
-        process.wait(timeout=20)
+        process.send_signal(subprocess.signal.SIGTERM)
+        _, err = process.communicate(timeout=20)
         node.destroy_node()
         rclpy.try_shutdown()
     assert [bytes(g) for g in got[:9]] == sent * 3
+    assert process.returncode == 0 and b'Traceback' not in err, err
 
 
 def test_replay_of_a_bad_bag_is_one_line(tmp_path, helpers):
