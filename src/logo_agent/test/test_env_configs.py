@@ -25,3 +25,21 @@ def test_robot_experiment_configs(name):
         assert cfg.algorithm.name == 'trpo'
     if name == 'logo_obstacle':
         assert cfg.guidance.projection == [0, 1, 2]
+
+
+def test_trainer_checkpoints_describe_the_robot_task(tmp_path):
+    """The trainer records the env's action table and observation names in its checkpoints."""
+    from logo_agent.checkpoint import load_checkpoint
+    from logo_agent.trainer import Trainer
+    register()
+    cfg = load_config(str(config_dir() / 'experiments' / 'behavior_waypoint.yaml'),
+                      ['train.iterations=1', 'train.batch_size=64', 'train.eval_episodes=1',
+                       'train.tensorboard=false', 'train.plot=false', 'train.progress=false'])
+    trainer = Trainer(cfg, str(tmp_path / 'run'))
+    try:
+        trainer.run()
+    finally:
+        trainer.close()
+    meta = load_checkpoint(tmp_path / 'run' / 'checkpoints' / 'latest.pt')['meta']
+    assert meta['task'] == 'waypoint' and len(meta['action']['table']) == 15
+    assert meta['observation']['names'] == ['dx_over_G', 'dy_over_G', 'heading_error']

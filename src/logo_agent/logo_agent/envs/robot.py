@@ -164,6 +164,11 @@ class RobotEnv(gymnasium.Env):
         self._steps = 0
         self._closed = False
 
+    @property
+    def observation_names(self) -> list:
+        """Names of the observation dims (recorded in checkpoints by the trainer)."""
+        return self.task.config.observation_names
+
     # The waypoint in the odom frame (for logging and the ROS goal).
     @property
     def waypoint_odom(self) -> np.ndarray:
