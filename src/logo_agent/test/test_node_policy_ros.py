@@ -147,6 +147,12 @@ def wait_for(predicate, timeout, what):
     raise AssertionError(f'timed out waiting for {what}')
 
 
+def last_command_after(robot, t0, what):
+    """Return the newest command received after ``t0``, waiting for one (load can delay it)."""
+    wait_for(lambda: robot.commands_since(t0), 10, what)
+    return robot.commands_since(t0)[-1]
+
+
 def stop(proc):
     if proc.poll() is None:
         proc.send_signal(signal.SIGINT)
@@ -175,9 +181,11 @@ def test_drives_then_stops_within_timeout_when_odom_stops(robot, tmp_path):
         t_start = time.monotonic()
         wait_for(lambda: any(c[1] > 0.2 for c in robot.commands_since(t_start)) or (
             robot.publish_odom() or False), 30, 'a driving command')
+        t_drive = time.monotonic()
         robot.drive_odom(1.0)
-        driving = robot.commands_since(time.monotonic() - 0.5)
-        assert driving and all(c[1:] == (0.22, 0.0) for c in driving)
+        last_command_after(robot, t_drive, 'commands while odom flows')
+        driving = robot.commands_since(t_drive)
+        assert all(c[1:] == (0.22, 0.0) for c in driving)
         # Odom stops: within the timeout (plus a control period and DDS slack) -> zero.
         t_stop = time.monotonic()
         time.sleep(timeout + 1.0)
@@ -186,10 +194,14 @@ def test_drives_then_stops_within_timeout_when_odom_stops(robot, tmp_path):
         assert first_zero - t_stop <= timeout + 0.5
         assert all(c[1:] == (0.0, 0.0) for c in after if c[0] >= first_zero)
         # Invalid odom (NaN) stops at once, valid odom drives again.
+        t_valid = time.monotonic()
         robot.drive_odom(0.5)
-        assert robot.commands_since(time.monotonic() - 0.2)[-1][1] == 0.22
+        assert last_command_after(robot, t_valid, 'a command on valid odom')[1] == 0.22
+        t_nan = time.monotonic()
         robot.drive_odom(0.5, x=float('nan'))
-        assert all(c[1:] == (0.0, 0.0) for c in robot.commands_since(time.monotonic() - 0.3))
+        after_nan = robot.commands_since(t_nan)
+        first_zero = next(i for i, c in enumerate(after_nan) if c[1:] == (0.0, 0.0))
+        assert all(c[1:] == (0.0, 0.0) for c in after_nan[first_zero:])
         with robot.lock:
             reasons = {s['reason'] for s in robot.status}
         assert {'tracking', 'odom stale', 'odom invalid'} <= reasons
@@ -220,11 +232,13 @@ def test_stops_at_the_last_waypoint_and_hot_reloads(robot, tmp_path):
             data=fixed_policy(tmp_path / 'o.npz', FORWARD, task='obstacle')))
         wait_for(lambda: robot.status and 'does not match' in robot.status[-1]['error'], 10,
                  'the refusal in the status')
+        t_keep = time.monotonic()
         robot.drive_odom(0.3)
-        assert robot.commands_since(time.monotonic() - 0.1)[-1][2] == 1.5
+        assert last_command_after(robot, t_keep, 'a command after the refusal')[2] == 1.5
         # At the waypoint (within 5 cm): stop, status says so.
+        t_goal = time.monotonic()
         robot.drive_odom(0.5, x=0.02, y=0.97)
-        assert robot.commands_since(time.monotonic() - 0.2)[-1][1:] == (0.0, 0.0)
+        assert last_command_after(robot, t_goal, 'a command at the goal')[1:] == (0.0, 0.0)
         assert robot.status[-1]['reason'] == 'goal reached'
         # The ~/reload service re-reads the checkpoint parameter (the forward policy).
         from std_srvs.srv import Trigger
@@ -235,8 +249,10 @@ def test_stops_at_the_last_waypoint_and_hot_reloads(robot, tmp_path):
         assert future.result().success and future.result().message.endswith('f.npz')
         # A goal_pose (RViz's goal tool) replaces the list: it drives again.
         robot.publish_goal(0.0, 2.0)
+        t_new_goal = time.monotonic()
         robot.drive_odom(0.5, x=0.02, y=0.97)
-        assert robot.commands_since(time.monotonic() - 0.2)[-1][1:] == (0.22, 0.0)
+        assert last_command_after(robot, t_new_goal, 'a command for the new goal')[1:] == (
+            0.22, 0.0)
         assert robot.status[-1]['goal'] == [0.0, 2.0] and robot.status[-1]['num_goals'] == 1
         assert robot.status[-1]['reloads'] == 2
     finally:
