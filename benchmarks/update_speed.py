@@ -36,7 +36,7 @@ DEMOS = os.path.join(ROOT, 'benchmarks', 'results', 'idp_behavior_demos.npz')
 
 
 def make_logo(dtype: str, fvp: str):
-    """Return a zero-argument function that runs one LOGO update on a fixed batch."""
+    """Return a function timing one LOGO update on a fixed batch (seconds)."""
     rollout = VectorRollout('DelayedInvertedDoublePendulum-v5', {}, 5, seed=0)
     rms = RunningMeanStd(9)
     demos = load_demonstrations(DEMOS)
@@ -48,15 +48,18 @@ def make_logo(dtype: str, fvp: str):
     batch, _, _ = rollout.collect(learner.policy, rms, BATCH // 5, torch.Generator())
     rollout.close()
 
-    def run() -> None:
-        trial = copy.deepcopy(learner)  # every repeat starts from the same state
+    def run() -> float:
+        trial = copy.deepcopy(learner)  # every repeat starts from the same state (untimed)
+        t0 = time.perf_counter()
         stats = trial.update(batch, delta_k=0.2)
+        elapsed = time.perf_counter() - t0
         assert 'guide_kl' in stats
+        return elapsed
     return run
 
 
 def make_sb3():
-    """Return a zero-argument function that runs sb3-contrib TRPO.train() on its buffer."""
+    """Return a function timing sb3-contrib TRPO.train() on its buffer (seconds)."""
     import gymnasium
     from sb3_contrib import TRPO
     from stable_baselines3.common.logger import configure
@@ -67,7 +70,12 @@ def make_sb3():
                                 'activation_fn': torch.nn.Tanh})
     model.set_logger(configure(None, []))
     model.learn(total_timesteps=BATCH)  # collects one buffer and runs one train()
-    return model.train
+
+    def run() -> float:
+        t0 = time.perf_counter()
+        model.train()
+        return time.perf_counter() - t0
+    return run
 
 
 def main() -> int:
@@ -86,9 +94,7 @@ def main() -> int:
     times = {name: [] for name in fns}
     for _ in range(args.repeats):  # interleaved, so load changes hit every variant alike
         for name, fn in fns.items():
-            t0 = time.perf_counter()
-            fn()
-            times[name].append(time.perf_counter() - t0)
+            times[name].append(fn())
     base_name = 'sb3-contrib TRPO train() float32'
     base_min, base_med = min(times[base_name]), statistics.median(times[base_name])
     results = {'batch': BATCH, 'repeats': args.repeats, 'torch': torch.__version__,
