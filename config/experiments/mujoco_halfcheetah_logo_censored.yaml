@@ -10,7 +10,7 @@ algorithm:
   name: logo
 guidance:
   type: demonstrations
-  path: /work/shared/data/logo_official_demos/HalfCheetah.npz
+  path: ../../../shared/data/logo_official_demos/HalfCheetah.npz
   projection: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]
   delta_0: 0.1
   alpha: 0.95

@@ -9,7 +9,7 @@ algorithm:
   name: bc
 guidance:
   type: demonstrations
-  path: /work/shared/data/logo_official_demos/Hopper.npz
+  path: ../../../shared/data/logo_official_demos/Hopper.npz
 train:
   iterations: 500
   batch_size: 20000

@@ -10,7 +10,7 @@ algorithm:
   name: gail
 guidance:
   type: demonstrations
-  path: /work/shared/data/logo_official_demos/Hopper.npz
+  path: ../../../shared/data/logo_official_demos/Hopper.npz
   projection: [0, 1, 2, 3, 4, 5, 6]
 train:
   iterations: 500

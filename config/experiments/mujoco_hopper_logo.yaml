@@ -10,7 +10,7 @@ algorithm:
   name: logo
 guidance:
   type: demonstrations
-  path: /work/shared/data/logo_official_demos/Hopper.npz
+  path: ../../../shared/data/logo_official_demos/Hopper.npz
   delta_0: 0.01
   alpha: 0.95
   k_delta: 50

@@ -10,7 +10,7 @@ algorithm:
   name: logo
 guidance:
   type: demonstrations
-  path: /work/shared/data/logo_official_demos/Hopper.npz
+  path: ../../../shared/data/logo_official_demos/Hopper.npz
   projection: [0, 1, 2, 3, 4, 5, 6]
   delta_0: 0.02
   alpha: 0.95

@@ -10,7 +10,7 @@ algorithm:
   name: logo
 guidance:
   type: demonstrations
-  path: /work/shared/data/logo_official_demos/InvertedDoublePendulum.npz
+  path: ../../../shared/data/logo_official_demos/InvertedDoublePendulum.npz
   demo_obs_columns: 9
   # Column 8 of -v5 (a constraint force) is 0 throughout the -v2 arrays, nonzero in -v5:
   # the discriminator would separate on it alone, so o(s) drops it.

@@ -9,7 +9,7 @@ algorithm:
   name: bc
 guidance:
   type: demonstrations
-  path: /work/shared/data/logo_official_demos/Walker2d.npz
+  path: ../../../shared/data/logo_official_demos/Walker2d.npz
 train:
   iterations: 1500
   batch_size: 20000

@@ -10,7 +10,7 @@ algorithm:
   name: gail
 guidance:
   type: demonstrations
-  path: /work/shared/data/logo_official_demos/Walker2d.npz
+  path: ../../../shared/data/logo_official_demos/Walker2d.npz
   projection: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
 train:
   iterations: 1500

@@ -10,7 +10,7 @@ algorithm:
   name: logo
 guidance:
   type: demonstrations
-  path: /work/shared/data/logo_official_demos/Walker2d.npz
+  path: ../../../shared/data/logo_official_demos/Walker2d.npz
   projection: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
   delta_0: 0.05
   alpha: 0.95

@@ -1,6 +1,7 @@
 """Trainer, run directory, resume, config errors and the ``logo`` CLI."""
 import json
 import os
+import pathlib
 
 from logo_agent.checkpoint import load_checkpoint
 from logo_agent.cli import main
@@ -16,7 +17,9 @@ algorithm: {name: logo, hidden: [16, 16]}
 guidance: {type: demonstrations, path: DEMOS, demo_obs_columns: 9, delta_0: 0.2}
 train: {iterations: 2, batch_size: 200, eval_episodes: 2, progress: false}
 '''
-OFFICIAL = '/work/shared/data/logo_official_demos/InvertedDoublePendulum.npz'
+# The authors' arrays live in shared/ beside the checkout (as on the team's machines and CI).
+OFFICIAL = str(pathlib.Path(__file__).resolve().parents[4] / 'shared' / 'data'
+               / 'logo_official_demos' / 'InvertedDoublePendulum.npz')
 
 
 @pytest.fixture
