@@ -19,7 +19,8 @@ Parameters (config/policy.yaml):
   waypoints        [x1, y1, x2, y2, ...] in the odom frame, tracked in order
   goal_tolerance   m per axis (<= 0: the task's)
   max_linear, max_angular   clamp of the command
-  cmd_vel_stamped, cmd_vel_frame_id
+  cmd_vel_stamped, cmd_vel_frame_id   (TwistStamped: header.stamp = the stamp of the odom
+                   the command answers, so bags align commands and states exactly)
   checkpoint_topic topic of checkpoint paths to hot-reload from ('' = off)
   action_selection 'argmax' (deterministic) or 'sample' (from the policy, seeded by seed)
 The robot gets a zero command whenever sensors are stale or invalid, after the last
@@ -216,6 +217,7 @@ def _make_node_class():
         def on_odom(self, msg) -> None:
             pose = msg.pose.pose
             self._odom_wall = time.monotonic()
+            self._odom_stamp = msg.header.stamp
             self.controller.on_odom(
                 (pose.position.x, pose.position.y, yaw_from_quaternion(pose.orientation)),
                 self.now())
@@ -239,7 +241,11 @@ def _make_node_class():
         def publish_command(self, v: float, w: float) -> None:
             if self.stamped:
                 msg = TwistStamped()
-                msg.header.stamp = self.get_clock().now().to_msg()
+                # The stamp of the odom this command answers (the node clock before any):
+                # a recorder's reader pairs command and state exactly by header stamps.
+                stamp = getattr(self, '_odom_stamp', None)
+                msg.header.stamp = stamp if stamp is not None else self.get_clock().now(
+                ).to_msg()
                 msg.header.frame_id = self.frame_id
                 twist = msg.twist
             else:
