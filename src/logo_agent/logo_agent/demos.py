@@ -43,16 +43,7 @@ def load_demonstrations(path: str, obs_columns: Optional[int] = None,
         except Exception as exc:  # noqa: B902 - any unreadable archive
             raise DemonstrationError(f'{path}: not a readable .npz ({exc})') from None
     elif os.path.isdir(path) or path.endswith(('.mcap', '.db3')):
-        try:
-            from demo_recorder import reader
-        except ImportError:
-            raise DemonstrationError(f'{path}: reading bags needs the demo_recorder '
-                                     'package') from None
-        if not hasattr(reader, 'load_dataset'):
-            raise DemonstrationError(f'{path}: this demo_recorder has no load_dataset')
-        dataset = reader.load_dataset([path], **kwargs)
-        obs = np.asarray(dataset.observations, dtype=np.float64)
-        actions = np.asarray(dataset.actions)
+        obs, actions = _load_bags(path, **kwargs)
     else:
         raise DemonstrationError(f'{path}: unknown demonstration format (use .npz or a bag)')
     if obs.ndim != 2 or obs.shape[0] == 0:
@@ -69,6 +60,59 @@ def load_demonstrations(path: str, obs_columns: Optional[int] = None,
     if max_samples is not None:
         obs, actions = obs[:max_samples], actions[:max_samples]
     return obs, actions
+
+
+def _load_bags(path: str, task: Optional[str] = None, skip_stops: bool = True,
+               alignment: Optional[str] = None, **kwargs) -> Tuple[np.ndarray, np.ndarray]:
+    """Demonstration bags -> (observations, action indices) through a robot task.
+
+    ``task`` (a name or task YAML, e.g. the experiment's ``env.task``) supplies the
+    observation function on demo_recorder's AlignedSample and the action table (nearest row).
+    ``skip_stops`` drops zero commands: a policy node sends them while it waits (goal
+    reached, stale sensors, the gap around a simulator reset); they are not the task's
+    demonstration. ``alignment`` defaults to ``'header'`` when the commands are
+    TwistStamped (exact pairing with the odom each command answered), else ``'receive'``.
+    """
+    try:
+        from demo_recorder import reader
+    except ImportError:
+        raise DemonstrationError(f'{path}: reading bags needs the demo_recorder '
+                                 'package') from None
+    if not reader.is_bag_path(path):
+        raise DemonstrationError(f'{path}: not a rosbag2 bag (no metadata.yaml, .mcap or .db3)')
+    if not task:
+        raise DemonstrationError(f'{path}: a bag needs a task to turn messages into '
+                                 'observations: set env.task (waypoint or obstacle)')
+    from logo_agent.tasks import load_task
+    try:
+        robot_task = load_task(task)
+    except (OSError, ValueError) as exc:
+        raise DemonstrationError(f'{path}: task {task!r}: {exc}') from None
+
+    def observation(sample):
+        if skip_stops and sample.command is not None and not np.any(sample.command):
+            return None
+        return robot_task.observation_from_sample(sample)
+
+    try:
+        if alignment is None:
+            alignment = 'header' if _stamped_commands(reader, path) else 'receive'
+        obs, actions = reader.load_demonstrations(
+            path, observation, robot_task.config.action_table, alignment=alignment,
+            require=('odom', 'cmd_vel', 'goal') + (
+                ('scan',) if robot_task.config.uses_lidar else ()), **kwargs)
+    except reader.BagError as exc:
+        raise DemonstrationError(str(exc)) from None
+    except ValueError as exc:
+        raise DemonstrationError(f'{path}: {exc}') from None
+    return np.asarray(obs, dtype=np.float64), np.asarray(actions)
+
+
+def _stamped_commands(reader, path: str) -> bool:
+    """Whether every bag under ``path`` records cmd_vel as TwistStamped."""
+    infos = [reader.bag_info(p) for p in reader.expand_bag_paths(path)]
+    types = [t.msgtype for info in infos for t in info.topics if t.name.endswith('cmd_vel')]
+    return bool(types) and all(t.endswith('TwistStamped') for t in types)
 
 
 def save_demonstrations(path: str, observations: np.ndarray, actions: np.ndarray,

@@ -178,7 +178,7 @@ def load_guidance(cfg: ExperimentConfig, obs_dim: int, action_space, learner_kwa
     elif g.type == 'demonstrations':
         try:
             obs, actions = load_demonstrations(g.path, obs_columns=g.demo_obs_columns,
-                                               max_samples=g.max_demos)
+                                               max_samples=g.max_demos, task=cfg.env.task)
         except ValueError as exc:
             raise ConfigError(f'guidance.path: {exc}') from None
         if obs.shape[1] == obs_dim and proj.dim != obs_dim:
