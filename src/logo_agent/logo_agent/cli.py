@@ -5,6 +5,7 @@ Subcommands (each registered by a ``_add_<verb>`` function; add new verbs the sa
 * ``logo train CONFIG [--set key=value ...] [--run-dir DIR] [--resume]``
 * ``logo eval RUN_DIR_OR_CHECKPOINT [--episodes N] [--env ID] [--seed S]``
 * ``logo demos CHECKPOINT --out FILE.npz [--episodes N] [--samples N] [--env ID]``
+* ``logo record-demos --task waypoint|obstacle --episodes N --out BAG`` (record_demos.py)
 """
 import argparse
 import json
@@ -112,7 +113,27 @@ def _add_demos(sub) -> None:
     p.set_defaults(func=_cmd_demos)
 
 
-SUBCOMMANDS: List[Callable] = [_add_train, _add_eval, _add_demos]
+def _cmd_record_demos(args: argparse.Namespace) -> int:
+    from logo_agent.record_demos import RecordError, run_cli
+    try:
+        print(json.dumps(run_cli(args)))
+    except RecordError as exc:
+        raise CliError(str(exc)) from None
+    return 0
+
+
+def _add_record_demos(sub) -> None:
+    from logo_agent.record_demos import add_arguments
+    p = sub.add_parser('record-demos', help='record demonstration bags: the behavior policy '
+                       'node drives the sim node while the recorder records',
+                       description='Start the sim node (lockstep), the policy node with the '
+                       'shipped behavior policy, the recorder and an episode cycler; write a '
+                       'rosbag2 of odom, scan, cmd_vel and goal_pose.')
+    add_arguments(p)
+    p.set_defaults(func=_cmd_record_demos)
+
+
+SUBCOMMANDS: List[Callable] = [_add_train, _add_eval, _add_demos, _add_record_demos]
 
 
 def build_parser() -> argparse.ArgumentParser:
