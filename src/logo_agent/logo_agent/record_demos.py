@@ -1,0 +1,285 @@
+"""Record demonstration bags: a policy node drives the sim node while the recorder records.
+
+    logo record-demos --task waypoint --episodes 20 --out demos/waypoint [--policy P]
+
+Processes (all on a private namespace, loopback discovery inherited from the caller):
+
+* ``turtlebot_sim.sim_node`` in lockstep mode (the task's world; lidar for the obstacle
+  task; TwistStamped commands), so recording runs as fast as the nodes answer;
+* ``logo_agent.nodes.policy_node`` with the shipped behavior policy (``trigger: odom``,
+  TwistStamped commands stamped with the odom they answer: the bag aligns exactly);
+* ``demo_recorder.record_node`` (through :class:`demo_recorder.recipe.RecorderProcess`);
+* the episode cycler (``python -m logo_agent.record_demos cycle``, this module): for each
+  episode it stops the robot (a goal at its own position), resets the simulation, publishes
+  a seeded waypoint (x_w ~ U[-1, 1], y_w = 1) on ``goal_pose`` and waits until the robot is
+  within the task's tolerance, collides, leaves the boundary or the episode's 200 control
+  periods have passed.
+
+The bag then reads as a dataset with ``logo_agent.demos.load_demonstrations(bag,
+task=TASK)`` (or as ``guidance.path`` of ``logo train``).
+"""
+import argparse
+import json
+import logging
+import math
+import os
+from pathlib import Path
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Any, Dict, List, Optional
+
+import numpy as np
+
+LOG = logging.getLogger(__name__)
+PRETRAINED = Path(__file__).resolve().parent / 'pretrained'
+
+
+class RecordError(RuntimeError):
+    """Recording failed (one-line message)."""
+
+
+def _node_command(module: str, namespace: str, params: Dict[str, Any]) -> List[str]:
+    cmd = [sys.executable, '-m', module, '--ros-args', '-r', f'__ns:={namespace}']
+    for key, value in params.items():
+        if isinstance(value, bool):
+            value = str(value).lower()
+        cmd += ['-p', f'{key}:={value}']
+    return cmd
+
+
+def record_demos(out: str, task: str = 'waypoint', episodes: int = 20, seed: int = 0,
+                 policy: Optional[str] = None, storage: str = 'mcap',
+                 timeout: float = 600.0, waypoints: Optional[List[List[float]]] = None,
+                 mode: str = 'lockstep') -> Dict[str, Any]:
+    """Record ``episodes`` episodes into the bag ``out``; return the cycler's summary.
+
+    ``waypoints`` fixes the goals (odom frame) instead of drawing them from ``seed``;
+    ``mode`` 'realtime' runs the sim node in real time (the policy then runs on a timer).
+    """
+    from demo_recorder.recipe import RecorderProcess
+    from logo_agent.tasks import load_task_config
+
+    cfg = load_task_config(task)
+    if os.path.exists(out):
+        raise RecordError(f'{out} exists: choose a new output path (bags are never '
+                          'overwritten)')
+    policy = policy or str(PRETRAINED / f'{cfg.name}_behavior.npz')
+    if not os.path.exists(policy):
+        raise RecordError(f'{policy}: no such policy')
+    namespace = f'/demo_{os.getpid()}_{int(time.monotonic() * 1000) % 100000}'
+    lidar = cfg.uses_lidar
+    sim = _node_command('turtlebot_sim.sim_node', namespace, {
+        'mode': mode, 'world': cfg.world, 'lidar': lidar, 'publish_clock': False,
+        'cmd_vel_stamped': True})
+    trigger = {'trigger': 'odom'} if mode == 'lockstep' else {'trigger': 'timer',
+                                                              'control_rate': 10.0}
+    pol = _node_command('logo_agent.nodes.policy_node', namespace, {
+        'task': task, 'checkpoint': os.path.abspath(policy), 'cmd_vel_stamped': True,
+        'sensor_timeout': 1.0, **trigger})
+    plan = tempfile.NamedTemporaryFile('w', suffix='.json', delete=False)
+    json.dump({'task': task, 'episodes': episodes, 'seed': seed, 'waypoints': waypoints},
+              plan)
+    plan.close()
+    cycler = [sys.executable, '-m', 'logo_agent.record_demos', 'cycle', plan.name,
+              '--ros-args', '-r', f'__ns:={namespace}']
+    topics = ['odom', 'cmd_vel', 'goal_pose'] + (['scan'] if lidar else [])
+    types = {f'{namespace}/odom': 'nav_msgs/msg/Odometry',
+             f'{namespace}/cmd_vel': 'geometry_msgs/msg/TwistStamped',
+             f'{namespace}/goal_pose': 'geometry_msgs/msg/PoseStamped'}
+    if lidar:
+        types[f'{namespace}/scan'] = 'sensor_msgs/msg/LaserScan'
+    procs: List[subprocess.Popen] = []
+    logs: List[Any] = []
+    summary: Dict[str, Any] = {}
+    recorder = RecorderProcess(out, storage=storage, topics=topics, topic_types=types,
+                               namespace=namespace)
+    try:
+        recorder.wait_subscribed([f'{namespace}/{t}' for t in topics], timeout=30)
+        for command in (sim, pol, cycler):
+            logs.append(tempfile.TemporaryFile(mode='w+'))
+            procs.append(subprocess.Popen(command, stdout=subprocess.PIPE if command is cycler
+                                          else subprocess.DEVNULL, stderr=logs[-1],
+                                          text=True))
+        deadline = time.monotonic() + timeout
+        while procs[2].poll() is None:
+            for command, proc, log in zip((sim, pol), procs[:2], logs[:2]):
+                if proc.poll() is not None:
+                    log.seek(0)
+                    err = log.read().strip().splitlines()
+                    raise RecordError(f'{command[2]} exited with {proc.returncode}: '
+                                      f'{err[-1] if err else "no output"}')
+            if time.monotonic() > deadline:
+                raise RecordError(f'recording did not finish within {timeout:.0f} s')
+            time.sleep(0.1)
+        output = procs[2].stdout.read().strip().splitlines()
+        if procs[2].returncode != 0 or not output:
+            logs[2].seek(0)
+            err = logs[2].read().strip().splitlines()
+            raise RecordError(f'episode cycler failed ({procs[2].returncode}): '
+                              f'{err[-1] if err else "no output"}')
+        summary = json.loads(output[-1])
+    finally:
+        for proc in procs:
+            if proc.poll() is None:
+                proc.send_signal(2)
+        for proc in procs:
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        status = recorder.stop()
+        for log in logs:
+            log.close()
+        os.unlink(plan.name)
+    if status != 0:
+        raise RecordError(f'recorder exited with {status}: {recorder.log.splitlines()[-1:]}')
+    summary.update(out=os.path.abspath(out), policy=os.path.abspath(policy), task=task)
+    return summary
+
+
+# ---------------------------------------------------------------------- episode cycler
+
+
+def _cycle(plan_path: str, ros_args: List[str]) -> int:  # noqa: C901 - one linear script
+    import rclpy
+    from geometry_msgs.msg import PoseStamped
+    from logo_agent.tasks import load_task_config
+    from nav_msgs.msg import Odometry
+    from rclpy.qos import qos_profile_sensor_data
+    from std_msgs.msg import Bool
+    from std_srvs.srv import Empty
+
+    with open(plan_path, encoding='utf-8') as f:
+        plan = json.load(f)
+    cfg = load_task_config(plan['task'])
+    rng = np.random.default_rng(int(plan['seed']))
+    rclpy.init(args=['cycler', '--ros-args', *ros_args])
+    node = rclpy.create_node('demo_cycler')
+    state: Dict[str, Any] = {'pose': None, 'stamp': None, 'odoms': 0, 'collision': False}
+
+    def on_odom(msg) -> None:
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+        state.update(pose=(p.x, p.y, yaw), stamp=msg.header.stamp, odoms=state['odoms'] + 1)
+
+    def on_collision(msg) -> None:
+        state['collision'] = state['collision'] or bool(msg.data)
+
+    node.create_subscription(Odometry, 'odom', on_odom, qos_profile_sensor_data)
+    node.create_subscription(Bool, 'collision', on_collision, 10)
+    goal_pub = node.create_publisher(PoseStamped, 'goal_pose', 10)
+    reset = node.create_client(Empty, 'reset_simulation')
+
+    def spin_until(predicate, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.01)
+            if predicate():
+                return True
+        return False
+
+    def publish_goal(x: float, y: float) -> None:
+        msg = PoseStamped()
+        msg.header.frame_id = 'odom'
+        msg.header.stamp = state['stamp']  # sim time of the state the goal applies from
+        msg.pose.position.x, msg.pose.position.y = float(x), float(y)
+        msg.pose.orientation.w = 1.0
+        goal_pub.publish(msg)
+
+    results = []
+    try:
+        if not reset.wait_for_service(timeout_sec=30.0):
+            raise RuntimeError('reset_simulation service not available (is the sim up?)')
+        if not spin_until(lambda: state['pose'] is not None and goal_pub.get_subscription_count()
+                          >= 2, 30.0):
+            raise RuntimeError('no odom, or the policy node and recorder are not subscribed '
+                               'to goal_pose')
+        fixed = plan.get('waypoints')
+        count = len(fixed) if fixed else int(plan['episodes'])
+        for episode in range(count):
+            # Stop the robot where it is (a goal at its own position), then reset: the next
+            # goal's tracking frame is anchored at the start pose, like the env's.
+            publish_goal(*state['pose'][:2])
+            spin_until(lambda: False, 0.3)
+            future = reset.call_async(Empty.Request())
+            if not spin_until(future.done, 10.0):
+                raise RuntimeError('reset_simulation did not answer within 10 s')
+            spin_until(lambda: False, 0.3)
+            if fixed:
+                goal = (float(fixed[episode][0]), float(fixed[episode][1]))
+            else:
+                goal = (float(rng.uniform(*cfg.waypoint_x_range)), float(cfg.waypoint_y))
+            state['collision'] = False
+            start = state['odoms']
+            publish_goal(*goal)
+            outcome = 'timeout'
+
+            def finished() -> bool:
+                nonlocal outcome
+                x, y, _ = state['pose']
+                if (abs(x - goal[0]) <= cfg.goal_tolerance
+                        and abs(y - goal[1]) <= cfg.goal_tolerance):
+                    outcome = 'reached'
+                elif state['collision']:
+                    outcome = 'collision'
+                elif abs(x) >= cfg.boundary or abs(y) >= cfg.boundary:
+                    outcome = 'out_of_bounds'
+                elif state['odoms'] - start >= cfg.max_steps:
+                    outcome = 'timeout'
+                else:
+                    return False
+                return True
+
+            spin_until(finished, cfg.episode_seconds * 20 + 30.0)
+            results.append({'goal': [float(goal[0]), float(goal[1])], 'outcome': outcome,
+                            'steps': state['odoms'] - start})
+        publish_goal(*state['pose'][:2])
+        spin_until(lambda: False, 0.3)
+    except (KeyboardInterrupt, RuntimeError) as exc:
+        sys.stderr.write(f'cycler: {exc}\n')
+        return 1
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    print(json.dumps({'episodes': len(results),
+                      'reached': sum(r['outcome'] == 'reached' for r in results),
+                      'results': results}))
+    return 0
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ['cycle']:
+        ros_args = argv[argv.index('--ros-args') + 1:] if '--ros-args' in argv else []
+        return _cycle(argv[1], ros_args)
+    parser = argparse.ArgumentParser(prog='python -m logo_agent.record_demos')
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    print(json.dumps(run_cli(args)))
+    return 0
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``logo record-demos``."""
+    parser.add_argument('--task', default='waypoint', help='waypoint or obstacle')
+    parser.add_argument('--episodes', type=int, default=20, help='episodes (default 20)')
+    parser.add_argument('--out', required=True, help='output bag directory (must not exist)')
+    parser.add_argument('--policy', help='behavior policy (default: the shipped one)')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the waypoint draw')
+    parser.add_argument('--storage', default='mcap', choices=('mcap', 'sqlite3'))
+    parser.add_argument('--timeout', type=float, default=600.0, help='overall limit [s]')
+
+
+def run_cli(args: argparse.Namespace) -> Dict[str, Any]:
+    """Run ``logo record-demos`` from parsed arguments."""
+    if args.episodes < 1:
+        raise RecordError(f'--episodes must be >= 1, got {args.episodes}')
+    return record_demos(args.out, args.task, args.episodes, args.seed, args.policy,
+                        args.storage, args.timeout)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,71 @@
+"""Demonstration bags end to end: policy node + sim node + recorder -> dataset -> logo train.
+
+``logo record-demos`` starts the sim node (lockstep), the policy node with the shipped
+behavior policy and the recorder across processes; the bag must read back as a dataset
+whose actions are the behavior policy's own choices, and ``logo train`` must accept it as
+its guidance source.
+"""
+import csv
+import json
+import os
+from pathlib import Path
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros
+ROOT = Path(__file__).resolve().parents[1]
+BEHAVIOR = ROOT / 'src' / 'logo_agent' / 'logo_agent' / 'pretrained' / 'waypoint_behavior.npz'
+
+
+def logo(*args, timeout=180):
+    return subprocess.run([sys.executable, '-m', 'logo_agent.cli', *args],
+                          capture_output=True, text=True, timeout=timeout,
+                          env=dict(os.environ, OMP_NUM_THREADS='1'))
+
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory):
+    out = tmp_path_factory.mktemp('bags') / 'waypoint'
+    result = logo('record-demos', '--task', 'waypoint', '--episodes', '3', '--seed', '5',
+                  '--out', str(out))
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout.strip().splitlines()[-1])
+    assert summary['episodes'] == 3
+    return out
+
+
+def test_recorded_actions_are_the_behavior_policys_choices(bag):
+    from logo_agent.demos import load_demonstrations
+    from logo_agent.inference import NumpyPolicy
+
+    obs, actions = load_demonstrations(str(bag), task='waypoint')
+    assert obs.shape[1] == 3 and obs.shape[0] >= 100  # three episodes of tens of steps
+    policy = NumpyPolicy.load(str(BEHAVIOR))
+    choices = np.array([policy.act(o) for o in obs])
+    agreement = float(np.mean(choices == actions))
+    assert agreement >= 0.99, agreement
+    assert len(set(actions.tolist())) >= 3  # it really drove: turns and straight runs
+
+
+def test_logo_train_takes_the_bag_as_guidance(bag, tmp_path):
+    run = tmp_path / 'run'
+    result = logo('train', str(ROOT / 'src/logo_agent/config/experiments/logo_waypoint.yaml'),
+                  '--run-dir', str(run), '--set', 'guidance.type=demonstrations',
+                  '--set', f'guidance.path={bag}', '--set', 'guidance.checkpoint=null',
+                  '--set', 'train.iterations=1', '--set', 'train.batch_size=256',
+                  '--set', 'env.num_envs=2', '--set', 'train.eval_episodes=1')
+    assert result.returncode == 0, result.stderr
+    with open(run / 'metrics.csv', encoding='utf-8') as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 1 and int(rows[0]['env_steps']) == 256
+    assert (run / 'checkpoints' / 'latest.pt').is_file()
+
+
+def test_a_bag_without_a_task_is_a_one_line_error(bag):
+    from logo_agent.demos import DemonstrationError, load_demonstrations
+
+    with pytest.raises(DemonstrationError, match='needs a task'):
+        load_demonstrations(str(bag))
