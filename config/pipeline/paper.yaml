@@ -1,0 +1,23 @@
+# `logo pipeline --preset paper`: every method of the paper's TurtleBot experiments, 3 seeds,
+# the experiment configs' full budgets. Expected time: about 4.5 hours of wall time on 2 free
+# cores (36 runs: waypoint 21 x 60 iterations at ~8 s, obstacle 15 x 80 iterations at
+# ~16 s, plus evaluation), more on a shared machine. Resumable: re-running continues.
+name: paper
+expected_minutes: 270
+workers: 2
+seeds: [0, 1, 2]
+behavior_config: experiments/behavior_waypoint.yaml
+eval: {episodes: 100, seed: 1000}
+trajectory_waypoints: [[0.5, 1.0], [-0.3, 1.9], [0.6, 2.6]]
+deployment: true
+tasks:
+  waypoint:
+    base: experiments/logo_waypoint.yaml      # delta_0 0.01, alpha 0.95, K_delta 5, batch 2048
+    iterations: 60
+    methods: [logo, logo_demos, trpo, bc_trpo, gail, pofd, expert_trpo]
+    demo_episodes: 30
+  obstacle:
+    base: experiments/logo_obstacle.yaml      # delta_0 0.008, alpha 0.9, K_delta 5, batch 2048
+    iterations: 80
+    methods: [logo, logo_demos, trpo, gail, pofd]
+    demo_episodes: 30

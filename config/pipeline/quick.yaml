@@ -1,0 +1,29 @@
+# `logo pipeline --preset quick`: the README's main command. Budget chosen by measurement to
+# finish within 15 minutes on 2 cores (about 9 s per waypoint iteration and 15-18 s per
+# obstacle iteration of 2048 PyBullet steps on the shared 2-core machine), so it is a subset
+# of the paper preset: waypoint LOGO (known pi_b) and TRPO (sparse) over 3 seeds and LOGO with
+# the demonstration bags on seed 0, 10 iterations; obstacle LOGO (censored pi_b) over 3 seeds
+# and TRPO on seed 0, 8 iterations; 20 evaluation episodes (paper hyperparameters otherwise).
+# No BC-TRPO, GAIL, POfD, expert TRPO or censored-demo runs: those are in paper.yaml.
+# It shows the direction of the effect, not the converged numbers: see paper.yaml.
+name: quick
+expected_minutes: 15
+workers: 2
+seeds: [0, 1, 2]
+behavior_config: experiments/behavior_waypoint.yaml
+eval: {episodes: 20, seed: 1000}
+trajectory_waypoints: [[0.5, 1.0], [-0.3, 1.9], [0.6, 2.6]]
+deployment: true
+tasks:
+  waypoint:
+    base: experiments/logo_waypoint.yaml      # delta_0 0.01, alpha 0.95, K_delta 5, batch 2048
+    iterations: 10
+    methods: [logo, trpo, logo_demos]
+    method_seeds: {logo_demos: [0]}
+    demo_episodes: 10
+  obstacle:
+    base: experiments/logo_obstacle.yaml      # delta_0 0.008, alpha 0.9, K_delta 5, batch 2048
+    iterations: 8
+    methods: [logo, trpo]
+    method_seeds: {trpo: [0]}
+    demo_episodes: 10

@@ -1,0 +1,290 @@
+"""REPORT.md, summary.json and the plots of ``logo pipeline`` (see logo_agent.pipeline)."""
+import json
+import logging
+import math
+import os
+from pathlib import Path
+import platform
+import tempfile
+from typing import Any, Dict, List, Optional
+
+import numpy as np
+
+LOG = logging.getLogger('logo.report')
+
+TARGETS = {
+    'waypoint': 'LOGO success >= 95% and a shorter mean time to goal than the behavior '
+                'policy; TRPO (sparse) <= 50% at the same budget',
+    'obstacle': 'LOGO success >= 90% with collisions <= 5%; the behavior policy collides in '
+                'most episodes',
+}
+
+
+def _nan(x: Any) -> Optional[float]:
+    return None if x is None or (isinstance(x, float) and math.isnan(x)) else float(x)
+
+
+def _aggregate(rows: List[Dict[str, Any]]) -> Dict[str, Any]:
+    def stat(key):
+        vals = [r[key] for r in rows if _nan(r.get(key)) is not None]
+        return (float(np.mean(vals)) if vals else None,
+                float(np.std(vals)) if len(vals) > 1 else None)
+    out = {}
+    for key in ('success_rate', 'collision_rate', 'time_to_goal', 'path_ratio'):
+        out[key], out[key + '_std'] = stat(key)
+    return out
+
+
+def summarize(preset, runs, evals, behavior) -> Dict[str, Any]:
+    """Per task and method: mean (and std over seeds) of the evaluation metrics."""
+    from logo_agent.trainer import read_metrics
+    tasks: Dict[str, Any] = {}
+    for task in preset.tasks:
+        methods: Dict[str, Any] = {}
+        b = evals.get((task.name, 'behavior', None))
+        if b:
+            methods['behavior'] = dict(_aggregate([b]), seeds=[], env_steps=None,
+                                       episodes=b['episodes'], policy=behavior['npz'][task.name])
+        for method in task.methods:
+            keys = [k for k in runs if k[0] == task.name and k[1] == method]
+            rows = [evals[k] for k in keys if k in evals]
+            steps = []
+            for k in keys:
+                metrics = read_metrics(str(runs[k]))
+                if metrics:
+                    steps.append(int(metrics[-1]['env_steps']))
+            methods[method] = dict(_aggregate(rows), seeds=sorted(k[2] for k in keys),
+                                   env_steps=max(steps) if steps else None,
+                                   iterations=task.iterations,
+                                   per_seed={str(k[2]): {m: _nan(evals[k][m]) for m in (
+                                       'success_rate', 'collision_rate', 'time_to_goal',
+                                       'path_ratio')} for k in keys if k in evals},
+                                   episodes=preset.eval_episodes)
+        tasks[task.name] = methods
+    return tasks
+
+
+def _pct(x: Optional[float], std: Optional[float] = None) -> str:
+    if x is None:
+        return '-'
+    return f'{100 * x:.0f}%' + (f' ± {100 * std:.0f}' if std is not None else '')
+
+
+def _num(x: Optional[float], std: Optional[float] = None, fmt: str = '{:.2f}') -> str:
+    if x is None:
+        return '-'
+    return fmt.format(x) + (f' ± {fmt.format(std)}' if std is not None else '')
+
+
+def _plot_curves(preset, runs, out_dir: Path) -> Dict[str, str]:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from logo_agent.pipeline import LABELS
+    from logo_agent.trainer import read_metrics
+    files = {}
+    for task in preset.tasks:
+        fig, ax = plt.subplots(figsize=(6.4, 4.0))
+        for method in task.methods:
+            curves = [read_metrics(str(run)) for k, run in runs.items()
+                      if k[0] == task.name and k[1] == method]
+            curves = [c for c in curves if c]
+            if not curves:
+                continue
+            n = min(len(c) for c in curves)
+            steps = np.array([r['env_steps'] for r in curves[0][:n]])
+            ret = np.array([[r['train_return'] for r in c[:n]] for c in curves], dtype=float)
+            mean = np.nanmean(ret, axis=0)
+            line, = ax.plot(steps, mean, label=f'{LABELS[method]} ({len(curves)} seeds)')
+            if len(curves) > 1:
+                ax.fill_between(steps, np.nanmin(ret, axis=0), np.nanmax(ret, axis=0),
+                                color=line.get_color(), alpha=0.2)
+        ax.set_xlabel('environment steps')
+        ax.set_ylabel('training return (sparse reward)' if task.name == 'waypoint' else
+                      'training return (+1 goal, -1 collision)')
+        ax.set_title(f'{task.name}: mean over seeds, band = min..max')
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        name = f'learning_curves_{task.name}.png'
+        _save(fig, out_dir / name)
+        plt.close(fig)
+        files[task.name] = name
+    return files
+
+
+def _save(fig, path: Path) -> None:
+    fd, tmp = tempfile.mkstemp(prefix='.tmp-', suffix='.png', dir=str(path.parent))
+    os.close(fd)
+    fig.savefig(tmp, dpi=90)
+    os.replace(tmp, path)
+
+
+def _plot_paths(preset, paths, deployment, out_dir: Path) -> Dict[str, str]:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from logo_agent.pipeline import LABELS
+    files = {}
+    for task in preset.tasks:
+        items = [(m, p) for (t, m), p in paths.items() if t == task.name]
+        if not items:
+            continue
+        fig, ax = plt.subplots(figsize=(5.0, 5.0))
+        for method, p in items:
+            xy = np.asarray(p['path'])
+            ax.plot(xy[:, 0], xy[:, 1], label=f"{LABELS[method]}: {p['reached']}/"
+                    f"{len(p['waypoints'])} in {p['time']:.1f} s"
+                    + (' (collided)' if p['collision'] else ''))
+        wps = np.asarray(preset.trajectory_waypoints)
+        ax.plot(wps[:, 0], wps[:, 1], 'k*', markersize=12, label='waypoints')
+        ax.plot([0], [0], 'ko', label='start')
+        if task.name == 'obstacle':
+            ax.add_patch(plt.Circle((0.0, 0.5), 0.1, color='grey', alpha=0.6))
+        ax.set_aspect('equal')
+        ax.set_xlabel('x [m]')
+        ax.set_ylabel('y [m]')
+        ax.set_title(f'{task.name}: paths through the waypoint sequence (PyBullet)')
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc='lower right')
+        fig.tight_layout()
+        name = f'trajectories_{task.name}.png'
+        _save(fig, out_dir / name)
+        plt.close(fig)
+        files[task.name] = name
+    if deployment and deployment.get('path'):
+        fig, ax = plt.subplots(figsize=(5.0, 5.0))
+        xy = np.asarray(deployment['path'])
+        ax.plot(xy[:, 0], xy[:, 1], label='LOGO policy node, sim node realtime (from the bag)')
+        wps = np.asarray(deployment['waypoints'])
+        ax.plot(wps[:, 0], wps[:, 1], 'k*', markersize=12, label='waypoints')
+        ax.set_aspect('equal')
+        ax.grid(alpha=0.3)
+        ax.set_xlabel('x [m]')
+        ax.set_ylabel('y [m]')
+        ax.set_title('deployment over ROS 2')
+        ax.legend(fontsize=7, loc='lower right')
+        fig.tight_layout()
+        _save(fig, out_dir / 'deployment.png')
+        plt.close(fig)
+        files['deployment'] = 'deployment.png'
+    return files
+
+
+def _gaps(task: str, methods: Dict[str, Any]) -> List[str]:
+    lines = []
+    logo, trpo, beh = methods.get('logo', {}), methods.get('trpo', {}), methods.get(
+        'behavior', {})
+    ls, lt, bt = logo.get('success_rate'), logo.get('time_to_goal'), beh.get('time_to_goal')
+    if task == 'waypoint':
+        checks = [('LOGO success >= 95%', ls is not None and ls >= 0.95, _pct(ls)),
+                  ('LOGO faster than the behavior policy', None not in (lt, bt) and lt < bt,
+                   f'{_num(lt)} s vs {_num(bt)} s'),
+                  ('TRPO (sparse) <= 50%', trpo.get('success_rate') is not None
+                   and trpo['success_rate'] <= 0.5, _pct(trpo.get('success_rate')))]
+    else:
+        lc = logo.get('collision_rate')
+        bc = beh.get('collision_rate')
+        checks = [('LOGO success >= 90%', ls is not None and ls >= 0.9, _pct(ls)),
+                  ('LOGO collisions <= 5%', lc is not None and lc <= 0.05, _pct(lc)),
+                  ('behavior collides in most episodes', bc is not None and bc > 0.5,
+                   _pct(bc))]
+    for name, ok, value in checks:
+        lines.append(f'| {name} | {value} | {"met" if ok else "**not met**"} |')
+    return lines
+
+
+def write_report(preset, out_dir: Path, runs, evals, paths, behavior, bags, shipped,
+                 deployment, timing) -> Dict[str, Any]:
+    """Write OUT/summary.json, OUT/REPORT.md and the PNGs; return the summary."""
+    from logo_agent.pipeline import LABELS
+    tasks = summarize(preset, runs, evals, behavior)
+    curves = _plot_curves(preset, runs, out_dir)
+    figs = _plot_paths(preset, paths, deployment, out_dir)
+    summary = {
+        'preset': preset.name, 'tasks': tasks, 'timing': timing,
+        'behavior_policy': {k: behavior[k] for k in ('checkpoint', 'source', 'fingerprint')},
+        'eval': {'episodes': preset.eval_episodes, 'seed': preset.eval_seed,
+                 'actions': 'argmax', 'env': 'PyBullet (logo_agent/Bullet*-v0), sparse'},
+        'shipped_policies': {k: os.path.relpath(v, out_dir) for k, v in shipped.items()},
+        'deployment': None if not deployment else {
+            k: deployment[k] for k in ('waypoints', 'reached', 'reason', 'wall_seconds',
+                                       'commands', 'final_error', 'mode')},
+        'trajectories': {
+            f'{t}/{m}': {k: p[k] for k in ('reached', 'time', 'collision', 'reason')}
+            for (t, m), p in paths.items()},
+    }
+    _write_json(out_dir / 'summary.json', summary)
+    lines = [f'# TurtleBot experiments in PyBullet (`logo pipeline --preset {preset.name}`)',
+             '',
+             'Generated by `logo_agent.report`; numbers are from this run, whatever they are.',
+             '',
+             f"Wall time {timing['wall_seconds'] / 60:.1f} min, CPU time "
+             f"{timing['cpu_seconds'] / 60:.1f} min, {timing['workers']} worker processes, "
+             f'{os.cpu_count()} cores ({platform.processor() or platform.machine()}), shared '
+             'machine.',
+             '',
+             f"Behavior policy pi_b: {behavior['source']} "
+             f"`{os.path.basename(behavior['checkpoint'])}` (TRPO, dense reward, kinematic "
+             f"simulator; config fingerprint {behavior['fingerprint']}). Evaluation: "
+             f'{preset.eval_episodes} episodes per policy, waypoint seeds {preset.eval_seed}..'
+             f'{preset.eval_seed + preset.eval_episodes - 1} (the same waypoints for every '
+             'policy), deterministic (argmax) actions, PyBullet.',
+             '']
+    for task in preset.tasks:
+        methods = tasks[task.name]
+        lines += [f'## {task.name}', '',
+                  f'{task.iterations} iterations per run (batch 2048 unless the preset '
+                  f'overrides it: {list(task.overrides) or "no overrides"}); base experiment '
+                  f'`{task.base}`.', '',
+                  '| method | seeds | env steps | success | collisions | time to goal [s] '
+                  '| path / straight line |', '|---|---|---:|---:|---:|---:|---:|']
+        for method, m in methods.items():
+            lines.append(
+                f"| {LABELS[method]} | {len(m['seeds']) or '-'} | {m['env_steps'] or '-'} | "
+                f"{_pct(m['success_rate'], m['success_rate_std'])} | "
+                f"{_pct(m['collision_rate'], m['collision_rate_std'])} | "
+                f"{_num(m['time_to_goal'], m['time_to_goal_std'], '{:.1f}')} | "
+                f"{_num(m['path_ratio'], m['path_ratio_std'])} |")
+        lines += ['', "± = standard deviation over seeds (of each seed's mean over the "
+                  'evaluation episodes); time to goal and path ratio over successful '
+                  'episodes only.', '', f'Targets (issue 7): {TARGETS[task.name]}.', '',
+                  '| target | measured | |', '|---|---|---|', *_gaps(task.name, methods), '']
+        if task.name in curves:
+            lines += [f'![learning curves]({curves[task.name]})', '']
+        if task.name in figs:
+            lines += [f'![trajectories]({figs[task.name]})', '',
+                      'Paths through the waypoint sequence '
+                      f'{list(map(list, preset.trajectory_waypoints))} (odom frame), driven '
+                      "by the policy node's tracking logic (each waypoint in a frame anchored "
+                      'where tracking it began) in PyBullet; policies of seed '
+                      f'{task.seeds[0]}.', '']
+    if deployment:
+        lines += ['## Deployment over ROS 2', '',
+                  'The shipped LOGO waypoint policy '
+                  f"(`{summary['shipped_policies'].get('waypoint')}`) "
+                  'in the policy node (numpy inference, 10 Hz timer) drove the sim node in '
+                  'realtime mode through the waypoints '
+                  f"{deployment['waypoints']}; recorded with demo_recorder and read back "
+                  f"from the bag: {deployment['reached']}/{len(deployment['waypoints'])} "
+                  f"waypoints reached ({deployment['reason']}), {deployment['wall_seconds']:.1f} "
+                  f"s wall, {deployment['commands']} commands, final distance to the last "
+                  f"waypoint {_num(deployment['final_error'], fmt='{:.3f}')} m.", '']
+        if 'deployment' in figs:
+            lines += ['![deployment](deployment.png)', '']
+    notes = out_dir / 'NOTES.md'
+    if notes.is_file():
+        lines += [notes.read_text(encoding='utf-8').strip(), '']
+    _write_text(out_dir / 'REPORT.md', '\n'.join(lines) + '\n')
+    return summary
+
+
+def _write_json(path: Path, data: Any) -> None:
+    _write_text(path, json.dumps(data, indent=1, allow_nan=False, default=str) + '\n')
+
+
+def _write_text(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(prefix='.tmp-', dir=str(path.parent))
+    with os.fdopen(fd, 'w', encoding='utf-8') as f:
+        f.write(text)
+    os.replace(tmp, path)
