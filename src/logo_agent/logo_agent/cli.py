@@ -6,6 +6,7 @@ Subcommands (each registered by a ``_add_<verb>`` function; add new verbs the sa
 * ``logo eval RUN_DIR_OR_CHECKPOINT [--episodes N] [--env ID] [--seed S]``
 * ``logo demos CHECKPOINT --out FILE.npz [--episodes N] [--samples N] [--env ID]``
 * ``logo record-demos --task waypoint|obstacle --episodes N --out BAG`` (record_demos.py)
+* ``logo pipeline --preset quick|paper [--out results]`` (pipeline.py)
 """
 import argparse
 import json
@@ -133,7 +134,28 @@ def _add_record_demos(sub) -> None:
     p.set_defaults(func=_cmd_record_demos)
 
 
-SUBCOMMANDS: List[Callable] = [_add_train, _add_eval, _add_demos, _add_record_demos]
+def _cmd_pipeline(args: argparse.Namespace) -> int:
+    from logo_agent.pipeline import PipelineError, run_cli
+    from logo_agent.record_demos import RecordError
+    try:
+        print(json.dumps(run_cli(args)))
+    except (PipelineError, RecordError) as exc:
+        raise CliError(str(exc)) from None
+    return 0
+
+
+def _add_pipeline(sub) -> None:
+    from logo_agent.pipeline import add_arguments
+    p = sub.add_parser('pipeline', help="reproduce the paper's TurtleBot experiments end to "
+                       'end (REPORT.md, summary.json)',
+                       description='Behavior policy, demonstration bags, LOGO and baselines '
+                       'on both robot tasks in PyBullet, evaluation, report; resumable.')
+    add_arguments(p)
+    p.set_defaults(func=_cmd_pipeline)
+
+
+SUBCOMMANDS: List[Callable] = [_add_train, _add_eval, _add_demos, _add_record_demos,
+                               _add_pipeline]
 
 
 def build_parser() -> argparse.ArgumentParser:
