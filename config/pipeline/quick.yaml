@@ -3,7 +3,7 @@
 # obstacle iteration of 2048 PyBullet steps on the shared 2-core machine), so it is a subset
 # of the paper preset: waypoint LOGO (known pi_b) and TRPO (sparse) over 3 seeds and LOGO with
 # the demonstration bags on seed 0, 10 iterations; obstacle LOGO (censored pi_b) over 3 seeds
-# and TRPO on seed 0, 8 iterations; 20 evaluation episodes (paper hyperparameters otherwise).
+# and TRPO on seed 0, 14 iterations; 20 evaluation episodes (paper hyperparameters otherwise).
 # No BC-TRPO, GAIL, POfD, expert TRPO or censored-demo runs: those are in paper.yaml.
 # It shows the direction of the effect, not the converged numbers: see paper.yaml.
 name: quick
@@ -20,10 +20,13 @@ tasks:
     iterations: 10
     methods: [logo, trpo, logo_demos]
     method_seeds: {logo_demos: [0]}
+    # 10 iterations leave the authors' one discriminator step per iteration at B = 0.5
+    # (measured: cost -0.69 throughout, 0% success); 50 full-batch steps let it separate.
+    method_overrides: {logo_demos: [guidance.discriminator_updates=50]}
     demo_episodes: 10
   obstacle:
     base: experiments/logo_obstacle.yaml      # delta_0 0.008, alpha 0.9, K_delta 5, batch 2048
-    iterations: 8
+    iterations: 14
     methods: [logo, trpo]
     method_seeds: {trpo: [0]}
     demo_episodes: 10

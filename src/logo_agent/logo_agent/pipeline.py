@@ -91,6 +91,7 @@ class TaskPlan:
     seeds: Tuple[int, ...]
     method_seeds: Dict[str, Tuple[int, ...]]  # methods with fewer seeds
     overrides: Tuple[str, ...] = ()       # for every run of the task
+    method_overrides: Dict[str, Tuple[str, ...]] = dataclasses.field(default_factory=dict)
     demo_episodes: int = 10
 
     def runs(self) -> List[Tuple[str, int]]:
@@ -149,6 +150,8 @@ def load_preset(name_or_path: str) -> Preset:
                 method_seeds={k: tuple(int(s) for s in v)
                               for k, v in (t.get('method_seeds') or {}).items()},
                 overrides=tuple(t.get('overrides') or ()),
+                method_overrides={k: tuple(v) for k, v in (t.get('method_overrides')
+                                                           or {}).items()},
                 demo_episodes=int(t.get('demo_episodes', 10))))
         ev = data.get('eval') or {}
         preset = Preset(
@@ -246,12 +249,13 @@ def _run_complete(run: Path, iterations: int) -> bool:
 def run_overrides(task: TaskPlan, method: str, seed: int, behavior: Dict[str, Any],
                   bags: Optional[Path]) -> List[str]:
     """Return the ``key=value`` overrides of one run."""
-    sets = [s.format(bags=bags) for s in METHODS[task.name][method]]
+    sets = [s.format(bags=Path(bags).resolve() if bags else None)
+            for s in METHODS[task.name][method]]
     if method == 'logo':
         sets.append(f'guidance.checkpoint={behavior["checkpoint"]}')
     return [f'name={task.name}_{method}', f'train.seed={seed}',
             f'train.iterations={task.iterations}', 'train.eval_every=1000000',
-            *task.overrides, *sets]
+            *task.overrides, *sets, *task.method_overrides.get(method, ())]
 
 
 def _train_job(base: str, overrides: List[str], run_dir: str, iterations: int) -> str:

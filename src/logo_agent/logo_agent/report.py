@@ -117,6 +117,7 @@ def _save(fig, path: Path) -> None:
     fd, tmp = tempfile.mkstemp(prefix='.tmp-', suffix='.png', dir=str(path.parent))
     os.close(fd)
     fig.savefig(tmp, dpi=90)
+    os.chmod(tmp, 0o644)
     os.replace(tmp, path)
 
 
@@ -287,4 +288,5 @@ def _write_text(path: Path, text: str) -> None:
     fd, tmp = tempfile.mkstemp(prefix='.tmp-', dir=str(path.parent))
     with os.fdopen(fd, 'w', encoding='utf-8') as f:
         f.write(text)
+    os.chmod(tmp, 0o644)
     os.replace(tmp, path)

@@ -1,0 +1,84 @@
+"""``logo pipeline`` machinery on a tiny preset: runs, evaluation, report, and skipping.
+
+One LOGO and one TRPO run of a single 256-step iteration on the PyBullet waypoint task (no
+ROS: no demonstrations, no deployment); the real presets are config/pipeline/*.yaml.
+"""
+import json
+import os
+
+from logo_agent import pipeline
+import pytest
+
+TINY = '''
+name: tiny
+workers: 2
+seeds: [0]
+eval: {episodes: 2, seed: 1000}
+trajectory_waypoints: [[0.3, 1.0]]
+deployment: false
+tasks:
+  waypoint:
+    base: experiments/logo_waypoint.yaml
+    iterations: 1
+    overrides: [train.batch_size=256, env.num_envs=1]
+    methods: [logo, trpo]
+'''
+
+
+@pytest.fixture(scope='module')
+def tiny_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp('pipeline')
+    preset_path = root / 'tiny.yaml'
+    preset_path.write_text(TINY)
+    preset = pipeline.load_preset(str(preset_path))
+    summary = pipeline.run_pipeline(preset, str(root / 'out'))
+    return preset, root / 'out', summary
+
+
+def test_summary_and_report(tiny_run):
+    _, out, summary = tiny_run
+    data = json.loads((out / 'summary.json').read_text())
+    assert data == json.loads(json.dumps(summary, default=str))
+    methods = data['tasks']['waypoint']
+    assert set(methods) == {'behavior', 'logo', 'trpo'}
+    for name in ('logo', 'trpo'):
+        assert methods[name]['seeds'] == [0]
+        assert methods[name]['env_steps'] == 256
+        assert 0.0 <= methods[name]['success_rate'] <= 1.0
+    # The shipped behavior policy reaches most waypoints; evaluated on the same seeds.
+    assert methods['behavior']['success_rate'] >= 0.5
+    assert data['behavior_policy']['source'] == 'shipped'
+    report = (out / 'REPORT.md').read_text()
+    assert '| LOGO (pi_b) | 1 | 256 |' in report and 'TRPO (sparse)' in report
+    for png in ('learning_curves_waypoint.png', 'trajectories_waypoint.png'):
+        assert (out / png).stat().st_size > 1000
+    assert (out / 'policies' / 'waypoint_logo.npz').is_file()
+    assert set(data['trajectories']) == {'waypoint/behavior', 'waypoint/trpo',
+                                         'waypoint/logo'}
+
+
+def test_a_rerun_skips_complete_runs(tiny_run):
+    preset, out, summary = tiny_run
+    ckpt = out / 'work' / 'runs' / 'waypoint' / 'logo' / 'seed0' / 'checkpoints' / 'latest.pt'
+    before = os.path.getmtime(ckpt)
+    again = pipeline.run_pipeline(preset, str(out))
+    assert os.path.getmtime(ckpt) == before  # not retrained
+    assert again['tasks'] == summary['tasks']  # evaluations are cached and deterministic
+
+
+def test_bad_presets_are_one_line_errors(tmp_path):
+    with pytest.raises(pipeline.PipelineError, match='no such preset'):
+        pipeline.load_preset('nonexistent')
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(TINY.replace('methods: [logo, trpo]', 'methods: [logo, dapg]'))
+    with pytest.raises(pipeline.PipelineError, match=r'tasks.waypoint.methods: unknown'):
+        pipeline.load_preset(str(bad))
+
+
+def test_shipped_presets_load():
+    quick = pipeline.load_preset('quick')
+    paper = pipeline.load_preset('paper')
+    assert {t.name for t in paper.tasks} == {'waypoint', 'obstacle'}
+    assert set(paper.tasks[0].methods) == set(pipeline.METHODS['waypoint'])
+    assert set(paper.tasks[1].methods) == set(pipeline.METHODS['obstacle'])
+    assert all(len(t.seeds) == 3 for t in quick.tasks + paper.tasks)
