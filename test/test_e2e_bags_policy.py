@@ -69,3 +69,15 @@ def test_a_bag_without_a_task_is_a_one_line_error(bag):
 
     with pytest.raises(DemonstrationError, match='needs a task'):
         load_demonstrations(str(bag))
+
+
+def test_deployment_run_in_realtime(tmp_path):
+    """The deployment step: policy node drives the realtime sim node; path read from the bag."""
+    from logo_agent.deploy import deploy
+
+    result = deploy(str(BEHAVIOR), [(0.3, 1.0)], tmp_path / 'deploy', timeout=90)
+    assert result['reached'] == 1 and result['reason'] == 'goal reached', result['reason']
+    assert result['mode'] == 'realtime' and result['driving_commands'] >= 20
+    x, y = result['path'][-1]
+    assert abs(x - 0.3) < 0.1 and abs(y - 1.0) < 0.1
+    assert (tmp_path / 'deploy' / 'deployment.json').is_file()

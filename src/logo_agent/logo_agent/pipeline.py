@@ -438,6 +438,7 @@ def run_pipeline(preset: Preset, out: str, workers: Optional[int] = None,
                 futures[pool.submit(_train_job, _resolve(task.base), run_overrides(
                     task, method, seed, behavior, bags.get(task.name)), str(run),
                     task.iterations)] = (task.name, method, seed)
+        trained = len(futures)
         for future in concurrent.futures.as_completed(futures):
             name = '/'.join(map(str, futures[future]))
             try:
@@ -479,7 +480,11 @@ def run_pipeline(preset: Preset, out: str, workers: Optional[int] = None,
         deployment = deployment_run(shipped['waypoint'], preset.trajectory_waypoints,
                                     work_dir / 'deployment')
     timing = {'wall_seconds': time.monotonic() - t0, 'cpu_seconds': _cpu_seconds() - cpu0,
-              'workers': workers}
+              'workers': workers, 'runs_trained': trained, 'runs_total': len(runs)}
+    history = _read_json(work_dir / 'timings.json') or []
+    history.append(dict(timing, finished=time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())))
+    _write_json(work_dir / 'timings.json', history)
+    timing['history'] = history
     return report.write_report(preset, out_dir, runs, evals, paths, behavior, bags,
                                shipped, deployment, timing)
 
