@@ -501,7 +501,12 @@ def ship_logo(preset: Preset, runs, evals, out_dir: Path) -> Dict[str, str]:
         best = max(cands, key=lambda c: (c[0], c[1]))[2]
         stem = out_dir / 'policies' / f'{task.name}_logo'
         stem.parent.mkdir(parents=True, exist_ok=True)
-        ship_policy(str(best / 'checkpoints' / 'latest.pt'), str(stem), task.name)
+        source = best / 'checkpoints' / 'latest.pt'
+        marker = stem.with_suffix('.source')
+        if not (marker.is_file() and marker.read_text() == f'{source} {source.stat().st_mtime}'
+                and stem.with_suffix('.npz').is_file()):
+            ship_policy(str(source), str(stem), task.name)
+            marker.write_text(f'{source} {source.stat().st_mtime}')
         shipped[task.name] = str(stem) + '.npz'
     return shipped
 
