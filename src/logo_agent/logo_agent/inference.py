@@ -111,7 +111,13 @@ class NumpyPolicy:
             raise InferenceError(f'{path}: not a readable .npz policy ({err})') from None
         if 'meta_json' not in arrays or 'obs_mean' not in arrays:
             raise InferenceError(f'{path}: not an exported policy (needs meta_json, obs_mean)')
-        meta = json.loads(str(arrays['meta_json']))
+        try:
+            meta = json.loads(str(arrays['meta_json']))
+        except ValueError as err:
+            raise InferenceError(f'{path}: meta_json is not valid JSON ({err})') from None
+        if not isinstance(meta, dict):
+            raise InferenceError(f'{path}: meta_json must hold a JSON object, got '
+                                 f'{type(meta).__name__}')
         obj = {'meta': meta, 'obs_rms': {'mean': arrays['obs_mean'], 'var': arrays['obs_var']},
                'policy': {k: v for k, v in arrays.items() if _LAYER.match(k) or k == 'log_std'}}
         return cls.from_checkpoint_dict(obj)
