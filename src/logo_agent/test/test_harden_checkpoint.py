@@ -1,0 +1,160 @@
+"""Hardening: hostile or foreign checkpoint files are refused without running their code."""
+import os
+import pickle
+import zipfile
+
+from logo_agent.checkpoint import (CheckpointError, load_checkpoint, make_meta,
+                                   save_checkpoint)
+from logo_agent.demos import DemonstrationError, load_demonstrations
+from logo_agent.inference import InferenceError, NumpyPolicy
+from logo_agent.policies import Policy, RunningMeanStd
+import numpy as np
+import pytest
+import torch
+
+
+class _WritesMarker:
+    """Unpickling this object calls ``open(marker, 'w')``: code execution on load."""
+
+    def __init__(self, marker: str) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (self.marker, 'w'))
+
+
+def _payload(marker):
+    return {'format_version': 1, 'meta': {'env_id': 'X-v0'}, 'policy': _WritesMarker(marker)}
+
+
+def _good_checkpoint(path, obs_dim=3, n=15):
+    meta = make_meta('X-v0', obs_dim, {'type': 'discrete', 'n': n, 'table': None})
+    save_checkpoint(path, Policy(obs_dim, n, True), RunningMeanStd(obs_dim), meta)
+
+
+@pytest.mark.parametrize('container', ['torch_zip', 'raw_pickle'])
+def test_code_executing_pickle_is_refused_and_never_runs(tmp_path, container):
+    marker = tmp_path / 'pwned'
+    path = tmp_path / 'evil.pt'
+    if container == 'torch_zip':
+        torch.save(_payload(str(marker)), path)  # real torch checkpoint layout
+    else:
+        path.write_bytes(pickle.dumps(_payload(str(marker))))
+    # sanity: the payload is live -- a plain unpickle would run it (done on a copy's marker)
+    probe = tmp_path / 'probe'
+    pickle.loads(pickle.dumps(_WritesMarker(str(probe))))
+    assert probe.exists()
+    with pytest.raises(CheckpointError) as err:
+        load_checkpoint(path)
+    msg = str(err.value)
+    assert '\n' not in msg and 'not a readable' in msg and str(path) in msg
+    assert not marker.exists()
+    with pytest.raises(InferenceError, match='not a readable'):
+        NumpyPolicy.load(path)
+    assert not marker.exists()
+
+
+def test_evil_pickle_inside_run_dir_is_refused(tmp_path):
+    marker = tmp_path / 'pwned'
+    (tmp_path / 'run' / 'checkpoints').mkdir(parents=True)
+    torch.save(_payload(str(marker)), tmp_path / 'run' / 'checkpoints' / 'best.pt')
+    with pytest.raises(CheckpointError, match='not a readable'):
+        load_checkpoint(tmp_path / 'run')
+    assert not marker.exists()
+
+
+def _npz_with_object_array(path, marker, base=None):
+    arrays = dict(base or {})
+    arrays['evil'] = np.array([_WritesMarker(str(marker))], dtype=object)
+    np.savez(path, **arrays)
+
+
+def test_npz_policy_with_object_array_is_refused(tmp_path):
+    good = tmp_path / 'good.npz'
+    _good_checkpoint(tmp_path / 'ck.pt')
+    NumpyPolicy.load(tmp_path / 'ck.pt').save_npz(good)
+    with np.load(good) as data:
+        base = {k: data[k] for k in data.files}
+    marker = tmp_path / 'pwned'
+    for key in ('evil', 'obs_mean', 'meta_json'):
+        evil = tmp_path / f'evil_{key}.npz'
+        arrays = dict(base)
+        arrays[key] = np.array([_WritesMarker(str(marker))], dtype=object)
+        np.savez(evil, **arrays)
+        with pytest.raises(InferenceError) as err:
+            NumpyPolicy.load(evil)
+        assert '\n' not in str(err.value) and str(evil) in str(err.value)
+    assert not marker.exists()
+
+
+def test_npz_demonstrations_with_object_array_is_refused(tmp_path):
+    marker = tmp_path / 'pwned'
+    path = tmp_path / 'demos.npz'
+    np.savez(path, observations=np.array([_WritesMarker(str(marker))], dtype=object),
+             actions=np.zeros(1, np.int64))
+    with pytest.raises(DemonstrationError) as err:
+        load_demonstrations(str(path))
+    assert '\n' not in str(err.value) and str(path) in str(err.value)
+    assert not marker.exists()
+
+
+def test_npz_policy_with_garbled_meta_json_is_refused(tmp_path):
+    _good_checkpoint(tmp_path / 'ck.pt')
+    good = tmp_path / 'good.npz'
+    NumpyPolicy.load(tmp_path / 'ck.pt').save_npz(good)
+    with np.load(good) as data:
+        base = {k: data[k] for k in data.files}
+    for bad in ('{not json', '[1, 2]', '"a string"'):
+        path = tmp_path / 'bad.npz'
+        np.savez(path, **dict(base, meta_json=np.array(bad)))
+        with pytest.raises(InferenceError) as err:
+            NumpyPolicy.load(path)
+        assert '\n' not in str(err.value)
+
+
+def test_truncated_and_bitflipped_checkpoints_are_clean_errors(tmp_path):
+    path = tmp_path / 'ck.pt'
+    _good_checkpoint(path)
+    blob = path.read_bytes()
+    rng = np.random.default_rng(0)
+    for i in range(20):
+        bad = tmp_path / f'bad{i}.pt'
+        if i % 2:
+            bad.write_bytes(blob[:int(rng.integers(0, len(blob)))])
+        else:
+            arr = bytearray(blob)
+            for pos in rng.integers(0, len(arr), size=8):
+                arr[pos] ^= 0xFF
+            bad.write_bytes(bytes(arr))
+        try:
+            NumpyPolicy.load(bad)
+        except InferenceError as err:
+            assert '\n' not in str(err)
+        # a flip inside stored tensor bytes may still load; that is not a crash
+
+
+def test_checkpoint_for_another_space_is_refused(tmp_path):
+    path = tmp_path / 'ck.pt'
+    _good_checkpoint(path, obs_dim=3, n=15)
+    with pytest.raises(CheckpointError, match=r'observation dim 3 .*expected 9'):
+        load_checkpoint(path, expect_obs_dim=9)
+    with pytest.raises(CheckpointError, match=r'Discrete\(15\).*Discrete\(7\)'):
+        load_checkpoint(path, expect_action={'type': 'discrete', 'n': 7})
+    with pytest.raises(InferenceError, match=r'observation dim 3 .*9'):
+        NumpyPolicy.load(path, expect_obs_dim=9)
+    with pytest.raises(InferenceError, match=r'15 actions.*7'):
+        NumpyPolicy.load(path, expect_actions=7)
+
+
+def test_zip_with_foreign_member_names_is_refused(tmp_path):
+    path = tmp_path / 'foreign.pt'
+    with zipfile.ZipFile(path, 'w') as zf:
+        zf.writestr('archive/data.pkl', b'\x80\x04K\x01.')
+        zf.writestr('archive/version', b'3\n')
+    try:
+        load_checkpoint(path)
+    except CheckpointError as err:
+        assert '\n' not in str(err)
+    else:  # pragma: no cover
+        pytest.fail('a bare int pickle must not pass as a checkpoint')
+    assert os.path.exists(path)
