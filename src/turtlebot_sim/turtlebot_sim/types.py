@@ -82,9 +82,14 @@ def read_yaml(path: Path) -> Any:
         raise ConfigError('%s:%s: not valid YAML: %s' % (path, where, problem)) from None
 
 
+def _is_number(value: Any) -> bool:
+    """Return whether value is a finite int or float (not a bool)."""
+    return (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and math.isfinite(value))
+
+
 def _positive(name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and not isinstance(value, bool)
-            and math.isfinite(value) and value > 0):
+    if not (_is_number(value) and value > 0):
         raise ConfigError('%s must be a positive number, got %r' % (name, value))
 
 
@@ -103,7 +108,8 @@ class LidarConfig:
     rate: float = 5.0
 
     def __post_init__(self) -> None:
-        if not isinstance(self.num_beams, int) or self.num_beams <= 0:
+        if isinstance(self.num_beams, bool) or not isinstance(self.num_beams, int) \
+                or self.num_beams <= 0:
             raise ConfigError('lidar.num_beams must be a positive integer, got %r'
                               % (self.num_beams,))
         _positive('lidar.range_min', self.range_min)
@@ -112,8 +118,9 @@ class LidarConfig:
         if self.range_min >= self.range_max:
             raise ConfigError('lidar.range_min (%g) must be below lidar.range_max (%g)'
                               % (self.range_min, self.range_max))
-        if not (math.isfinite(self.noise_std) and self.noise_std >= 0):
-            raise ConfigError('lidar.noise_std must be >= 0, got %r' % (self.noise_std,))
+        if not (_is_number(self.noise_std) and self.noise_std >= 0):
+            raise ConfigError('lidar.noise_std must be a number >= 0, got %r'
+                              % (self.noise_std,))
 
     @property
     def angles(self) -> np.ndarray:
@@ -159,8 +166,12 @@ class RobotConfig:
                       'footprint_radius',
                       'base_mass'):
             _positive(field, getattr(self, field))
-        offset = tuple(self.base_scan_offset)
-        if len(offset) != 3 or not all(isinstance(v, (int, float)) for v in offset):
+        if not _is_number(self.base_footprint_to_base_link_z):
+            raise ConfigError('base_footprint_to_base_link_z must be a finite number, got %r'
+                              % (self.base_footprint_to_base_link_z,))
+        offset = tuple(self.base_scan_offset) if isinstance(
+            self.base_scan_offset, (list, tuple)) else ()
+        if len(offset) != 3 or not all(_is_number(v) for v in offset):
             raise ConfigError('base_scan_offset must be [x, y, z] in metres, got %r'
                               % (self.base_scan_offset,))
         object.__setattr__(self, 'base_scan_offset', tuple(float(v) for v in offset))
