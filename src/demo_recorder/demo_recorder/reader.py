@@ -19,8 +19,6 @@ one-line message that names the bag and says what to do.
 import dataclasses
 import math
 from pathlib import Path
-import sqlite3
-import struct
 from typing import Callable, Dict, Iterable, Iterator, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -166,6 +164,14 @@ def _open_reader(path: Path, typestore):
     return reader
 
 
+def _close_quietly(reader) -> None:
+    """Close a reader whose state mangled metadata may have broken (close must not raise)."""
+    try:
+        reader.close()
+    except Exception:  # noqa: B902 - the bag's error (if any) is already being reported
+        pass
+
+
 def _one_line(exc: BaseException) -> str:
     text = ' '.join(str(exc).split()) or type(exc).__name__
     return text if len(text) < 200 else text[:197] + '...'
@@ -239,7 +245,7 @@ def iter_aligned_samples(bag_path: PathLike, topics: TopicNames = TopicNames(), 
         yield from _align(_events(reader, path, conns, field_of, alignment), path,
                           episode_gap, episode_jump)
     finally:
-        reader.close()
+        _close_quietly(reader)
 
 
 def _events(reader, path: Path, conns: list, field_of: Dict[int, str], alignment: str
@@ -506,10 +512,10 @@ def bag_info(bag_path: PathLike) -> BagInfo:
                        message_count=count, topics=tuple(topics))
     except BagError:
         raise
-    except (OSError, ValueError, struct.error, sqlite3.Error) as exc:
+    except Exception as exc:  # noqa: B902 - mangled metadata fails in many ways: unreadable
         raise BagError(f'{path}: cannot read bag ({_one_line(exc)})') from None
     finally:
-        reader.close()
+        _close_quietly(reader)
 
 
 # ------------------------------------------------------------ guidance hook (logo train)
