@@ -292,13 +292,26 @@ class Trainer:
         self.wall_offset = float(state['wall_time'])
         self.rollout.reseed(self.cfg.train.seed + 7919 * self.iteration)
         path = os.path.join(self.run_dir, 'metrics.csv')
-        rows = []
+        rows: Dict[int, Dict[str, str]] = {}
         if os.path.isfile(path):
             with open(path, encoding='utf-8') as f:
-                rows = [r for r in csv.DictReader(f) if int(r['iteration']) < self.iteration]
-        self._write_header()
-        for r in rows:
-            self._append_metrics(r)
+                lines = f.read().splitlines(keepends=True)
+            if lines and not lines[-1].endswith('\n'):
+                lines.pop()  # a row cut short by a kill
+            for r in csv.DictReader(lines):
+                try:
+                    it = int(r['iteration'])
+                except (TypeError, ValueError):
+                    continue
+                if it < self.iteration:
+                    rows.setdefault(it, r)
+        # One atomic rewrite: a kill while resuming cannot lose the rows kept so far.
+        buf = io.StringIO()
+        out = csv.DictWriter(buf, METRIC_COLUMNS, extrasaction='ignore')
+        out.writeheader()
+        for it in sorted(rows):
+            out.writerow({k: rows[it].get(k, math.nan) for k in METRIC_COLUMNS})
+        _write_atomic_text(path, buf.getvalue())
         LOG.info('resumed %s at iteration %d', self.run_dir, self.iteration)
 
     def _save(self, name: str, with_state: bool, extra_meta: Dict[str, Any]) -> str:
@@ -377,12 +390,14 @@ class Trainer:
                 self._save('best', False, {'eval_return': self.best_eval})
         else:
             row['eval_return'] = math.nan
+        row['wall_time'] = self._wall()
+        # The row goes to metrics.csv before latest.pt records the iteration as done: a kill
+        # between the two leaves a row that resuming drops and redoes, never a missing row.
+        self._append_metrics(row)
         if (k + 1) % tr.checkpoint_every == 0 or last:
             self._save('latest', True, {'eval_return': row['eval_return']})
         if tr.snapshot_every and (k + 1) % tr.snapshot_every == 0:
             self._save(f'iter_{k + 1:04d}', False, {'eval_return': row['eval_return']})
-        row['wall_time'] = self._wall()
-        self._append_metrics(row)
         if self.writer is not None:
             for key, value in row.items():
                 if key != 'iteration' and isinstance(value, (int, float)) \
