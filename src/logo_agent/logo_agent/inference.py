@@ -107,8 +107,9 @@ class NumpyPolicy:
         try:
             with np.load(os.fspath(path), allow_pickle=False) as data:
                 arrays = {key: data[key] for key in data.files}
-        except (OSError, ValueError) as err:
-            raise InferenceError(f'{path}: not a readable .npz policy ({err})') from None
+        except Exception as err:  # noqa: B902 - BadZipFile, EOFError, zlib.error, ...: corrupt
+            first = ' '.join(str(err).split()) or type(err).__name__
+            raise InferenceError(f'{path}: not a readable .npz policy ({first})') from None
         if 'meta_json' not in arrays or 'obs_mean' not in arrays:
             raise InferenceError(f'{path}: not an exported policy (needs meta_json, obs_mean)')
         try:
