@@ -159,7 +159,10 @@ class PolicyController:
             return self._stop('goal reached')
         local = self.task.to_task_frame(self._pose, self._anchor)
         scan = self._scan if needs_scan else None
-        obs = self.task.observe(local, self._goal_in_task_frame(goal), scan)
+        try:
+            obs = self.task.observe(local, self._goal_in_task_frame(goal), scan)
+        except ValueError:  # e.g. a scan whose beam count does not split into the sectors
+            return self._stop('scan invalid' if needs_scan else 'odom invalid')
         if not np.all(np.isfinite(obs)):
             return self._stop('scan invalid' if needs_scan else 'odom invalid')
         raw = (self.policy.command(obs) if self._rng is None
