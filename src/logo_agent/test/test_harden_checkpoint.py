@@ -133,6 +133,27 @@ def test_truncated_and_bitflipped_checkpoints_are_clean_errors(tmp_path):
         # a flip inside stored tensor bytes may still load; that is not a crash
 
 
+def test_truncated_and_bitflipped_npz_policies_are_clean_errors(tmp_path):
+    _good_checkpoint(tmp_path / 'ck.pt')
+    good = tmp_path / 'good.npz'
+    NumpyPolicy.load(tmp_path / 'ck.pt').save_npz(good)
+    blob = good.read_bytes()
+    rng = np.random.default_rng(1)
+    for i in range(40):
+        bad = tmp_path / f'bad{i}.npz'
+        if i % 2:
+            bad.write_bytes(blob[:int(rng.integers(0, len(blob)))])
+        else:
+            arr = bytearray(blob)
+            for pos in rng.integers(0, len(arr), size=int(rng.integers(1, 16))):
+                arr[pos] ^= 0xFF
+            bad.write_bytes(bytes(arr))
+        try:
+            NumpyPolicy.load(bad)
+        except InferenceError as err:
+            assert '\n' not in str(err) and str(bad) in str(err)
+
+
 def test_checkpoint_for_another_space_is_refused(tmp_path):
     path = tmp_path / 'ck.pt'
     _good_checkpoint(path, obs_dim=3, n=15)

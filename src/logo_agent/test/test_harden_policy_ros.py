@@ -1,0 +1,323 @@
+"""Hardening of the policy node across processes: bad sensors, odd goals, bad reloads.
+
+A scripted test-side rclpy node plays the robot (odom and scan publisher, cmd_vel and status
+listener); the policy node runs as its installed executable. Whatever arrives, the node must
+stay alive, and the robot must be stopped (zero command) or keep driving with the old policy.
+"""
+import json
+import math
+import os
+from pathlib import Path
+import pickle
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+from logo_agent.inference import NumpyPolicy
+from logo_agent.tasks import load_task_config
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros
+ROOT = Path(__file__).resolve().parents[3]
+EXE = ROOT / 'install' / 'logo_agent' / 'lib' / 'logo_agent' / 'policy'
+FORWARD, LEFT = 12, 14   # (0.22, 0) and (0.22, 1.5) in config/tasks/waypoint.yaml
+LIMITS = (0.22 + 1e-6, 2.84 + 1e-6)
+
+
+def fixed_policy(path, action, task='waypoint'):
+    """Write a tiny policy that always picks ``action`` (its last bias dominates)."""
+    cfg = load_task_config(task)
+    dim = cfg.observation_dim
+    rng = np.random.default_rng(0)
+    bias = np.zeros(len(cfg.actions))
+    bias[action] = 5.0
+    layers = [(0.01 * rng.normal(size=(8, dim)), np.zeros(8)),
+              (0.01 * rng.normal(size=(len(cfg.actions), 8)), bias)]
+    meta = {'env_id': 'test', 'task': cfg.name, 'observation': {'dim': dim},
+            'action': {'type': 'discrete', 'n': len(cfg.actions),
+                       'table': cfg.action_table.tolist()},
+            'network': {'hidden': [8], 'activation': 'tanh'}}
+    NumpyPolicy(layers, 'tanh', np.zeros(dim), np.ones(dim), meta).save_npz(path)
+    return str(path)
+
+
+class ScriptedRobot:
+    """Publishes odom (and scan) at 20 Hz from a mutable script; records cmd_vel and status."""
+
+    def __init__(self, namespace):
+        import rclpy
+        from geometry_msgs.msg import PoseStamped, Twist
+        from nav_msgs.msg import Odometry
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+        from sensor_msgs.msg import LaserScan
+        from std_msgs.msg import String
+        self.rclpy, self.Odometry, self.LaserScan = rclpy, Odometry, LaserScan
+        self.PoseStamped, self.String = PoseStamped, String
+        self.ctx = rclpy.Context()
+        rclpy.init(args=[], context=self.ctx)
+        self.node = rclpy.create_node('scripted_robot', namespace=namespace, context=self.ctx)
+        self.odom_pub = self.node.create_publisher(Odometry, 'odom', qos_profile_sensor_data)
+        self.scan_pub = self.node.create_publisher(LaserScan, 'scan', qos_profile_sensor_data)
+        self.goal_pub = self.node.create_publisher(PoseStamped, 'goal_pose', 10)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.ckpt_pub = self.node.create_publisher(String, 'new_checkpoint', latched)
+        self.lock = threading.Lock()
+        self.cmds, self.status = [], []
+        self.node.create_subscription(Twist, 'cmd_vel', self._on_cmd, 10)
+        self.node.create_subscription(String, 'policy/status', self._on_status, latched)
+        # the script: what to publish each 50 ms
+        self.odom_on, self.scan_on = True, True
+        self.scan_ranges = [1.5] * 360
+        self.stamp_fn = lambda i: (i // 20, (i % 20) * 50_000_000)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self.running = True
+        self.threads = [threading.Thread(target=self._spin, daemon=True),
+                        threading.Thread(target=self._publish, daemon=True)]
+        for t in self.threads:
+            t.start()
+
+    def _spin(self):
+        while self.running and self.ctx.ok():
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def _publish(self):
+        i = 0
+        while self.running and self.ctx.ok():
+            sec, nsec = self.stamp_fn(i)
+            if self.odom_on:
+                msg = self.Odometry()
+                msg.header.frame_id = 'odom'
+                msg.header.stamp.sec, msg.header.stamp.nanosec = int(sec), int(nsec)
+                msg.pose.pose.orientation.z = math.sin(math.pi / 4)
+                msg.pose.pose.orientation.w = math.cos(math.pi / 4)
+                self.odom_pub.publish(msg)
+            if self.scan_on:
+                scan = self.LaserScan()
+                scan.header.frame_id = 'base_scan'
+                scan.header.stamp.sec, scan.header.stamp.nanosec = int(sec), int(nsec)
+                scan.range_min, scan.range_max = 0.12, 3.5
+                scan.ranges = [float(r) for r in self.scan_ranges]
+                self.scan_pub.publish(scan)
+            i += 1
+            time.sleep(0.05)
+
+    def _on_cmd(self, msg):
+        with self.lock:
+            self.cmds.append((time.monotonic(), msg.linear.x, msg.angular.z))
+
+    def _on_status(self, msg):
+        with self.lock:
+            self.status.append(json.loads(msg.data))
+
+    def since(self, t0):
+        with self.lock:
+            return [c for c in self.cmds if c[0] >= t0]
+
+    def last_status(self):
+        with self.lock:
+            return self.status[-1] if self.status else {}
+
+    def publish_goal(self, x, y):
+        msg = self.PoseStamped()
+        msg.header.frame_id = 'odom'
+        msg.pose.position.x, msg.pose.position.y = float(x), float(y)
+        msg.pose.orientation.w = 1.0
+        self.goal_pub.publish(msg)
+
+    def close(self):
+        self.running = False
+        for t in self.threads:
+            t.join(timeout=2)
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.ctx)
+
+
+def _start(namespace, log_path, *params):
+    exe = [str(EXE)] if EXE.exists() else [sys.executable, '-m', 'logo_agent.nodes.policy_node']
+    args = exe + ['--ros-args'] + [a for kv in ('use_sim_time:=false', *params)
+                                   for a in ('-p', kv)] + ['-r', f'__ns:={namespace}']
+    log = open(log_path, 'w')
+    return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ)), log
+
+
+def _stop(proc, log):
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    log.close()
+    return proc.returncode
+
+
+def _wait(predicate, timeout, what, proc=None, log_path=None):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if proc is not None and proc.poll() is not None:
+            raise AssertionError(f'the policy node died while waiting for {what}:\n'
+                                 + Path(log_path).read_text()[-3000:])
+        if predicate():
+            return
+        time.sleep(0.02)
+    raise AssertionError(f'timed out waiting for {what}')
+
+
+def _settled(robot, seconds=0.6):
+    """Commands of the last ``seconds`` after letting the node react for as long."""
+    time.sleep(seconds)
+    t0 = time.monotonic()
+    time.sleep(seconds)
+    return robot.since(t0)
+
+
+def _all_zero(cmds):
+    return bool(cmds) and all(c[1:] == (0.0, 0.0) for c in cmds)
+
+
+def _driving(cmds):
+    return bool(cmds) and all(c[1] > 0.05 for c in cmds)
+
+
+def _bounded(cmds):
+    return all(math.isfinite(v) and math.isfinite(w) and abs(v) <= LIMITS[0]
+               and abs(w) <= LIMITS[1] for _, v, w in cmds)
+
+
+def test_obstacle_node_survives_bad_scans_stale_sensors_and_disordered_stamps(tmp_path):
+    ns = '/hardscan'
+    robot = ScriptedRobot(ns)
+    log_path = tmp_path / 'policy.log'
+    proc, log = _start(ns, log_path, 'task:=obstacle', 'waypoints:=[0.0, 1.0]',
+                       'sensor_timeout:=0.5', 'control_rate:=10.0')
+    alive = {'proc': proc, 'log_path': log_path}
+    try:
+        _wait(lambda: _driving(robot.since(time.monotonic() - 0.3)), 30,
+              'driving on a clean scan', **alive)
+        cases = [
+            ('all NaN', [math.nan] * 360, 'scan invalid'),
+            ('NaN sector', [1.5] * 30 + [math.nan] * 60 + [1.5] * 270, 'scan invalid'),
+            ('too few beams', [1.5] * 10, 'scan invalid'),
+            ('empty scan', [], 'scan invalid'),
+        ]
+        for what, ranges, reason in cases:
+            robot.scan_ranges = ranges
+            cmds = _settled(robot)
+            assert proc.poll() is None, f'{what}: node died\n' + log_path.read_text()[-3000:]
+            assert _all_zero(cmds), (what, cmds[-5:])
+            assert robot.last_status().get('reason') == reason, (what, robot.last_status())
+            robot.scan_ranges = [1.5] * 360
+            _wait(lambda: _driving(robot.since(time.monotonic() - 0.3)), 5,
+                  f'driving again after {what}', **alive)
+        # inf is a valid "nothing within range" reading (REP-117): keep driving
+        robot.scan_ranges = [math.inf] * 180 + [1.5] * 180
+        cmds = _settled(robot)
+        assert cmds and _bounded(cmds) and robot.last_status().get('reason') == 'tracking'
+        # stale scan while odom keeps coming: stop within the timeout (+ watchdog period)
+        robot.scan_ranges = [1.5] * 360
+        robot.scan_on = False
+        t_off = time.monotonic()
+        _wait(lambda: _all_zero(robot.since(time.monotonic() - 0.15)), 3, 'stop on stale scan',
+              **alive)
+        assert time.monotonic() - t_off <= 0.5 + 0.8
+        assert robot.last_status().get('reason') == 'scan stale'
+        robot.scan_on = True
+        _wait(lambda: _driving(robot.since(time.monotonic() - 0.3)), 5, 'scan back', **alive)
+        # stamps out of order (shuffled, in the far past and future): bounded commands, alive
+        rng = np.random.default_rng(0)
+        robot.stamp_fn = lambda i: (int(rng.integers(-2 ** 31, 2 ** 31 - 1)),
+                                    int(rng.integers(0, 999_999_999)))
+        cmds = _settled(robot, 1.0)
+        assert proc.poll() is None and cmds and _bounded(cmds)
+        # both sensors stop: the robot stops
+        robot.odom_on = robot.scan_on = False
+        _wait(lambda: _all_zero(robot.since(time.monotonic() - 0.15)), 3, 'stop on silence',
+              **alive)
+        assert robot.last_status().get('reason') in ('odom stale', 'scan stale')
+    finally:
+        code = _stop(proc, log)
+        robot.close()
+    assert code == 0, log_path.read_text()[-3000:]
+
+
+class _WritesMarker:
+    def __init__(self, marker):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (self.marker, 'w'))
+
+
+def test_waypoint_node_keeps_its_policy_through_bad_reloads_and_odd_goals(tmp_path):
+    ns = '/hardreload'
+    robot = ScriptedRobot(ns)
+    robot.scan_on = False
+    policy = tmp_path / 'p.npz'
+    fixed_policy(policy, FORWARD)
+    log_path = tmp_path / 'policy.log'
+    proc, log = _start(ns, log_path, f'checkpoint:={policy}', 'checkpoint_topic:=new_checkpoint',
+                       'waypoints:=[0.0, 100.0]', 'sensor_timeout:=0.5')
+    alive = {'proc': proc, 'log_path': log_path}
+
+    def forward():
+        cmds = robot.since(time.monotonic() - 0.4)
+        return bool(cmds) and all(c[1:] == (0.22, 0.0) for c in cmds)
+
+    try:
+        _wait(forward, 30, 'driving forward', **alive)
+        marker = tmp_path / 'pwned'
+        evil = tmp_path / 'evil.pt'
+        evil.write_bytes(pickle.dumps({'policy': _WritesMarker(str(marker))}))
+        other = fixed_policy(tmp_path / 'obstacle.npz', 3, task='obstacle')
+        truncated = tmp_path / 'trunc.npz'
+        truncated.write_bytes(policy.read_bytes()[:200])
+        bad = [(other, 'observation dim'), (str(truncated), 'not a readable'),
+               (str(evil), 'not a readable'), (str(tmp_path / 'missing.npz'), 'no such'),
+               ('/dev/null', '')]
+        reloads = robot.last_status().get('reloads', 0)
+        for path, needle in bad:
+            robot.ckpt_pub.publish(robot.String(data=path))
+            _wait(lambda: robot.last_status().get('error', '') not in ('',) and needle in
+                  robot.last_status().get('error', ''), 10, f'refusal of {path}', **alive)
+            _wait(forward, 3, f'still driving with the old policy after {path}', **alive)
+            robot.ckpt_pub.publish(robot.String(data=''))  # clears nothing, must not crash
+            time.sleep(0.2)
+        assert not marker.exists()
+        # the file the node loaded from is overwritten with garbage; a reload keeps the old
+        policy.write_bytes(os.urandom(4096))
+        client = robot.node.create_client(__import__('std_srvs.srv').srv.Trigger,
+                                          f'{ns}/policy/reload')
+        assert client.wait_for_service(timeout_sec=10)
+        future = client.call_async(__import__('std_srvs.srv').srv.Trigger.Request())
+        _wait(future.done, 10, 'reload response', **alive)
+        assert not future.result().success and future.result().message
+        _wait(forward, 3, 'old policy kept after garbage on disk', **alive)
+        assert robot.last_status().get('reloads', 0) == reloads
+        # a good policy still loads afterwards
+        fixed_policy(tmp_path / 'left.npz', LEFT)
+        robot.ckpt_pub.publish(robot.String(data=str(tmp_path / 'left.npz')))
+        _wait(lambda: all(c[2] == 1.5 for c in robot.since(time.monotonic() - 0.3))
+              and robot.since(time.monotonic() - 0.3), 10, 'the good reload', **alive)
+        # odd goals: far away (bounded commands), absurd (stop), NaN (ignored)
+        robot.publish_goal(1e9, -1e9)
+        cmds = _settled(robot)
+        assert cmds and _bounded(cmds)
+        assert robot.last_status().get('goal') == [1e9, -1e9]
+        robot.publish_goal(1e308, -1e308)
+        cmds = _settled(robot)
+        assert _all_zero(cmds), cmds[-3:]
+        robot.publish_goal(math.nan, 0.0)
+        time.sleep(0.5)
+        assert robot.last_status().get('goal') == [1e308, -1e308]
+        assert proc.poll() is None
+    finally:
+        code = _stop(proc, log)
+        robot.close()
+    assert code == 0, log_path.read_text()[-3000:]
