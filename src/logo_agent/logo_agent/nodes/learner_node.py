@@ -121,10 +121,17 @@ def _make_node_class():
             saved_at = trainer.iteration
             if trainer.iteration:  # resumed: the robot side can load it right away
                 self._publish_checkpoint(trainer)
-            for k in range(trainer.iteration, iterations):
+            elif trainer.cfg.env.id.startswith('logo_agent/Ros'):
+                # A checkpoint of the untrained state, so that a robot lost during the first
+                # iteration can be recovered from (see _recover).
+                trainer._save('latest', True, {'eval_return': math.nan})
+            while trainer.iteration < iterations:
                 if self.stop_requested.is_set():
                     break
-                row = trainer._iteration(k)
+                k = trainer.iteration
+                row = self._run_iteration(trainer, k)
+                if row is None:  # stop requested while waiting for a lost robot
+                    break
                 self._publish_progress(row, iterations)
                 if (k + 1) % trainer.cfg.train.checkpoint_every == 0 or k + 1 == iterations:
                     saved_at = trainer.iteration
@@ -137,6 +144,44 @@ def _make_node_class():
                 trainer.plot()
             self.get_logger().info(f'stopped after iteration {trainer.iteration} in '
                                    f'{trainer.run_dir}')
+
+        def _run_iteration(self, trainer: Any, k: int) -> Optional[Dict[str, Any]]:
+            """Run iteration k; if a ROS robot goes silent, wait for it and redo the iteration."""
+            from logo_agent.envs.robot_ros import RosTimeoutError
+            while not self.stop_requested.is_set():
+                try:
+                    return trainer._iteration(k)
+                except RosTimeoutError as err:
+                    self.get_logger().warning(
+                        f'iteration {k + 1}: robot lost ({err}); waiting for it to return, '
+                        'the partial rollout is discarded')
+                    if not self._recover(trainer):
+                        return None
+                    k = trainer.iteration
+                    self.get_logger().info(f'robot back: continuing from the last complete '
+                                           f'checkpoint (iteration {k})')
+            return None
+
+        def _recover(self, trainer: Any) -> bool:
+            """Restore the last complete checkpoint once every robot answers a reset again.
+
+            ``Trainer._resume`` reloads policy, normaliser, learner and RNG state from
+            checkpoints/latest.pt (nothing written since is kept) and resets every env, which
+            starts fresh episodes: the partial episodes die with the discarded rollout. Each
+            attempt waits up to ros_timeout for the robots; returns False when stopped.
+            """
+            from logo_agent.envs.robot_ros import RosTimeoutError
+            latest = os.path.join(trainer.ckpt_dir, 'latest.pt')
+            attempt = 0
+            while not self.stop_requested.is_set():
+                try:
+                    trainer._resume(latest)
+                    return True
+                except RosTimeoutError as err:
+                    attempt += 1
+                    if attempt == 1 or attempt % 10 == 0:
+                        self.get_logger().warning(f'still waiting for the robot: {err}')
+            return False
 
         # -- publishing ---------------------------------------------------------------
         def _publish_progress(self, row: Dict[str, Any], iterations: int) -> None:
