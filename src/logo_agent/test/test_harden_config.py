@@ -23,7 +23,7 @@ BASE = {
 }
 SECTIONS = {'env': cfgmod.EnvConfig, 'algorithm': cfgmod.AlgoConfig,
             'guidance': cfgmod.GuidanceConfig, 'train': cfgmod.TrainConfig}
-SETTINGS = settings(max_examples=120, deadline=None, derandomize=True,
+SETTINGS = settings(max_examples=120, deadline=None, derandomize=True, database=None,
                     suppress_health_check=[HealthCheck.too_slow])
 
 NAN = st.just(float('nan'))

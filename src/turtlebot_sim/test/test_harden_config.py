@@ -17,7 +17,7 @@ from turtlebot_sim.types import ConfigError, load_robot_config, RobotConfig
 from turtlebot_sim.worlds import load_world
 import yaml
 
-SETTINGS = settings(max_examples=100, deadline=None, derandomize=True,
+SETTINGS = settings(max_examples=100, deadline=None, derandomize=True, database=None,
                     suppress_health_check=[HealthCheck.too_slow])
 NOT_A_NUMBER = st.one_of(st.text(max_size=6), st.booleans(), st.none(),
                          st.lists(st.integers(), max_size=2),
