@@ -146,13 +146,21 @@ def load_checkpoint(path: Union[str, os.PathLike], expect_obs_dim: Optional[int]
     for key in ('env_id', 'observation', 'action', 'network'):
         if key not in meta:
             raise CheckpointError(f'{path}: checkpoint meta lacks {key!r}')
-    obs_dim = int(meta['observation']['dim'])
+    try:
+        obs_dim = int(meta['observation']['dim'])
+        if not isinstance(meta['action'], Mapping) or not isinstance(meta['network'], Mapping):
+            raise TypeError('meta.action and meta.network must be mappings')
+    except (KeyError, TypeError, ValueError) as exc:
+        raise CheckpointError(f'{path}: malformed checkpoint meta ({exc})') from None
     if expect_obs_dim is not None and int(expect_obs_dim) != obs_dim:
         raise CheckpointError(
             f'{path}: checkpoint observation dim {obs_dim} does not match the expected '
             f'{int(expect_obs_dim)}; use a checkpoint trained for this observation')
     if expect_action is not None:
-        _check_action(path, meta['action'], expect_action)
+        try:
+            _check_action(path, meta['action'], expect_action)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise CheckpointError(f'{path}: malformed checkpoint meta.action ({exc})') from None
     if expect_task is not None and meta.get('task') != expect_task:
         raise CheckpointError(f"{path}: checkpoint task {meta.get('task')!r} does not match "
                               f'the expected {expect_task!r}')
