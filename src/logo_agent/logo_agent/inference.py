@@ -55,6 +55,10 @@ class NumpyPolicy:
                                  f'{sorted(_ACTIVATIONS)}')
         if not layers:
             raise InferenceError('no net.<i>.weight layers in the weights')
+        for key in ('observation', 'action', 'network'):
+            if key in meta and not isinstance(meta[key], Mapping):
+                raise InferenceError(f'meta.{key} must be a mapping, got '
+                                     f'{type(meta[key]).__name__}; the checkpoint is corrupt')
         self.layers = [(np.ascontiguousarray(w), np.ascontiguousarray(b)) for w, b in layers]
         self.activation = activation
         self._act = _ACTIVATIONS[activation]
@@ -81,6 +85,15 @@ class NumpyPolicy:
     @classmethod
     def from_checkpoint_dict(cls, obj: Mapping[str, Any]) -> 'NumpyPolicy':
         """Build from a checkpoint dict (as returned by checkpoint.load_checkpoint)."""
+        try:
+            return cls._from_checkpoint_dict(obj)
+        except (AttributeError, IndexError, KeyError, TypeError, ValueError) as err:
+            text = ' '.join(str(err).split()) or type(err).__name__
+            raise InferenceError(f'malformed checkpoint contents ({type(err).__name__}: '
+                                 f'{text[:160]})') from None
+
+    @classmethod
+    def _from_checkpoint_dict(cls, obj: Mapping[str, Any]) -> 'NumpyPolicy':
         try:
             state = obj['policy']
             meta = obj['meta']
