@@ -154,6 +154,43 @@ def test_truncated_and_bitflipped_npz_policies_are_clean_errors(tmp_path):
             assert '\n' not in str(err) and str(bad) in str(err)
 
 
+STRUCTURAL = {
+    'network is a string': lambda o: o['meta'].__setitem__('network', 'x'),
+    'obs_rms lacks var': lambda o: o['obs_rms'].pop('var'),
+    'obs_rms is a string': lambda o: o.__setitem__('obs_rms', 'x'),
+    'policy is a list': lambda o: o.__setitem__('policy', [1]),
+    'observation is a string': lambda o: o['meta'].__setitem__('observation', 'x'),
+    'observation dim is a string': lambda o: o['meta']['observation'].__setitem__('dim', 'x'),
+    'action is a string': lambda o: o['meta'].__setitem__('action', 'x'),
+    'action lacks n': lambda o: o['meta']['action'].pop('n'),
+    'input_projection of strings': lambda o: o['meta'].__setitem__('input_projection', ['a']),
+    'weights of the wrong shape': lambda o: o['policy'].__setitem__(
+        'net.0.weight', torch.zeros(5, 7)),
+}
+
+
+@pytest.mark.parametrize('what', sorted(STRUCTURAL))
+def test_structurally_wrong_checkpoints_are_clean_errors(tmp_path, what):
+    """A weights_only-loadable file with the wrong structure (a hot-reload hazard)."""
+    import copy
+    path = tmp_path / 'ck.pt'
+    _good_checkpoint(path)
+    obj = copy.deepcopy(torch.load(path, weights_only=True))
+    STRUCTURAL[what](obj)
+    bad = tmp_path / 'bad.pt'
+    torch.save(obj, bad)
+    if what == 'action lacks n':  # numpy inference takes n from the weights: still usable
+        assert NumpyPolicy.load(bad, expect_obs_dim=3, expect_actions=15).act(np.zeros(3)) >= 0
+    else:
+        with pytest.raises(InferenceError) as err:
+            NumpyPolicy.load(bad, expect_obs_dim=3, expect_actions=15)
+        assert '\n' not in str(err.value)
+    try:
+        load_checkpoint(bad, expect_obs_dim=3, expect_action={'type': 'discrete', 'n': 15})
+    except CheckpointError as exc:
+        assert '\n' not in str(exc)
+
+
 def test_checkpoint_for_another_space_is_refused(tmp_path):
     path = tmp_path / 'ck.pt'
     _good_checkpoint(path, obs_dim=3, n=15)

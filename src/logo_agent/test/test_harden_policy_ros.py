@@ -278,7 +278,12 @@ def test_waypoint_node_keeps_its_policy_through_bad_reloads_and_odd_goals(tmp_pa
         other = fixed_policy(tmp_path / 'obstacle.npz', 3, task='obstacle')
         truncated = tmp_path / 'trunc.npz'
         truncated.write_bytes(policy.read_bytes()[:200])
+        import torch
+        structural = tmp_path / 'structural.pt'  # weights_only-loadable, wrong structure
+        torch.save({'format_version': 1, 'policy': {}, 'meta': {
+            'env_id': 'x', 'observation': 'x', 'action': {}, 'network': {}}}, structural)
         bad = [(other, 'observation dim'), (str(truncated), 'not a readable'),
+               (str(structural), 'malformed'),
                (str(evil), 'not a readable'), (str(tmp_path / 'missing.npz'), 'no such'),
                ('/dev/null', '')]
         reloads = robot.last_status().get('reloads', 0)
