@@ -13,6 +13,7 @@ policy:
     waypoints: [0.0, 1.0, 1.0, 1.0]   # x1, y1, x2, y2, ... [m], odom frame, tracked in order;
                                       # a goal_pose message replaces the list
     goal_tolerance: 0.0       # m per axis; <= 0 uses the task's (0.05)
+    goal_timeout: 60.0        # s to reach each waypoint, else stop (unreachable goal); 0 = none
     max_linear: 0.22          # m/s clamp (TurtleBot3 Burger)
     max_angular: 2.84         # rad/s clamp
     cmd_vel_stamped: false    # true: geometry_msgs/TwistStamped (Jazzy TurtleBot3 bringup)

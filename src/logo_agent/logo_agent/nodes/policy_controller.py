@@ -7,7 +7,9 @@ command, clamped to the robot's limits) or stops with a reason:
 - ``no policy``, ``no goal``, ``goal reached`` (the last waypoint is done);
 - ``odom stale`` / ``scan stale``: the latest message is older than ``sensor_timeout``;
 - ``odom invalid`` / ``scan invalid``: NaN or inf in the pose, or a lidar sector without one
-  valid beam (the obstacle task only needs the scan).
+  valid beam (the obstacle task only needs the scan);
+- ``goal timeout``: the current waypoint was not reached within ``goal_timeout`` seconds of
+  starting to track it (an unreachable goal); it stays stopped until new goals arrive.
 
 Each waypoint is tracked in a task frame anchored where tracking it began, as in training
 (the env anchors the task frame at the episode's start pose), so a trained policy sees the
@@ -42,6 +44,8 @@ class ControllerConfig:
     action_selection: str = 'argmax'
     #: Seed of the sampling generator.
     seed: int = 0
+    #: Seconds [node clock] to reach a waypoint before stopping ('goal timeout'); 0 = no limit.
+    goal_timeout: float = 0.0
 
     def __post_init__(self) -> None:
         if self.action_selection not in ('argmax', 'sample'):
@@ -51,6 +55,8 @@ class ControllerConfig:
             value = getattr(self, key)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f'{key}: expected a positive number, got {value!r}')
+        if not (math.isfinite(self.goal_timeout) and self.goal_timeout >= 0):
+            raise ValueError(f'goal_timeout: expected seconds >= 0, got {self.goal_timeout!r}')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -90,6 +96,7 @@ class PolicyController:
         self.goals: List[Tuple[float, float]] = []
         self.goal_index = 0
         self._anchor: Optional[np.ndarray] = None
+        self._goal_since = -math.inf
         self._pose: Optional[np.ndarray] = None
         self._pose_time = -math.inf
         self._scan: Optional[np.ndarray] = None
@@ -150,6 +157,7 @@ class PolicyController:
         while self.current_goal is not None:
             if self._anchor is None:
                 self._anchor = self._make_anchor(self._pose, self.current_goal)
+                self._goal_since = now
             if not self._reached(self._pose, self.current_goal):
                 break
             self.goal_index += 1
@@ -157,6 +165,8 @@ class PolicyController:
         goal = self.current_goal
         if goal is None:
             return self._stop('goal reached')
+        if self.config.goal_timeout > 0 and now - self._goal_since > self.config.goal_timeout:
+            return self._stop('goal timeout')
         local = self.task.to_task_frame(self._pose, self._anchor)
         scan = self._scan if needs_scan else None
         try:

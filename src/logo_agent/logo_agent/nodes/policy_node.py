@@ -18,6 +18,7 @@ Parameters (config/policy.yaml):
   sensor_timeout   s; stale odom/scan -> zero command
   waypoints        [x1, y1, x2, y2, ...] in the odom frame, tracked in order
   goal_tolerance   m per axis (<= 0: the task's)
+  goal_timeout     s to reach each waypoint, else stop ('goal timeout'); 0 = no limit
   max_linear, max_angular   clamp of the command
   cmd_vel_stamped, cmd_vel_frame_id
   checkpoint_topic topic of checkpoint paths to hot-reload from ('' = off)
@@ -96,6 +97,7 @@ def _make_node_class():
             p('sensor_timeout', 0.5)
             p('waypoints', Parameter.Type.DOUBLE_ARRAY)
             p('goal_tolerance', 0.0)
+            p('goal_timeout', 0.0)
             p('max_linear', 0.22)
             p('max_angular', 2.84)
             p('cmd_vel_stamped', False)
@@ -110,6 +112,7 @@ def _make_node_class():
                 max_linear=float(get('max_linear').value),
                 max_angular=float(get('max_angular').value),
                 goal_tolerance=float(get('goal_tolerance').value),
+                goal_timeout=float(get('goal_timeout').value),
                 action_selection=get('action_selection').value,
                 seed=int(get('seed').value)))
             try:
