@@ -326,3 +326,47 @@ def test_waypoint_node_keeps_its_policy_through_bad_reloads_and_odd_goals(tmp_pa
         code = _stop(proc, log)
         robot.close()
     assert code == 0, log_path.read_text()[-3000:]
+
+
+def test_unreachable_goal_stops_after_goal_timeout_in_process():
+    from logo_agent.nodes.policy_controller import ControllerConfig, PolicyController
+    from logo_agent.tasks import load_task
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        policy = NumpyPolicy.load(fixed_policy(Path(tmp) / 'f.npz', FORWARD))
+    ctl = PolicyController(load_task('waypoint'), ControllerConfig(goal_timeout=5.0), policy)
+    ctl.set_goals([(0.0, 1e6)])
+    for t in (0.0, 2.0, 5.0):
+        ctl.on_odom((0.0, 0.0, math.pi / 2), t)
+        assert ctl.decide(t).driving
+    ctl.on_odom((0.0, 0.0, math.pi / 2), 5.1)
+    assert ctl.decide(5.1).reason == 'goal timeout' and ctl.decide(5.1).command == (0.0, 0.0)
+    ctl.set_goals([(0.0, 2e6)])  # a new goal restarts the clock
+    assert ctl.decide(5.2).driving
+    with pytest.raises(ValueError, match='goal_timeout'):
+        ControllerConfig(goal_timeout=-1.0)
+
+
+def test_policy_node_stops_on_an_unreachable_goal(tmp_path):
+    ns = '/hardgoal'
+    robot = ScriptedRobot(ns)
+    robot.scan_on = False  # the robot never moves: every goal is unreachable
+    log_path = tmp_path / 'policy.log'
+    proc, log = _start(ns, log_path, f'checkpoint:={fixed_policy(tmp_path / "f.npz", FORWARD)}',
+                       'waypoints:=[0.0, 100.0]', 'goal_timeout:=1.5')
+    alive = {'proc': proc, 'log_path': log_path}
+    try:
+        _wait(lambda: _driving(robot.since(time.monotonic() - 0.3)), 30, 'driving', **alive)
+        t_drive = time.monotonic()
+        _wait(lambda: _all_zero(robot.since(time.monotonic() - 0.3)), 5, 'goal timeout stop',
+              **alive)
+        assert time.monotonic() - t_drive <= 1.5 + 1.0
+        assert robot.last_status().get('reason') == 'goal timeout'
+        robot.publish_goal(0.0, 50.0)  # a new goal: drive again, then time out again
+        _wait(lambda: _driving(robot.since(time.monotonic() - 0.3)), 5, 'new goal', **alive)
+        _wait(lambda: _all_zero(robot.since(time.monotonic() - 0.3)), 5, 'second timeout',
+              **alive)
+    finally:
+        code = _stop(proc, log)
+        robot.close()
+    assert code == 0, log_path.read_text()[-3000:]
