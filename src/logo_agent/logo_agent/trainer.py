@@ -214,6 +214,10 @@ class Trainer:
             raise TrainError(f'{self.run_dir}: already holds a run; pass --resume to continue '
                              'it or choose another --run-dir')
         os.makedirs(self.ckpt_dir, exist_ok=True)
+        if resume:  # temporary files of checkpoint writes a kill interrupted
+            for name in os.listdir(self.ckpt_dir):
+                if name.startswith('.tmp-'):
+                    os.unlink(os.path.join(self.ckpt_dir, name))
         tr = cfg.train
         self.steps_per_env = max(1, tr.batch_size // cfg.env.num_envs)
         self.rollout = VectorRollout(cfg.env.id, cfg.env.kwargs, cfg.env.num_envs, tr.seed)
