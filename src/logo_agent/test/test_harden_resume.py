@@ -138,7 +138,5 @@ def test_sigkill_during_iterations_and_checkpoint_writes_resumes_without_loss(tm
     assert _latest_iteration(run) == ITERATIONS
     stored = yaml.safe_load((run / 'config.yaml').read_text())
     assert stored['train']['iterations'] == ITERATIONS and stored['name'] == 'harden_resume'
-    # killed writes leave no file that passes for a checkpoint
-    names = sorted(os.listdir(ckpt))
-    assert {'best.pt', 'latest.pt'} <= set(names)
-    assert all(n in ('best.pt', 'latest.pt') or n.startswith('.tmp-') for n in names)
+    # the temporary files of interrupted writes are gone after resuming; nothing else appears
+    assert sorted(os.listdir(ckpt)) == ['best.pt', 'latest.pt']
