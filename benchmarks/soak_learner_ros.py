@@ -6,7 +6,7 @@ Starts two ``ros2 run turtlebot_sim sim`` nodes (lockstep, PyBullet, lidar off, 
 /soak1 and /soak2) and ``ros2 run logo_agent learner`` (LOGO, waypoint task, backend ros,
 both namespaces), all as their own processes, plus an observer node in this process that
 counts every cmd_vel and odom on both robots. After ``--minutes`` it stops the learner with
-SIGINT (it finishes the iteration and writes a final checkpoint) and reports:
+SIGTERM (it finishes the iteration and writes a final checkpoint) and reports:
 
 - RSS of the learner and of each sim over time (from /proc), and its growth per hour: the
   least-squares slope over the samples after the first 20 % of the run (warm-up excluded);
@@ -125,8 +125,10 @@ class Observer:
 
 
 def stop(proc: subprocess.Popen, timeout: float = 120.0) -> int:
+    # SIGTERM, not SIGINT: a job started in the background (nohup, &) ignores SIGINT, and
+    # the nodes treat SIGTERM as Ctrl-C (finish the iteration, final checkpoint, exit 0).
     if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(signal.SIGTERM)
         try:
             proc.wait(timeout)
         except subprocess.TimeoutExpired:
