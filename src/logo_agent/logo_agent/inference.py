@@ -55,6 +55,10 @@ class NumpyPolicy:
                                  f'{sorted(_ACTIVATIONS)}')
         if not layers:
             raise InferenceError('no net.<i>.weight layers in the weights')
+        for key in ('observation', 'action', 'network'):
+            if key in meta and not isinstance(meta[key], Mapping):
+                raise InferenceError(f'meta.{key} must be a mapping, got '
+                                     f'{type(meta[key]).__name__}; the checkpoint is corrupt')
         self.layers = [(np.ascontiguousarray(w), np.ascontiguousarray(b)) for w, b in layers]
         self.activation = activation
         self._act = _ACTIVATIONS[activation]
@@ -82,6 +86,15 @@ class NumpyPolicy:
     def from_checkpoint_dict(cls, obj: Mapping[str, Any]) -> 'NumpyPolicy':
         """Build from a checkpoint dict (as returned by checkpoint.load_checkpoint)."""
         try:
+            return cls._from_checkpoint_dict(obj)
+        except (AttributeError, IndexError, KeyError, TypeError, ValueError) as err:
+            text = ' '.join(str(err).split()) or type(err).__name__
+            raise InferenceError(f'malformed checkpoint contents ({type(err).__name__}: '
+                                 f'{text[:160]})') from None
+
+    @classmethod
+    def _from_checkpoint_dict(cls, obj: Mapping[str, Any]) -> 'NumpyPolicy':
+        try:
             state = obj['policy']
             meta = obj['meta']
             rms = obj['obs_rms']
@@ -107,11 +120,18 @@ class NumpyPolicy:
         try:
             with np.load(os.fspath(path), allow_pickle=False) as data:
                 arrays = {key: data[key] for key in data.files}
-        except (OSError, ValueError) as err:
-            raise InferenceError(f'{path}: not a readable .npz policy ({err})') from None
+        except Exception as err:  # noqa: B902 - BadZipFile, EOFError, zlib.error, ...: corrupt
+            first = ' '.join(str(err).split()) or type(err).__name__
+            raise InferenceError(f'{path}: not a readable .npz policy ({first})') from None
         if 'meta_json' not in arrays or 'obs_mean' not in arrays:
             raise InferenceError(f'{path}: not an exported policy (needs meta_json, obs_mean)')
-        meta = json.loads(str(arrays['meta_json']))
+        try:
+            meta = json.loads(str(arrays['meta_json']))
+        except ValueError as err:
+            raise InferenceError(f'{path}: meta_json is not valid JSON ({err})') from None
+        if not isinstance(meta, dict):
+            raise InferenceError(f'{path}: meta_json must hold a JSON object, got '
+                                 f'{type(meta).__name__}')
         obj = {'meta': meta, 'obs_rms': {'mean': arrays['obs_mean'], 'var': arrays['obs_var']},
                'policy': {k: v for k, v in arrays.items() if _LAYER.match(k) or k == 'log_std'}}
         return cls.from_checkpoint_dict(obj)
