@@ -18,7 +18,8 @@ from typing import Any, Dict, List, Optional
 
 import numpy as np
 
-from .reader import bag_info, BagError, BagInfo, iter_aligned_samples, nearest_action, TopicNames
+from .reader import (bag_info, BagError, BagInfo, detect_namespace, iter_aligned_samples,
+                     nearest_action, TopicNames)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -33,7 +34,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--action-table', metavar='YAML',
                         help='YAML file with an action_table: [[v, omega], ...] (e.g. a task '
                              'config) for the action histogram')
-    parser.add_argument('--namespace', default='', help='namespace of the demo topics')
+    parser.add_argument('--namespace', default=None,
+                        help='namespace of the demo topics (default: detected from the bag: '
+                             'the one NS with NS/odom when there is no /odom)')
     parser.add_argument('--json', action='store_true', help='print one JSON object instead')
     return parser
 
@@ -173,7 +176,9 @@ def main(args: Optional[List[str]] = None) -> int:
                              f'recovered, original kept at {report.original}\n')
         info = bag_info(options.bag)
         table = load_action_table(options.action_table) if options.action_table else None
-        topics = TopicNames(namespace=options.namespace)
+        namespace = (options.namespace if options.namespace is not None
+                     else detect_namespace(options.bag))
+        topics = TopicNames(namespace=namespace)
         try:
             summary: Optional[Dict[str, Any]] = demo_summary(options.bag, topics, table)
             problem = None

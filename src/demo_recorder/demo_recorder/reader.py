@@ -521,6 +521,17 @@ def bag_info(bag_path: PathLike) -> BagInfo:
 # ------------------------------------------------------------ guidance hook (logo train)
 
 
+def detect_namespace(bag_paths: Union[PathLike, Iterable[PathLike]]) -> str:
+    """Return the namespace of the demo topics when the bags hold no ``/odom`` but one ``NS/odom``.
+
+    Bags recorded under a namespace (``logo record-demos``, a namespaced robot) name their
+    topics ``/NS/odom``...; ``''`` when ``/odom`` is there or the choice is ambiguous.
+    """
+    names = {t.name for p in expand_bag_paths(bag_paths) for t in bag_info(p).topics}
+    spaces = {n[:-len('/odom')] for n in names if n.endswith('/odom')}
+    return spaces.pop() if '/odom' not in names and len(spaces) == 1 else ''
+
+
 def is_bag_path(path: PathLike) -> bool:
     """Whether ``path`` is a bag (directory, .mcap, .db3) or a folder of bags."""
     path = Path(path)

@@ -93,6 +93,23 @@ class RecorderProcess:
             time.sleep(0.05)
         raise TimeoutError(f'recorder did not subscribe {sorted(wanted)}: {self.log}')
 
+    def wait_receiving(self, topics: Iterable[str], timeout: float = 20.0) -> None:
+        """Block until the recorder wrote a first message of each topic (TimeoutError).
+
+        A subscription exists before the middleware has matched it with the publishers;
+        waiting for data makes sure nothing published afterwards is missed.
+        """
+        wanted = {'/' + t.lstrip('/') for t in topics}
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            log = self.log
+            if all(f'receiving {t} ' in log for t in wanted):
+                return
+            if self.process.poll() is not None:
+                raise RuntimeError(f'recorder exited ({self.process.returncode}): {log}')
+            time.sleep(0.05)
+        raise TimeoutError(f'recorder received nothing on {sorted(wanted)}: {self.log}')
+
     def stop(self, sig: int = signal.SIGINT, timeout: float = 20.0) -> int:
         """Send ``sig`` (SIGINT finalises the bag) and wait for the exit status."""
         if self.process.poll() is None:

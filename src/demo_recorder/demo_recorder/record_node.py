@@ -280,6 +280,7 @@ def _node_class():
                     self._failed.add(topic)
                     self.get_logger().error(f'not recording {topic}: {exc}')
                     return
+                self.get_logger().info(f'receiving {topic} [{msgtype}]')
             writer.write(topic, stamp, data)
 
         def destroy_node(self) -> None:

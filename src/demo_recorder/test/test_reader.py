@@ -1,4 +1,5 @@
 """Pure tests of the bag reader, writer and repair (no ROS graph)."""
+import json
 import math
 from pathlib import Path
 import subprocess
@@ -441,3 +442,22 @@ def test_repair_of_a_truncated_mcap_keeps_whole_chunks(tmp_path, helpers):
     assert 0 < report.messages == len(recovered) < 3000
     assert [m.pose.pose.position.x for m in recovered] == [float(i) for i in
                                                            range(len(recovered))]
+
+
+def test_namespaced_bags_are_detected_by_reader_and_inspect(tmp_path, helpers, capsys):
+    from demo_recorder.inspect_cli import main as inspect_main
+    from demo_recorder.reader import detect_namespace
+    bag = helpers.write_bag(tmp_path / 'ns_bag', [
+        (0.01, '/robot7/odom', _odom(0.0, 0.0, 0.0)),
+        (0.02, '/robot7/goal_pose', _goal(0.5, 1.0)),
+        (0.05, '/robot7/cmd_vel', _twist(0.11, 0.75)),
+        (0.10, '/robot7/odom', _odom(0.01, 0.0, 0.07)),
+        (0.15, '/robot7/cmd_vel', _twist(0.22, 0.0)),
+    ])
+    assert detect_namespace(bag) == '/robot7'
+    assert inspect_main([str(bag), '--json']) == 0
+    summary = json.loads(capsys.readouterr().out)['demonstration']
+    assert summary['samples'] == 2
+    # An explicit namespace still wins: the root namespace has no odom here.
+    assert inspect_main([str(bag), '--namespace', '']) == 1
+    assert 'no topic /odom' in capsys.readouterr().err

@@ -98,7 +98,7 @@ def _load_bags(path: str, task: Optional[str] = None, skip_stops: bool = True,
         if alignment is None:
             alignment = 'header' if _stamped_commands(reader, path) else 'receive'
         if 'topics' not in kwargs:
-            kwargs['topics'] = reader.TopicNames(namespace=_bag_namespace(reader, path))
+            kwargs['topics'] = reader.TopicNames(namespace=reader.detect_namespace(path))
         obs, actions = reader.load_demonstrations(
             path, observation, robot_task.config.action_table, alignment=alignment,
             require=('odom', 'cmd_vel', 'goal') + (
@@ -108,13 +108,6 @@ def _load_bags(path: str, task: Optional[str] = None, skip_stops: bool = True,
     except ValueError as exc:
         raise DemonstrationError(f'{path}: {exc}') from None
     return np.asarray(obs, dtype=np.float64), np.asarray(actions)
-
-
-def _bag_namespace(reader, path: str) -> str:
-    """Return the odom topic's namespace when the bags have no ``/odom`` but one ``NS/odom``."""
-    names = {t.name for p in reader.expand_bag_paths(path) for t in reader.bag_info(p).topics}
-    spaces = {n[:-len('/odom')] for n in names if n.endswith('/odom')}
-    return spaces.pop() if '/odom' not in names and len(spaces) == 1 else ''
 
 
 def _stamped_commands(reader, path: str) -> bool:

@@ -98,6 +98,14 @@ def record_demos(out: str, task: str = 'waypoint', episodes: int = 20, seed: int
     try:
         recorder.wait_subscribed([f'{namespace}/{t}' for t in topics], timeout=30)
         for command in (sim, pol, cycler):
+            if command is cycler:
+                # The sim and the waiting policy node exchange (zero) commands from the start;
+                # episodes begin only once the recorder has matched both and receives them.
+                try:
+                    recorder.wait_receiving([f'{namespace}/odom', f'{namespace}/cmd_vel'],
+                                            timeout=30)
+                except TimeoutError as exc:
+                    raise RecordError(str(exc).splitlines()[0]) from None
             logs.append(tempfile.TemporaryFile(mode='w+'))
             procs.append(subprocess.Popen(command, stdout=subprocess.PIPE if command is cycler
                                           else subprocess.DEVNULL, stderr=logs[-1],
