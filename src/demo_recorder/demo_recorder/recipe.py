@@ -129,6 +129,30 @@ class RecorderProcess:
         self.stop()
 
 
+def last_line(log) -> str:
+    """Return the last line a node wrote to its (temporary-file) stderr, for one-line errors."""
+    log.seek(0)
+    lines = log.read().strip().splitlines()
+    return lines[-1] if lines else 'no output'
+
+
+def stop_processes(processes: Sequence[subprocess.Popen], sig: int = signal.SIGINT,
+                   timeout: float = 10.0) -> None:
+    """Send ``sig`` to every live process (nodes stop the robot on SIGINT), then reap each.
+
+    A process that has not exited ``timeout`` s after the signal is killed.
+    """
+    for process in processes:
+        if process.poll() is None:
+            process.send_signal(sig)
+    for process in processes:
+        try:
+            process.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+
+
 def record_demonstrations(output: PathLike, node_commands: Sequence[Sequence[str]],
                           duration: float, storage: str = 'mcap',
                           topics: Optional[Sequence[str]] = None,
@@ -157,10 +181,8 @@ def record_demonstrations(output: PathLike, node_commands: Sequence[Sequence[str
         def check_nodes() -> None:
             for command, node, log in zip(node_commands, nodes, logs):
                 if node.poll() is not None:
-                    log.seek(0)
-                    err = log.read().strip().splitlines()
                     raise RuntimeError(f'{command[0]} exited with {node.returncode} while '
-                                       f'recording: {err[-1] if err else "no output"}')
+                                       f'recording: {last_line(log)}')
 
         deadline = time.monotonic() + startup_timeout
         while True:
@@ -179,15 +201,7 @@ def record_demonstrations(output: PathLike, node_commands: Sequence[Sequence[str
             check_nodes()
             time.sleep(0.1)
     finally:
-        for node in nodes:
-            if node.poll() is None:
-                node.send_signal(signal.SIGINT)
-        for node in nodes:
-            try:
-                node.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                node.kill()
-                node.wait()
+        stop_processes(nodes)
         status = recorder.stop()
         for log in logs:
             log.close()

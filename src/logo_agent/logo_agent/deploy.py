@@ -50,7 +50,7 @@ def deploy(policy: str, waypoints: Sequence[Sequence[float]], work: Path,
            task: str = 'waypoint', timeout: float = 120.0) -> Dict[str, Any]:
     """Run the deployment; return {'path', 'waypoints', 'reached', 'reason', 'seconds', ...}."""
     from demo_recorder.reader import iter_aligned_samples, TopicNames
-    from demo_recorder.recipe import RecorderProcess
+    from demo_recorder.recipe import last_line, RecorderProcess, stop_processes
     from logo_agent.record_demos import _node_command
     from logo_agent.tasks import load_task_config
 
@@ -100,23 +100,13 @@ def deploy(policy: str, waypoints: Sequence[Sequence[float]], work: Path,
         while status.get('reason') != 'goal reached' and time.monotonic() < deadline:
             for proc, log in zip(procs, logs):
                 if proc.poll() is not None:
-                    log.seek(0)
-                    err = log.read().strip().splitlines()
                     raise RuntimeError(f'deployment node exited with {proc.returncode}: '
-                                       f'{err[-1] if err else "no output"}')
+                                       f'{last_line(log)}')
             time.sleep(0.1)
         seconds = time.monotonic() - t0
         final = dict(status)  # before shutdown turns it into 'odom stale'
     finally:
-        for proc in procs:
-            if proc.poll() is None:
-                proc.send_signal(2)
-        for proc in procs:
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        stop_processes(procs)
         recorder.stop()
         stop.set()
         for log in logs:

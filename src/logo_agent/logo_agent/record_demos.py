@@ -58,7 +58,7 @@ def record_demos(out: str, task: str = 'waypoint', episodes: int = 20, seed: int
     ``waypoints`` fixes the goals (odom frame) instead of drawing them from ``seed``;
     ``mode`` 'realtime' runs the sim node in real time (the policy then runs on a timer).
     """
-    from demo_recorder.recipe import RecorderProcess
+    from demo_recorder.recipe import last_line, RecorderProcess, stop_processes
     from logo_agent.tasks import load_task_config
 
     cfg = load_task_config(task)
@@ -114,30 +114,18 @@ def record_demos(out: str, task: str = 'waypoint', episodes: int = 20, seed: int
         while procs[2].poll() is None:
             for command, proc, log in zip((sim, pol), procs[:2], logs[:2]):
                 if proc.poll() is not None:
-                    log.seek(0)
-                    err = log.read().strip().splitlines()
                     raise RecordError(f'{command[2]} exited with {proc.returncode}: '
-                                      f'{err[-1] if err else "no output"}')
+                                      f'{last_line(log)}')
             if time.monotonic() > deadline:
                 raise RecordError(f'recording did not finish within {timeout:.0f} s')
             time.sleep(0.1)
         output = procs[2].stdout.read().strip().splitlines()
         if procs[2].returncode != 0 or not output:
-            logs[2].seek(0)
-            err = logs[2].read().strip().splitlines()
             raise RecordError(f'episode cycler failed ({procs[2].returncode}): '
-                              f'{err[-1] if err else "no output"}')
+                              f'{last_line(logs[2])}')
         summary = json.loads(output[-1])
     finally:
-        for proc in procs:
-            if proc.poll() is None:
-                proc.send_signal(2)
-        for proc in procs:
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        stop_processes(procs)
         status = recorder.stop()
         for log in logs:
             log.close()
