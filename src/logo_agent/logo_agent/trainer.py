@@ -71,10 +71,18 @@ class VectorRollout:
     """N copies of an env stepped together; episodes continue across iterations."""
 
     def __init__(self, env_id: str, kwargs: Dict[str, Any], num_envs: int, seed: int) -> None:
-        self.envs = [make_env(env_id, kwargs) for _ in range(num_envs)]
-        self.space = self.envs[0].action_space
-        self.discrete = hasattr(self.space, 'n')
-        self.reseed(seed)
+        self.envs = []
+        try:
+            for _ in range(num_envs):
+                self.envs.append(make_env(env_id, kwargs))
+            self.space = self.envs[0].action_space
+            self.discrete = hasattr(self.space, 'n')
+            self.reseed(seed)
+        except BaseException:
+            # An env that fails its first reset (e.g. a robot that does not answer) must not
+            # leave the others' resources running (ROS envs own spinning threads).
+            self.close()
+            raise
 
     def reseed(self, seed: int) -> None:
         self.obs = np.stack([env.reset(seed=seed + i)[0] for i, env in enumerate(self.envs)])
@@ -221,8 +229,12 @@ class Trainer:
         tr = cfg.train
         self.steps_per_env = max(1, tr.batch_size // cfg.env.num_envs)
         self.rollout = VectorRollout(cfg.env.id, cfg.env.kwargs, cfg.env.num_envs, tr.seed)
-        self.eval_env = make_env(cfg.env.eval_id or cfg.env.id,
-                                 cfg.env.eval_kwargs if cfg.env.eval_id else cfg.env.kwargs)
+        try:
+            self.eval_env = make_env(cfg.env.eval_id or cfg.env.id,
+                                     cfg.env.eval_kwargs if cfg.env.eval_id else cfg.env.kwargs)
+        except BaseException:
+            self.rollout.close()
+            raise
         space = self.rollout.space
         obs_dim = int(np.prod(self.rollout.obs.shape[1:]))
         # Robot envs may expose their action table and observation names; they go into meta.
