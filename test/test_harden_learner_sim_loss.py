@@ -69,6 +69,11 @@ def test_learner_waits_for_a_killed_sim_and_continues_without_loss(tmp_path):
     learner_log_path = tmp_path / 'learner.log'
     learner_log = open(learner_log_path, 'wb')
     sim = _sim(ns, sim_log)
+    # The subject is a sim lost mid-rollout: start the learner once the sim is up (a slow
+    # start under load must not hit the learner's 3 s startup timeout instead).
+    sim_log_path = Path(sim_log.name)
+    _wait(lambda: b'sim ready' in sim_log_path.read_bytes() or sim.poll() is not None, 60,
+          'the sim to start', sim_log_path)
     learner = _learner(ns, run_dir, learner_log)
     try:
         # one complete iteration, then the kill lands inside the next rollout
@@ -115,3 +120,19 @@ def test_learner_waits_for_a_killed_sim_and_continues_without_loss(tmp_path):
     from logo_agent.inference import NumpyPolicy
     assert NumpyPolicy.load(run_dir / 'checkpoints' / 'latest.npz').obs_dim == \
         obj['meta']['observation']['dim']
+
+
+def test_learner_without_a_robot_exits_with_one_line(tmp_path):
+    """No robot at start: a clean exit status 2 with one line, not an abort from a live thread."""
+    log_path = tmp_path / 'learner.log'
+    with open(log_path, 'wb') as log:
+        learner = _learner('/hsim_absent', tmp_path / 'run', log)
+        try:
+            assert learner.wait(timeout=120) == 2, log_path.read_text()[-3000:]
+        finally:
+            if learner.poll() is None:
+                learner.kill()
+                learner.wait()
+    text = log_path.read_text()
+    assert 'no message on /hsim_absent/odom' in text
+    assert 'terminate called' not in text and 'Traceback' not in text
