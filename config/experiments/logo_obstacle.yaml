@@ -19,6 +19,12 @@ guidance:
   delta_0: 0.008
   alpha: 0.9
   k_delta: 5
+  # With guidance.type demonstrations (the discriminator B): episodes end on reaching the
+  # waypoint, so C = -log B >= 0 (the paper's form); log(1 - B) <= 0 would be a survival
+  # bonus that steers away from the goal (measured: 0% after 20 iterations). 50 full-batch
+  # steps per iteration: with one, B stays at 0.5 for the first 10 iterations.
+  discriminator_cost: neg_log_b
+  discriminator_updates: 50
 train:
   iterations: 80
   batch_size: 2048

@@ -21,9 +21,6 @@ tasks:
     iterations: 20
     methods: [logo, trpo, logo_demos]
     method_seeds: {logo_demos: [0]}
-    # 10 iterations leave the authors' one discriminator step per iteration at B = 0.5
-    # (measured: cost -0.69 throughout, 0% success); 50 full-batch steps let it separate.
-    method_overrides: {logo_demos: [guidance.discriminator_updates=50]}
     demo_episodes: 10
   obstacle:
     base: experiments/logo_obstacle.yaml      # delta_0 0.008, alpha 0.9, K_delta 5, batch 2048

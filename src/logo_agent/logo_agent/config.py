@@ -128,7 +128,9 @@ class GuidanceConfig:
     discriminator_updates: int = 1
     discriminator_hidden: Tuple[int, ...] = (128, 128)
     # C from the discriminator: log_one_minus_b (log(1 - B) <= 0, the authors' code),
-    # neg_log_b (-log B >= 0, the paper's text) or logit (log((1 - B) / B)). See README.
+    # neg_log_b (-log B >= 0, the paper's text) or logit (log((1 - B) / B)); GAIL and POfD
+    # use the reward -C. A negative C is a survival bonus: right where episodes end in
+    # failure (MuJoCo), wrong where they end in success (robot tasks: neg_log_b). See README.
     discriminator_cost: str = 'log_one_minus_b'
     # Keep only the first max_demos demonstration samples.
     max_demos: Optional[int] = None

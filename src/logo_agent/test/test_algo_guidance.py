@@ -158,5 +158,10 @@ def test_discriminator_cost_forms_and_signs():
     torch.testing.assert_close(log_1mb, torch.nn.functional.logsigmoid(-x))
     torch.testing.assert_close(disc.cost(obs, act, 'logit'), neg_log_b + log_1mb)
     assert (neg_log_b >= 0).all() and (log_1mb <= 0).all()
+    # GAIL / POfD reward -C: the usual -log(1 - B) by default, log B with neg_log_b.
+    torch.testing.assert_close(disc.gail_reward(obs, act), -torch.log1p(-b), rtol=1e-4,
+                               atol=1e-6)
+    torch.testing.assert_close(disc.gail_reward(obs, act, 'neg_log_b'), torch.log(b),
+                               rtol=1e-4, atol=1e-6)
     with pytest.raises(ValueError, match='unknown'):
         disc.cost(obs, act, 'other')

@@ -117,3 +117,41 @@ def test_same_seed_same_run(tmp_path):
     meta = torch.load(tmp_path / 'a' / 'checkpoints' / 'best.pt', weights_only=True)['meta']
     assert meta['action'] == {'type': 'discrete', 'n': 3, 'table': SparseCorridor.action_table}
     assert meta['observation'] == {'dim': 2, 'names': ['x', 'goal_side']}
+
+
+def behavior_demonstrations(path, episodes: int = 30, seed: int = 0):
+    """Episodes of pi_b (88% towards the goal) as a demonstration .npz."""
+    rng = np.random.default_rng(seed)
+    env = SparseCorridor()
+    obs_list, act_list = [], []
+    for ep in range(episodes):
+        obs, _ = env.reset(seed=seed + ep)
+        for _ in range(60):
+            u = rng.random()
+            step = 1 if u < 0.88 else (0 if u < 0.986 else -1)  # towards, stay, away
+            action = 1 + step * env.side
+            obs_list.append(obs)
+            act_list.append(action)
+            obs, _, done, _, _ = env.step(action)
+            if done:
+                break
+    np.savez(path, observations=np.asarray(obs_list), actions=np.asarray(act_list))
+
+
+@pytest.mark.parametrize('form, learns', [('neg_log_b', True), ('log_one_minus_b', False)])
+def test_discriminator_cost_sign_where_termination_is_success(tmp_path, form, learns):
+    """Episodes end on success here: C = -log B >= 0 learns, C = log(1 - B) <= 0 does not.
+
+    The negative form pays a bonus for every step the episode lasts, so the guidance steers the
+    policy away from the terminating goal (the reason the robot configs use ``neg_log_b``).
+    """
+    demos = tmp_path / 'demos.npz'
+    behavior_demonstrations(demos)
+    cfg = config(tmp_path, 'logo', GuidanceConfig(
+        type='demonstrations', path=str(demos), delta_0=0.05, alpha=0.9, k_delta=5,
+        discriminator_updates=20, discriminator_cost=form))
+    result = train(cfg, str(tmp_path / form))
+    if learns:
+        assert result['eval_success_rate'] >= 0.9
+    else:
+        assert result['eval_success_rate'] <= 0.2

@@ -114,7 +114,10 @@ class Discriminator(nn.Module):
         At the optimum B* = rho_b / (rho_b + rho_pi) all three decrease in rho_b / rho_pi and
         differ by a state-action dependent positive transform; they differ in sign, which
         matters when episodes terminate: a cost that is always positive is minimised by
-        ending episodes early, one that is always negative acts as a survival bonus.
+        ending episodes early, one that is always negative acts as a survival bonus. Choose
+        by what termination means in the task: where it means failure (a MuJoCo walker
+        falling), ``log_one_minus_b``; where it means success (a robot reaching its
+        waypoint), ``neg_log_b``, or the survival bonus pays the agent to avoid the goal.
         """
         with torch.no_grad():
             x = self.logits(obs, actions)
@@ -126,10 +129,13 @@ class Discriminator(nn.Module):
                 return -x
         raise ValueError(f'unknown discriminator cost form {form!r}')
 
-    def gail_reward(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """GAIL / POfD reward -log(1 - B(s, a)) = softplus(logit)."""
-        with torch.no_grad():
-            return nn.functional.softplus(self.logits(obs, actions))
+    def gail_reward(self, obs: torch.Tensor, actions: torch.Tensor,
+                    form: str = 'log_one_minus_b') -> torch.Tensor:
+        """GAIL / POfD reward r(s, a) = -C(s, a) for the same ``form`` as ``cost``.
+
+        ``log_one_minus_b`` gives the usual -log(1 - B) >= 0; ``neg_log_b`` gives log B <= 0.
+        """
+        return -self.cost(obs, actions, form)
 
     def train_step(self, demo_obs: torch.Tensor, demo_actions: torch.Tensor,
                    policy_obs: torch.Tensor, policy_actions: torch.Tensor,

@@ -24,8 +24,8 @@ with pi_{k+1/2}, doubling the environment steps per iteration; C is then evaluat
 Separate value functions for the task reward (V_R) and for C (V_C); each is fitted after its
 advantages are computed, as in the TRPO code base the paper builds on.
 Baselines: ``trpo`` (improvement step only; on a dense env this is the expert), ``gail``
-(reward -log(1 - B)), ``pofd`` (env reward + lambda * -log(1 - B)), ``bc`` (behavior cloning
-only), ``bc_trpo`` (BC warm start, then TRPO).
+(reward -C, by default -log(1 - B)), ``pofd`` (env reward + lambda * (-C)), ``bc`` (behavior
+cloning only), ``bc_trpo`` (BC warm start, then TRPO).
 """
 import logging
 import time
@@ -168,7 +168,8 @@ class Learner:
         rewards = batch.rewards
         if name in ('gail', 'pofd'):
             x = self.projection(batch.flat(batch.obs))
-            disc_r = self.discriminator.gail_reward(x, batch.flat(batch.actions)).reshape(
+            disc_r = self.discriminator.gail_reward(
+                x, batch.flat(batch.actions), self.guidance.discriminator_cost).reshape(
                 rewards.shape)
             rewards = disc_r if name == 'gail' else rewards + self.algo.pofd_lambda * disc_r
         adv, ret = self._advantages(batch, rewards, self.value_reward)
