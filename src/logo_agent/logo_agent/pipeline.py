@@ -14,7 +14,8 @@ Stages (each skipped when its output is already complete, so a re-run continues)
    (``logo train`` run directories; an interrupted run resumes from checkpoints/latest.pt).
 4. evaluation of every final policy (checkpoints/latest.pt) and of the behavior policy on
    the same seeded waypoints (``eval.seed`` ..): success, collision, time to goal, path
-   length over straight-line distance; cached in each run's ``pipeline_eval.json``.
+   length over straight-line distance, with argmax actions (the policy node's default) and
+   with actions sampled from the policy (as trained); cached in ``pipeline_eval.json``.
 5. trajectories (behavior vs TRPO vs LOGO through a waypoint sequence, PyBullet) and
    ``OUT/REPORT.md``, ``OUT/summary.json``, PNG plots (logo_agent.report).
 
@@ -71,6 +72,9 @@ LABELS = {'behavior': 'behavior policy', 'logo': 'LOGO (pi_b)', 'logo_demos': 'L
           'expert_trpo': 'expert TRPO (dense)'}
 ENV_IDS = {'waypoint': 'logo_agent/BulletWaypoint-v0', 'obstacle': 'logo_agent/BulletObstacle-v0'}
 BEHAVIOR_NPZ = {'waypoint': 'waypoint_behavior.npz', 'obstacle': 'obstacle_behavior.npz'}
+
+
+EVAL_METRICS = ('success_rate', 'collision_rate', 'time_to_goal', 'path_ratio')
 
 
 class PipelineError(RuntimeError):
@@ -292,11 +296,18 @@ def load_policy(path: str, task: str):
     return policy
 
 
-def evaluate(policy_path: str, task: str, episodes: int, seed: int) -> Dict[str, Any]:
-    """Deterministic (argmax) episodes on the PyBullet env with seeds seed..seed+N-1."""
+def evaluate(policy_path: str, task: str, episodes: int, seed: int,
+             actions: str = 'argmax') -> Dict[str, Any]:
+    """Episodes on the PyBullet env with waypoint seeds seed..seed+N-1.
+
+    ``actions``: ``argmax`` (deterministic, the policy node's default) or ``sample`` (drawn
+    from the policy as during training, with a generator seeded by (seed, episode)).
+    """
     import gymnasium
     from logo_agent.envs.robot import register
 
+    if actions not in ('argmax', 'sample'):
+        raise ValueError(f"actions must be 'argmax' or 'sample', got {actions!r}")
     register()
     policy = load_policy(policy_path, task)
     env = gymnasium.make(ENV_IDS[task], reward='sparse')
@@ -305,10 +316,12 @@ def evaluate(policy_path: str, task: str, episodes: int, seed: int) -> Dict[str,
     try:
         for ep in range(episodes):
             obs, info = env.reset(seed=seed + ep)
+            rng = np.random.default_rng((seed, ep)) if actions == 'sample' else None
             start = np.asarray(env.unwrapped.task.config.start_pose[:2], dtype=float)
             done, length, last = False, 0.0, start
             while not done:
-                obs, _, term, trunc, info = env.step(int(policy.act(obs)))
+                action = policy.act(obs) if rng is None else policy.sample(obs, rng)
+                obs, _, term, trunc, info = env.step(int(action))
                 done = term or trunc
                 pose = np.asarray(info['pose'][:2], dtype=float)
                 if last is not None:
@@ -324,7 +337,7 @@ def evaluate(policy_path: str, task: str, episodes: int, seed: int) -> Dict[str,
         env.close()
     ok = [r for r in rows if r['success']]
     return {
-        'policy': policy_path, 'episodes': episodes, 'seed': seed,
+        'policy': policy_path, 'episodes': episodes, 'seed': seed, 'actions': actions,
         'success_rate': float(np.mean([r['success'] for r in rows])),
         'collision_rate': float(np.mean([r['collision'] for r in rows])),
         'time_to_goal': float(np.mean([r['time'] for r in ok])) if ok else math.nan,
@@ -338,10 +351,12 @@ def _eval_job(policy_path: str, task: str, episodes: int, seed: int, out: str
     os.environ.setdefault('OMP_NUM_THREADS', '1')
     cached = _read_json(Path(out))
     key = {'policy': policy_path, 'episodes': episodes, 'seed': seed,
-           'mtime': os.path.getmtime(policy_path)}
+           'mtime': os.path.getmtime(policy_path), 'actions': ['argmax', 'sample']}
     if cached and cached.get('key') == key:
         return cached
-    result = dict(evaluate(policy_path, task, episodes, seed), key=key)
+    sampled = evaluate(policy_path, task, episodes, seed, 'sample')
+    result = dict(evaluate(policy_path, task, episodes, seed), key=key,
+                  sampled={k: sampled[k] for k in EVAL_METRICS})
     _write_json(Path(out), result)
     return result
 

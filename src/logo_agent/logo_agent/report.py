@@ -35,8 +35,32 @@ def _aggregate(rows: List[Dict[str, Any]]) -> Dict[str, Any]:
     return out
 
 
-def summarize(preset, runs, evals, behavior) -> Dict[str, Any]:
-    """Per task and method: mean (and std over seeds) of the evaluation metrics."""
+def _sampled(rows: List[Dict[str, Any]]) -> Optional[Dict[str, Any]]:
+    """Aggregate of the sampled-action evaluations (None for caches without them)."""
+    rows = [r['sampled'] for r in rows if r.get('sampled')]
+    return _aggregate(rows) if rows else None
+
+
+def display_path(path: str, out_dir: Path) -> str:
+    """``path`` as a reader finds it: in the package (``logo_agent/...``) or relative to OUT.
+
+    The summary is committed and read on other machines, so it holds no absolute paths of the
+    checkout that produced it.
+    """
+    from logo_agent.pipeline import PACKAGE
+    p = Path(path).resolve()
+    try:
+        return str(Path(PACKAGE.name) / p.relative_to(PACKAGE))
+    except ValueError:
+        return os.path.relpath(p, Path(out_dir).resolve())
+
+
+def summarize(preset, runs, evals, behavior, out_dir: Path = Path('.')) -> Dict[str, Any]:
+    """Per task and method: mean (and std over seeds) of the evaluation metrics.
+
+    The top-level metrics use argmax actions; ``sampled`` holds the same aggregate with
+    actions drawn from the policy.
+    """
     from logo_agent.trainer import read_metrics
     tasks: Dict[str, Any] = {}
     for task in preset.tasks:
@@ -44,7 +68,9 @@ def summarize(preset, runs, evals, behavior) -> Dict[str, Any]:
         b = evals.get((task.name, 'behavior', None))
         if b:
             methods['behavior'] = dict(_aggregate([b]), seeds=[], env_steps=None,
-                                       episodes=b['episodes'], policy=behavior['npz'][task.name])
+                                       episodes=b['episodes'], sampled=_sampled([b]),
+                                       policy=display_path(behavior['npz'][task.name],
+                                                           out_dir))
         for method in task.methods:
             keys = [k for k in runs if k[0] == task.name and k[1] == method]
             rows = [evals[k] for k in keys if k in evals]
@@ -53,7 +79,8 @@ def summarize(preset, runs, evals, behavior) -> Dict[str, Any]:
                 metrics = read_metrics(str(runs[k]))
                 if metrics:
                     steps.append(int(metrics[-1]['env_steps']))
-            methods[method] = dict(_aggregate(rows), seeds=sorted(k[2] for k in keys),
+            methods[method] = dict(_aggregate(rows), sampled=_sampled(rows),
+                                   seeds=sorted(k[2] for k in keys),
                                    env_steps=max(steps) if steps else None,
                                    iterations=task.iterations,
                                    per_seed={str(k[2]): {m: _nan(evals[k][m]) for m in (
@@ -208,14 +235,16 @@ def write_report(preset, out_dir: Path, runs, evals, paths, behavior, bags, ship
                  deployment, timing) -> Dict[str, Any]:
     """Write OUT/summary.json, OUT/REPORT.md and the PNGs; return the summary."""
     from logo_agent.pipeline import LABELS
-    tasks = summarize(preset, runs, evals, behavior)
+    tasks = summarize(preset, runs, evals, behavior, out_dir)
     curves = _plot_curves(preset, runs, out_dir)
     figs = _plot_paths(preset, paths, deployment, out_dir)
     summary = {
         'preset': preset.name, 'tasks': tasks, 'timing': timing,
-        'behavior_policy': {k: behavior[k] for k in ('checkpoint', 'source', 'fingerprint')},
+        'behavior_policy': dict({k: behavior[k] for k in ('source', 'fingerprint')},
+                                checkpoint=display_path(behavior['checkpoint'], out_dir)),
         'eval': {'episodes': preset.eval_episodes, 'seed': preset.eval_seed,
-                 'actions': 'argmax', 'env': 'PyBullet (logo_agent/Bullet*-v0), sparse'},
+                 'actions': 'argmax', 'sampled': 'actions drawn from the policy',
+                 'env': 'PyBullet (logo_agent/Bullet*-v0), sparse'},
         'shipped_policies': {k: os.path.relpath(v, out_dir) for k, v in shipped.items()},
         'deployment': None if not deployment else {
             k: deployment[k] for k in ('waypoints', 'reached', 'reason', 'wall_seconds',
@@ -240,7 +269,10 @@ def write_report(preset, out_dir: Path, runs, evals, paths, behavior, bags, ship
              f"simulator; config fingerprint {behavior['fingerprint']}). Evaluation: "
              f'{preset.eval_episodes} episodes per policy, waypoint seeds {preset.eval_seed}..'
              f'{preset.eval_seed + preset.eval_episodes - 1} (the same waypoints for every '
-             'policy), deterministic (argmax) actions, PyBullet.',
+             'policy) in PyBullet, twice: with deterministic (argmax) actions, what the '
+             "policy node does by default, and with actions sampled from the policy's "
+             'distribution, the policy the algorithms optimise (the policy node with '
+             '`action_selection: sample`). The targets are judged on argmax.',
              '']
     for task in preset.tasks:
         methods = tasks[task.name]
@@ -249,14 +281,18 @@ def write_report(preset, out_dir: Path, runs, evals, paths, behavior, bags, ship
                   f'overrides it: {list(task.overrides) or "no overrides"}); base experiment '
                   f'`{task.base}`.', '',
                   '| method | seeds | env steps | success | collisions | time to goal [s] '
-                  '| path / straight line |', '|---|---|---:|---:|---:|---:|---:|']
+                  '| path / straight line | success, sampled | collisions, sampled |',
+                  '|---|---|---:|---:|---:|---:|---:|---:|---:|']
         for method, m in methods.items():
+            smp = m.get('sampled') or {}
             lines.append(
                 f"| {LABELS[method]} | {len(m['seeds']) or '-'} | {m['env_steps'] or '-'} | "
                 f"{_pct(m['success_rate'], m['success_rate_std'])} | "
                 f"{_pct(m['collision_rate'], m['collision_rate_std'])} | "
                 f"{_num(m['time_to_goal'], m['time_to_goal_std'], '{:.1f}')} | "
-                f"{_num(m['path_ratio'], m['path_ratio_std'])} |")
+                f"{_num(m['path_ratio'], m['path_ratio_std'])} | "
+                f"{_pct(smp.get('success_rate'), smp.get('success_rate_std'))} | "
+                f"{_pct(smp.get('collision_rate'), smp.get('collision_rate_std'))} |")
         lines += ['', "± = standard deviation over seeds (of each seed's mean over the "
                   'evaluation episodes); time to goal and path ratio over successful '
                   'episodes only.', '', f'Targets (issue 7): {TARGETS[task.name]}.', '',

@@ -45,8 +45,21 @@ def test_summary_and_report(tiny_run):
         assert methods[name]['seeds'] == [0]
         assert methods[name]['env_steps'] == 256
         assert 0.0 <= methods[name]['success_rate'] <= 1.0
+        # Also evaluated with actions drawn from the policy.
+        assert 0.0 <= methods[name]['sampled']['success_rate'] <= 1.0
     # The shipped behavior policy reaches most waypoints; evaluated on the same seeds.
     assert methods['behavior']['success_rate'] >= 0.5
+    assert methods['behavior']['sampled']['success_rate'] >= 0.5
+    # The summary is committed: no absolute path of the checkout that wrote it.
+    assert methods['behavior']['policy'] == 'logo_agent/pretrained/waypoint_behavior.npz'
+
+    def strings(x):
+        if isinstance(x, dict):
+            return [s for v in x.values() for s in strings(v)]
+        if isinstance(x, list):
+            return [s for v in x for s in strings(v)]
+        return [x] if isinstance(x, str) else []
+    assert not [s for s in strings(data) if os.path.isabs(s)]
     assert data['behavior_policy']['source'] == 'shipped'
     report = (out / 'REPORT.md').read_text()
     assert '| LOGO (pi_b) | 1 | 256 |' in report and 'TRPO (sparse)' in report
