@@ -62,13 +62,13 @@ def make_sb3():
     """Return a function timing sb3-contrib TRPO.train() on its buffer (seconds)."""
     import gymnasium
     from sb3_contrib import TRPO
-    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.logger import Logger
 
     env = gymnasium.make('InvertedDoublePendulum-v5')
     model = TRPO('MlpPolicy', env, n_steps=BATCH, seed=0, verbose=0, device='cpu',
                  policy_kwargs={'net_arch': {'pi': [128, 128], 'vf': [128, 128]},
                                 'activation_fn': torch.nn.Tanh})
-    model.set_logger(configure(None, []))
+    model.set_logger(Logger(None, []))  # configure(None) would make a /tmp/SB3-* dir
     model.learn(total_timesteps=BATCH)  # collects one buffer and runs one train()
 
     def run() -> float:

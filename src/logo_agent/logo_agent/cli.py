@@ -25,8 +25,10 @@ class CliError(Exception):
 
 def _cmd_train(args: argparse.Namespace) -> int:
     from logo_agent.config import load_config
+    from logo_agent.policies import limit_torch_threads
     from logo_agent.trainer import load_run_config, train
 
+    limit_torch_threads()
     if os.path.isdir(args.config):
         if not args.resume:
             raise CliError(f'{args.config} is a directory: pass a config file, or --resume '

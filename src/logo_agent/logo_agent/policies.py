@@ -18,6 +18,7 @@ Box actions ``log_std`` (act_dim,). ``out`` is the logits of a categorical distr
 Observation normalisation is kept outside the network (``RunningMeanStd``) and stored next to it
 in checkpoints as ``obs_rms``.
 """
+import os
 from typing import Dict, Optional, Sequence
 
 import numpy as np
@@ -26,6 +27,19 @@ from torch import nn
 
 OBS_CLIP = 10.0
 OBS_EPS = 1e-8
+
+
+def limit_torch_threads() -> int:
+    """Use one intra-op torch thread unless ``OMP_NUM_THREADS`` asks for more; return it.
+
+    The networks are 128x128 MLPs on batches of 2048: extra threads buy nothing. Measured on
+    the 2-core machine: two waypoint LOGO trainings side by side (a third job running) took
+    10 s per iteration with torch's default thread count and 2 s with one thread each.
+    """
+    requested = os.environ.get('OMP_NUM_THREADS', '')
+    threads = int(requested) if requested.isdigit() and int(requested) > 0 else 1
+    torch.set_num_threads(threads)
+    return threads
 
 
 class RunningMeanStd:

@@ -140,9 +140,11 @@ def test_bad_arguments_are_clear():
 @pytest.mark.learning
 def test_sb3_contrib_trpo_learns_on_a_robot_env():
     from sb3_contrib import TRPO
+    from stable_baselines3.common.logger import Logger
     env = gymnasium.make('logo_agent/KinematicWaypoint-v0', reward='dense')
     model = TRPO('MlpPolicy', env, n_steps=256, batch_size=128, seed=0, verbose=0,
                  policy_kwargs={'net_arch': [32, 32]})
+    model.set_logger(Logger(None, []))  # sb3's default logger makes a /tmp/SB3-* directory
     model.learn(total_timesteps=512)
     assert model.num_timesteps >= 512
     action, _ = model.predict(env.observation_space.sample(), deterministic=True)
