@@ -9,7 +9,8 @@ Stages (each skipped when its output is already complete, so a re-run continues)
    is reused when its fingerprint (experiment, env id, algorithm, iterations, env steps)
    matches that config; otherwise it is trained under ``OUT/runs/behavior``.
 2. demonstrations: ``logo record-demos`` (sim node in PyBullet, policy node with the behavior
-   policy, recorder) writes one rosbag2 per task under ``OUT/work/bags/``.
+   policy, recorder) writes one rosbag2 per task under ``OUT/work/bags/``, in realtime, while
+   the runs that need no demonstrations already train.
 3. training runs, one per (task, method, seed), under ``OUT/work/runs/TASK/METHOD/seedS``
    (``logo train`` run directories; an interrupted run resumes from checkpoints/latest.pt).
 4. evaluation of every final policy (checkpoints/latest.pt) and of the behavior policy on
@@ -223,6 +224,11 @@ def behavior_policy(preset: Preset, work: Path) -> Dict[str, Any]:
 # ---------------------------------------------------------------------------- stage 2
 
 
+def needs_bags(task: str, method: str) -> bool:
+    """Whether ``method`` on ``task`` learns from the demonstration bags."""
+    return any('{bags}' in s for s in METHODS[task][method])
+
+
 def record_bags(task: TaskPlan, behavior: Dict[str, Any], work: Path) -> Path:
     """Return the task's demonstration bag, recording it unless complete."""
     from logo_agent.record_demos import record_demos
@@ -260,6 +266,14 @@ def run_overrides(task: TaskPlan, method: str, seed: int, behavior: Dict[str, An
     return [f'name={task.name}_{method}', f'train.seed={seed}',
             f'train.iterations={task.iterations}', 'train.eval_every=1000000',
             *task.overrides, *sets, *task.method_overrides.get(method, ())]
+
+
+def _worker_init() -> None:
+    """Training and evaluation workers yield the CPU to the realtime ROS processes."""
+    try:
+        os.nice(5)
+    except OSError:  # not permitted: keep the priority
+        pass
 
 
 def _train_job(base: str, overrides: List[str], run_dir: str, iterations: int) -> str:
@@ -434,25 +448,39 @@ def run_pipeline(preset: Preset, out: str, workers: Optional[int] = None,
     workers = workers or preset.workers
     behavior = behavior_policy(preset, work_dir)
     LOG.info('behavior policy: %s (%s)', behavior['checkpoint'], behavior['source'])
-    bags = {}
-    for task in preset.tasks:
-        if any(METHODS[task.name][m] and '{bags}' in ' '.join(METHODS[task.name][m])
-               for m in task.methods):
-            bags[task.name] = record_bags(task, behavior, work_dir)
+    bags: Dict[str, Path] = {}
     ctx = multiprocessing.get_context('spawn')
     runs: Dict[Tuple[str, str, int], Path] = {}
-    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=ctx) as pool:
+    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=ctx,
+                                                initializer=_worker_init) as pool:
         futures = {}
-        # Longest first: obstacle runs cost about twice a waypoint run per iteration.
-        for task in sorted(preset.tasks, key=lambda t: t.name != 'obstacle'):
-            for method, seed in task.runs():
-                run = work_dir / 'runs' / task.name / method / f'seed{seed}'
-                runs[(task.name, method, seed)] = run
-                if _run_complete(run, task.iterations):
-                    continue
-                futures[pool.submit(_train_job, _resolve(task.base), run_overrides(
-                    task, method, seed, behavior, bags.get(task.name)), str(run),
-                    task.iterations)] = (task.name, method, seed)
+
+        def submit(with_bags: bool) -> None:
+            # Longest first: obstacle runs cost about twice a waypoint run per iteration.
+            for task in sorted(preset.tasks, key=lambda t: t.name != 'obstacle'):
+                for method, seed in task.runs():
+                    if needs_bags(task.name, method) != with_bags:
+                        continue
+                    run = work_dir / 'runs' / task.name / method / f'seed{seed}'
+                    runs[(task.name, method, seed)] = run
+                    if _run_complete(run, task.iterations):
+                        continue
+                    futures[pool.submit(_train_job, _resolve(task.base), run_overrides(
+                        task, method, seed, behavior, bags.get(task.name)), str(run),
+                        task.iterations)] = (task.name, method, seed)
+
+        # The runs without demonstrations train while the bags are recorded (in realtime,
+        # through the ROS graph: mostly waiting), then the runs that read the bags.
+        submit(with_bags=False)
+        try:
+            for task in preset.tasks:
+                if any(needs_bags(task.name, m) for m in task.methods):
+                    bags[task.name] = record_bags(task, behavior, work_dir)
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            raise
+        submit(with_bags=True)
         trained = len(futures)
         for future in concurrent.futures.as_completed(futures):
             name = '/'.join(map(str, futures[future]))
