@@ -236,6 +236,14 @@ def test_obstacle_node_survives_bad_scans_stale_sensors_and_disordered_stamps(tm
                                     int(rng.integers(0, 999_999_999)))
         cmds = _settled(robot, 1.0)
         assert proc.poll() is None and cmds and _bounded(cmds)
+        # messages keep coming at 20 Hz but re-send one stamp (a frozen driver): stop
+        robot.stamp_fn = lambda i: (42, 0)
+        _wait(lambda: _all_zero(robot.since(time.monotonic() - 0.15)), 3,
+              'stop on a frozen stamp', **alive)
+        assert robot.last_status().get('reason') in ('odom stale', 'scan stale')
+        robot.stamp_fn = lambda i: (100 + i // 20, (i % 20) * 50_000_000)
+        _wait(lambda: _driving(robot.since(time.monotonic() - 0.3)), 5, 'stamps advance again',
+              **alive)
         # both sensors stop: the robot stops
         robot.odom_on = robot.scan_on = False
         _wait(lambda: _all_zero(robot.since(time.monotonic() - 0.15)), 3, 'stop on silence',

@@ -50,6 +50,32 @@ def test_stale_and_invalid_odom_stop():
     assert ctl.decide(11.0).reason == 'odom invalid'
 
 
+def test_a_repeated_stamp_is_not_fresh_data():
+    """A driver re-sending its last odom (same stamp) at full rate still counts as stale."""
+    ctl, _ = make('obstacle', sensor_timeout=0.5)
+    ctl.set_goals([(0.0, 1.0)])
+    scan = np.full(360, 2.0)
+    ctl.on_odom(START, 0.0, stamp=7_000_000_000)
+    ctl.on_scan(scan, 0.0, stamp=7_000_000_000)
+    assert ctl.decide(0.1).driving
+    for k in range(1, 11):  # 1 s of odom at 10 Hz, all with the first stamp
+        ctl.on_odom(START, 0.1 * k, stamp=7_000_000_000)
+        ctl.on_scan(scan, 0.1 * k, stamp=7_000_000_000 + 100_000_000 * k)
+    assert ctl.decide(1.0).reason == 'odom stale'
+    ctl.on_odom(START, 1.0, stamp=8_000_000_000)  # new data: drive again
+    assert ctl.decide(1.0).driving
+    # the scan repeats its stamp while odom advances: stale scan
+    for k in range(1, 7):
+        ctl.on_odom(START, 1.0 + 0.1 * k, stamp=8_000_000_000 + 100_000_000 * k)
+        ctl.on_scan(scan, 1.0 + 0.1 * k, stamp=8_000_000_000)
+    assert ctl.decide(1.6).reason == 'scan stale'
+    # unstamped publishers (stamp 0) and stamps that go back (a sim reset) are fresh
+    for k in range(1, 11):
+        ctl.on_odom(START, 2.0 + 0.1 * k, stamp=0)
+        ctl.on_scan(scan, 2.0 + 0.1 * k, stamp=10_000_000_000 - 100_000_000 * k)
+    assert ctl.decide(3.0).driving
+
+
 def test_obstacle_task_needs_a_fresh_valid_scan():
     ctl, policy = make('obstacle', sensor_timeout=0.3)
     ctl.set_goals([(0.0, 1.0)])

@@ -5,7 +5,10 @@ waypoints it tracks in order, and a policy. Each control tick it either drives (
 command, clamped to the robot's limits) or stops with a reason:
 
 - ``no policy``, ``no goal``, ``goal reached`` (the last waypoint is done);
-- ``odom stale`` / ``scan stale``: the latest message is older than ``sensor_timeout``;
+- ``odom stale`` / ``scan stale``: no new message for ``sensor_timeout`` seconds. A message
+  that repeats the previous one's header stamp brings no new data and does not count (a
+  bridge or driver re-publishing its last value); a zero stamp (an unstamped publisher) and
+  a stamp that moves backwards (a simulator reset) do;
 - ``odom invalid`` / ``scan invalid``: NaN or inf in the pose, or a lidar sector without one
   valid beam (the obstacle task only needs the scan);
 - ``goal timeout``: the current waypoint was not reached within ``goal_timeout`` seconds of
@@ -70,6 +73,11 @@ class Decision:
     goal: Optional[Tuple[float, float]]
 
 
+def _repeats(stamp: Optional[int], previous: Optional[int]) -> bool:
+    """Whether a message re-sends the previous one (same non-zero header stamp)."""
+    return stamp is not None and stamp != 0 and stamp == previous
+
+
 def parse_waypoints(flat: Sequence[float]) -> List[Tuple[float, float]]:
     """Turn the ``waypoints`` parameter [x1, y1, x2, y2, ...] into pairs (odom frame)."""
     values = [float(v) for v in flat]
@@ -99,8 +107,10 @@ class PolicyController:
         self._goal_since = -math.inf
         self._pose: Optional[np.ndarray] = None
         self._pose_time = -math.inf
+        self._pose_stamp: Optional[int] = None
         self._scan: Optional[np.ndarray] = None
         self._scan_time = -math.inf
+        self._scan_stamp: Optional[int] = None
 
     # -- inputs -------------------------------------------------------------------------
     def set_goals(self, goals: Sequence[Tuple[float, float]]) -> None:
@@ -109,13 +119,21 @@ class PolicyController:
         self.goal_index = 0
         self._anchor = None
 
-    def on_odom(self, pose: Sequence[float], now: float) -> None:
+    def on_odom(self, pose: Sequence[float], now: float, stamp: Optional[int] = None) -> None:
+        """Take an odom pose that arrived at ``now``; ``stamp``: its header stamp [ns]."""
+        if _repeats(stamp, self._pose_stamp):
+            return
         self._pose = np.asarray(pose, dtype=np.float64)
         self._pose_time = now
+        self._pose_stamp = stamp
 
-    def on_scan(self, ranges: Sequence[float], now: float) -> None:
+    def on_scan(self, ranges: Sequence[float], now: float, stamp: Optional[int] = None) -> None:
+        """Take a scan that arrived at ``now``; ``stamp``: its header stamp [ns]."""
+        if _repeats(stamp, self._scan_stamp):
+            return
         self._scan = np.asarray(ranges, dtype=np.float64)
         self._scan_time = now
+        self._scan_stamp = stamp
 
     @property
     def current_goal(self) -> Optional[Tuple[float, float]]:

@@ -61,6 +61,11 @@ def yaw_from_quaternion(q) -> float:
     return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
+def _stamp_ns(stamp) -> int:
+    """Return a builtin_interfaces/Time as integer nanoseconds."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
 def _make_node_class():
     from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
     from logo_agent.inference import InferenceError, NumpyPolicy
@@ -224,7 +229,7 @@ def _make_node_class():
             self._odom_stamp = msg.header.stamp
             self.controller.on_odom(
                 (pose.position.x, pose.position.y, yaw_from_quaternion(pose.orientation)),
-                self.now())
+                self.now(), _stamp_ns(msg.header.stamp))
             if self.trigger == 'odom':
                 self.tick()
 
@@ -235,7 +240,7 @@ def _make_node_class():
                 ranges = np.frombuffer(ranges, dtype=np.float32)
             except (TypeError, ValueError):
                 ranges = np.asarray(ranges, dtype=np.float32)
-            self.controller.on_scan(ranges, self.now())
+            self.controller.on_scan(ranges, self.now(), _stamp_ns(msg.header.stamp))
 
         def on_goal(self, msg) -> None:
             goal = (msg.pose.position.x, msg.pose.position.y)
