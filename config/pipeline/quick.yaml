@@ -1,12 +1,12 @@
 # `logo pipeline --preset quick`: the README's main command. A subset of the paper preset
-# sized to finish within 15 minutes on 2 cores: measured 3.8 min wall on an idle 2-core
-# machine with 10 waypoint / 14 obstacle iterations (about 1.8 s per waypoint and 3.5 s per
-# obstacle iteration of 2048 PyBullet steps), so the budget is 20 / 40 iterations: waypoint
-# LOGO (known pi_b) and TRPO (sparse) over 3 seeds and LOGO with the demonstration bags on
-# seed 0; obstacle LOGO (censored pi_b) over 3 seeds and TRPO on seed 0; 20 evaluation
-# episodes (paper hyperparameters otherwise). No BC-TRPO, GAIL, POfD, expert TRPO or
-# censored-demo runs: those are in paper.yaml. It shows the direction of the effect, not the
-# converged numbers.
+# sized to finish within 15 minutes on 2 cores. Costs measured on an idle 2-core machine:
+# about 1.8 s per waypoint and 3.5 s per obstacle iteration of 2048 PyBullet steps; the
+# demonstration bags are recorded in realtime (about 13 s per episode) while the runs that
+# need none already train. Budget: waypoint LOGO (known pi_b), TRPO (sparse) and LOGO with
+# the demonstration bags (discriminator) over 3 seeds, 20 iterations; obstacle LOGO
+# (censored pi_b) over 3 seeds and TRPO on seed 0, 60 iterations; 20 evaluation episodes
+# (paper hyperparameters otherwise). No BC-TRPO, GAIL, POfD, expert TRPO or censored-demo
+# runs: those are in paper.yaml. It shows the direction of the effect, not converged numbers.
 name: quick
 expected_minutes: 15
 workers: 2
@@ -20,11 +20,10 @@ tasks:
     base: experiments/logo_waypoint.yaml      # delta_0 0.01, alpha 0.95, K_delta 5, batch 2048
     iterations: 20
     methods: [logo, trpo, logo_demos]
-    method_seeds: {logo_demos: [0]}
     demo_episodes: 10
   obstacle:
     base: experiments/logo_obstacle.yaml      # delta_0 0.008, alpha 0.9, K_delta 5, batch 2048
-    iterations: 40
+    iterations: 60
     methods: [logo, trpo]
     method_seeds: {trpo: [0]}
     demo_episodes: 10
