@@ -12,6 +12,20 @@ Run directory (DESIGN.md section 8)::
 Every file is written atomically. ``Trainer(cfg, run_dir, resume=True)`` continues a run from
 ``checkpoints/latest.pt`` (the metrics rows after that checkpoint are dropped; the envs are
 re-seeded from the seed and the iteration, so a resumed run is not bit-identical).
+
+Driving a trainer (what ``logo train`` and the learner node do)::
+
+    trainer = Trainer(cfg, run_dir)
+    trainer.run(should_stop=stop_event.is_set, on_iteration=publish)  # or, by hand:
+    while not trainer.finished:
+        row = trainer.iterate()          # one iteration; its metrics.csv row
+    trainer.save_checkpoint('latest')    # checkpoints/latest.pt, with the state to resume
+    trainer.restore()                    # back to checkpoints/latest.pt (e.g. a robot was lost)
+
+Rollouts: envs that step in two halves (``send_action`` / ``finish_step``, the robot envs) get
+every command before any reply is awaited, so robots in other processes (ROS sim nodes, real
+robots) move at the same time; other envs take the plain ``step``. The results are the same
+as stepping the envs one after the other.
 """
 import csv
 import io
@@ -20,7 +34,7 @@ import math
 import os
 import tempfile
 import time
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 from logo_agent.algo.guidance import BehaviorPolicyCost
 from logo_agent.algo.logo import Batch, Learner
@@ -67,16 +81,53 @@ def _write_atomic_text(path: str, text: str) -> None:
     os.replace(tmp, path)
 
 
-class VectorRollout:
-    """N copies of an env stepped together; episodes continue across iterations."""
+def split_step_env(env: Any) -> Optional[Any]:
+    """Return the env under ``env`` that steps in two halves, or None.
 
-    def __init__(self, env_id: str, kwargs: Dict[str, Any], num_envs: int, seed: int) -> None:
+    Two halves: ``send_action(a)`` hands the command over and returns at once,
+    ``finish_step()`` waits for the outcome and returns what ``step(a)`` would. Only the
+    wrappers ``gymnasium.make`` adds on its own (OrderEnforcing, PassiveEnvChecker: neither
+    changes a step's result) may sit above it; under any other wrapper (TimeLimit, say) the
+    env keeps its plain ``step``.
+    """
+    from gymnasium import Wrapper
+    from gymnasium.wrappers import OrderEnforcing, PassiveEnvChecker
+
+    while isinstance(env, Wrapper):
+        if type(env) not in (OrderEnforcing, PassiveEnvChecker):
+            return None
+        env = env.env
+    if callable(getattr(env, 'send_action', None)) and callable(getattr(env, 'finish_step',
+                                                                        None)):
+        return env
+    return None
+
+
+class VectorRollout:
+    """N copies of an env stepped together; episodes continue across iterations.
+
+    Envs that step in two halves (:func:`split_step_env`) are sent their actions first, then
+    every step is finished in env order, so robots behind them advance concurrently. Two envs
+    on the same robot (the same ROS namespace) keep the plain step: their commands must not
+    overlap. ``concurrent=False`` steps every env in turn with its plain ``step`` (the
+    reference the concurrent rollout is tested and benchmarked against).
+    """
+
+    def __init__(self, env_id: str, kwargs: Dict[str, Any], num_envs: int, seed: int,
+                 concurrent: bool = True) -> None:
         self.envs = []
         try:
             for _ in range(num_envs):
                 self.envs.append(make_env(env_id, kwargs))
             self.space = self.envs[0].action_space
             self.discrete = hasattr(self.space, 'n')
+            self.split: List[Optional[Any]] = [
+                split_step_env(env) if concurrent else None for env in self.envs]
+            robots = [getattr(getattr(inner, 'backend', None), 'namespace', None)
+                      for inner in self.split]
+            for i, robot in enumerate(robots):
+                if robot is not None and robots.count(robot) > 1:
+                    self.split[i] = None
             self.reseed(seed)
         except BaseException:
             # An env that fails its first reset (e.g. a robot that does not answer) must not
@@ -108,10 +159,18 @@ class VectorRollout:
                 logps.append(policy.log_prob(x, a))
             acts.append(a)
             a_np = a.numpy()
+            env_actions = [int(a_np[i]) if self.discrete else np.clip(
+                a_np[i], self.space.low, self.space.high) for i in range(n)]
+            # Every robot gets its command before any reply is awaited: they move together.
+            for split, env_a in zip(self.split, env_actions):
+                if split is not None:
+                    split.send_action(env_a)
             for i, env in enumerate(self.envs):
-                env_a = int(a_np[i]) if self.discrete else np.clip(
-                    a_np[i], self.space.low, self.space.high)
-                obs, r, te, tr, info = env.step(env_a)
+                split = self.split[i]
+                if split is not None:
+                    obs, r, te, tr, info = split.finish_step()
+                else:
+                    obs, r, te, tr, info = env.step(env_actions[i])
                 rewards[t, i], term[t, i], trunc[t, i] = r, te, tr
                 raw_next[t, i] = obs
                 self.episode_return[i] += r
@@ -209,7 +268,13 @@ def load_guidance(cfg: ExperimentConfig, obs_dim: int, action_space, learner_kwa
 
 
 class Trainer:
-    """Runs ``cfg`` in ``run_dir`` (created, or resumed when ``resume``)."""
+    """Runs ``cfg`` in ``run_dir`` (created, or resumed when ``resume``).
+
+    Public API: :meth:`run` (the whole run, or until ``should_stop``), :meth:`iterate` (one
+    iteration), :meth:`save_checkpoint`, :meth:`restore` (back to checkpoints/latest.pt),
+    :attr:`finished`, :attr:`iteration` (iterations done), :attr:`checkpoint_iteration`
+    (iterations in checkpoints/latest.pt), :attr:`interrupted_iteration`, :attr:`last_eval`.
+    """
 
     def __init__(self, cfg: ExperimentConfig, run_dir: str, resume: bool = False) -> None:
         self.cfg = cfg
@@ -261,6 +326,10 @@ class Trainer:
         self.best_eval = -math.inf
         self.wall_offset = 0.0
         self.last_eval: Dict[str, float] = {}
+        #: Iterations recorded in checkpoints/latest.pt (None before the first one).
+        self.checkpoint_iteration: Optional[int] = None
+        self._t_start: Optional[float] = None
+        self._running: Optional[int] = None
         _write_atomic_text(os.path.join(self.run_dir, 'config.yaml'),
                            yaml.safe_dump(to_dict(cfg), sort_keys=False))
         if resume:
@@ -311,6 +380,9 @@ class Trainer:
         self.env_steps = int(state['env_steps'])
         self.best_eval = float(state['best_eval'])
         self.wall_offset = float(state['wall_time'])
+        self.checkpoint_iteration = self.iteration
+        if self._t_start is not None:  # restored mid-run: the clock goes on from the checkpoint
+            self._t_start = time.perf_counter()
         self.rollout.reseed(self.cfg.train.seed + 7919 * self.iteration)
         path = os.path.join(self.run_dir, 'metrics.csv')
         rows: Dict[int, Dict[str, str]] = {}
@@ -335,38 +407,111 @@ class Trainer:
         _write_atomic_text(path, buf.getvalue())
         LOG.info('resumed %s at iteration %d', self.run_dir, self.iteration)
 
-    def _save(self, name: str, with_state: bool, extra_meta: Dict[str, Any]) -> str:
+    def _wall(self) -> float:
+        if self._t_start is None:
+            return self.wall_offset
+        return self.wall_offset + time.perf_counter() - self._t_start
+
+    # ------------------------------------------------------------------------ public API
+    @property
+    def finished(self) -> bool:
+        """True once ``train.iterations`` iterations are done."""
+        return self.iteration >= self.cfg.train.iterations
+
+    @property
+    def interrupted_iteration(self) -> Optional[int]:
+        """The iteration an exception cut short (its partial state is live), else None.
+
+        Until :meth:`restore` brings back checkpoints/latest.pt, :meth:`iterate` and saving
+        ``latest`` refuse: the policy may hold an update whose metrics row was never written.
+        """
+        return self._running
+
+    def start(self) -> None:
+        """Start the wall clock of this session (idempotent; :meth:`iterate` calls it)."""
+        if self._t_start is None:
+            self._t_start = time.perf_counter()
+
+    def save_checkpoint(self, name: str = 'latest', with_state: Optional[bool] = None,
+                        **extra_meta: Any) -> str:
+        """Write ``checkpoints/<name>.pt`` atomically and return its path.
+
+        ``with_state`` (default: ``name == 'latest'``) adds the trainer state a resume needs;
+        ``extra_meta`` goes into the checkpoint's meta (e.g. ``eval_return``).
+        """
+        if with_state is None:
+            with_state = name == 'latest'
+        if with_state and self._running is not None:
+            raise TrainError(f'{self.run_dir}: iteration {self._running} was interrupted; '
+                             'restore() the last checkpoint before saving the state')
         path = os.path.join(self.ckpt_dir, f'{name}.pt')
         meta = dict(self.meta, iteration=self.iteration, env_steps=self.env_steps,
                     **extra_meta)
         save_checkpoint(path, self.learner.policy, self.obs_rms, meta,
                         self._trainer_state() if with_state else None)
+        if name == 'latest':
+            self.checkpoint_iteration = self.iteration
         return path
 
-    def _wall(self) -> float:
-        return self.wall_offset + time.perf_counter() - self._t_start
+    def save_if_unsaved(self, **extra_meta: Any) -> Optional[str]:
+        """Save ``latest`` if iterations finished since the last one (a stop between them).
 
-    # ---------------------------------------------------------------------------- loop
-    def run(self) -> Dict[str, float]:
-        cfg, tr = self.cfg, self.cfg.train
-        self._t_start = time.perf_counter()
-        iterator = range(self.iteration, tr.iterations)
+        Returns its path, or None when there was nothing new or the running iteration was
+        interrupted (checkpoints/latest.pt stays the last complete state).
+        """
+        if self._running is not None or self.checkpoint_iteration == self.iteration:
+            return None
+        meta = {'eval_return': self.last_eval.get('eval_return', math.nan)}
+        meta.update(extra_meta)
+        return self.save_checkpoint('latest', **meta)
+
+    def restore(self) -> None:
+        """Go back to checkpoints/latest.pt: policy, normaliser, learner, RNG and counters.
+
+        Metrics rows after it are dropped and every env is reset (fresh episodes). Raises
+        whatever an env's reset raises (e.g. a robot that is still gone); call it again.
+        """
+        latest = os.path.join(self.ckpt_dir, 'latest.pt')
+        if not os.path.isfile(latest):
+            raise TrainError(f'{self.run_dir}: no checkpoints/latest.pt to restore')
+        self._resume(latest)
+        self._running = None
+
+    def run(self, should_stop: Optional[Callable[[], bool]] = None,
+            on_iteration: Optional[Callable[[Dict[str, Any]], None]] = None
+            ) -> Dict[str, float]:
+        """Iterate until ``train.iterations`` are done, or ``should_stop()`` says so.
+
+        ``should_stop`` is asked before each iteration (a running one always completes); on a
+        stop, iterations done since the last checkpoint are saved to latest.pt
+        (:meth:`save_if_unsaved`, meta ``stopped: True``). ``on_iteration(row)`` sees each
+        metrics row after its checkpoints are written. Can be called again after a stop or
+        after :meth:`restore`. Returns the last evaluation.
+        """
+        tr = self.cfg.train
+        self.start()
         bar = None
         if tr.progress:
             from tqdm import tqdm
-            bar = tqdm(iterator, initial=self.iteration, total=tr.iterations,
-                       desc=cfg.name, unit='it', dynamic_ncols=True)
-            iterator = bar
+            bar = tqdm(initial=self.iteration, total=tr.iterations, desc=self.cfg.name,
+                       unit='it', dynamic_ncols=True)
         last_plot = 0.0
         try:
-            for k in iterator:
-                row = self._iteration(k)
+            while not self.finished:
+                if should_stop is not None and should_stop():
+                    self.save_if_unsaved(stopped=True)
+                    if tr.plot:
+                        self.plot()
+                    break
+                row = self.iterate()
                 if bar is not None:
+                    bar.update(1)
                     bar.set_postfix(train=f"{row['train_return']:.1f}",
                                     eval=f"{row['eval_return']:.1f}",
                                     delta_k=f"{row['delta_k']:.3g}")
-                if tr.plot and (time.perf_counter() - last_plot > 20.0
-                                or k + 1 == tr.iterations):
+                if on_iteration is not None:
+                    on_iteration(row)
+                if tr.plot and (time.perf_counter() - last_plot > 20.0 or self.finished):
                     self.plot()
                     last_plot = time.perf_counter()
         finally:
@@ -376,7 +521,22 @@ class Trainer:
                 self.writer.flush()
         return self.last_eval
 
-    def _iteration(self, k: int) -> Dict[str, Any]:
+    def iterate(self) -> Dict[str, Any]:
+        """Run iteration ``self.iteration`` and return its metrics row (written to metrics.csv).
+
+        Collects a batch, updates (Algorithm 1), evaluates every ``eval_every`` iterations and
+        writes best/latest/snapshot checkpoints when due. An exception (e.g. a lost robot)
+        leaves :attr:`interrupted_iteration` set until :meth:`restore`.
+        """
+        if self._running is not None:
+            raise TrainError(f'{self.run_dir}: iteration {self._running} was interrupted; '
+                             'restore() the last checkpoint first')
+        if self.finished:
+            raise TrainError(f'{self.run_dir}: all {self.cfg.train.iterations} iterations '
+                             'are done')
+        self.start()
+        k = self.iteration
+        self._running = k
         cfg, tr = self.cfg, self.cfg.train
         t0 = time.perf_counter()
         policy = self.learner.policy
@@ -408,17 +568,18 @@ class Trainer:
             row['eval_time'] = time.perf_counter() - t1
             if self.last_eval['eval_return'] > self.best_eval:
                 self.best_eval = self.last_eval['eval_return']
-                self._save('best', False, {'eval_return': self.best_eval})
+                self.save_checkpoint('best', eval_return=self.best_eval)
         else:
             row['eval_return'] = math.nan
         row['wall_time'] = self._wall()
         # The row goes to metrics.csv before latest.pt records the iteration as done: a kill
         # between the two leaves a row that resuming drops and redoes, never a missing row.
         self._append_metrics(row)
+        self._running = None
         if (k + 1) % tr.checkpoint_every == 0 or last:
-            self._save('latest', True, {'eval_return': row['eval_return']})
+            self.save_checkpoint('latest', eval_return=row['eval_return'])
         if tr.snapshot_every and (k + 1) % tr.snapshot_every == 0:
-            self._save(f'iter_{k + 1:04d}', False, {'eval_return': row['eval_return']})
+            self.save_checkpoint(f'iter_{k + 1:04d}', eval_return=row['eval_return'])
         if self.writer is not None:
             for key, value in row.items():
                 if key != 'iteration' and isinstance(value, (int, float)) \

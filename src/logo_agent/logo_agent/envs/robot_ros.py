@@ -10,8 +10,11 @@ ends with a one-line error that says what to start, after ``timeout`` seconds.
 
 All topic names are relative to ``namespace``, so ``namespaces: [/robot1, /robot2]`` drive
 two robots (two sim nodes started with ``-r __ns:=/robot1`` and ``/robot2``).
-:class:`RosVectorEnv` steps them in parallel: it publishes every command, then waits for every
-reply, so the sims advance at the same time in their own processes.
+:class:`RosVectorEnv` and the trainer's rollout (``RobotEnv.send_action`` to every robot, then
+``finish_step``) step them in parallel: every command is published before any reply is
+awaited, so the sims advance at the same time in their own processes. A reset after a command
+whose reply was never awaited (a step cut short by another robot's error) first waits for
+that reply, so it cannot pass for the fresh state of the reset.
 
 The ROS graph lives in a private rclpy context (its own node and executor thread), so the
 env works inside a process that runs other nodes (the learner node) or none.
@@ -172,6 +175,7 @@ class RosBackend:
         self._seen_odom = -1
         self._seen_count = 0
         self._sent_at = 0.0
+        self._pending = False  # a command sent whose reply receive() has not waited for
         self._twist_cls = TwistStamped if self.stamped else Twist
         self._cmd_pub = node.create_publisher(self._twist_cls, self.topic('cmd_vel'), 10)
         self._subs = [node.create_subscription(Odometry, self.topic('odom'), self._on_odom,
@@ -285,6 +289,11 @@ class RosBackend:
         the env draws the waypoint relative to whatever pose the robot reports.
         """
         self._connect()
+        if self._pending:
+            # A step sent but never finished (a vector step cut short by another robot's
+            # error): its reply must not pass for the reset's fresh state. A robot that does
+            # not answer it is lost: that raises RosTimeoutError like any missing reply.
+            self.receive()
         if self.mode == 'realtime':
             self.send((0.0, 0.0))
         with self._cond:
@@ -308,6 +317,7 @@ class RosBackend:
         # Lockstep: the sim publishes the new initial state with a newer stamp.
         self._wait(self._fresh_after(stamp, count), f'fresh odom on {self._full("odom")} '
                    'after reset')
+        self._pending = False  # realtime's stop command is answered by the reset's odom
         return self._reading()
 
     def send(self, command: np.ndarray) -> None:
@@ -318,9 +328,11 @@ class RosBackend:
         twist.linear.x = float(command[0])
         twist.angular.z = float(command[1])
         self._sent_at = time.monotonic()
+        self._pending = True
         self._cmd_pub.publish(msg)
 
     def receive(self) -> Reading:
+        self._pending = False
         if self.mode == 'realtime':
             pause = self._sent_at + self.control_period - time.monotonic()
             if pause > 0:

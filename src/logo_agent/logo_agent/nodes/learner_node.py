@@ -19,7 +19,6 @@ import os
 import signal
 import sys
 import threading
-import time
 import traceback
 from typing import Any, Dict, List, Optional
 
@@ -71,6 +70,7 @@ def _make_node_class():
             self.done = threading.Event()
             self.error: Optional[str] = None
             self.trainer = None
+            self._published: Optional[int] = None  # iteration of the last announced checkpoint
             self.worker = threading.Thread(target=self._train, name='learner-train',
                                            daemon=True)
 
@@ -115,67 +115,61 @@ def _make_node_class():
                 self.done.set()
 
         def _loop(self, trainer: Any, iterations: int) -> None:
-            # Trainer.run() without its progress bar, with a stop flag and a hook per
-            # iteration (it has no public per-iteration callback yet).
-            trainer._t_start = time.perf_counter()
-            saved_at = trainer.iteration
+            """Trainer.run() with the stop flag and a publishing hook; recovers lost robots."""
+            from logo_agent.envs.robot_ros import RosTimeoutError
+            trainer.start()
             if trainer.iteration:  # resumed: the robot side can load it right away
                 self._publish_checkpoint(trainer)
             elif trainer.cfg.env.id.startswith('logo_agent/Ros'):
                 # A checkpoint of the untrained state, so that a robot lost during the first
                 # iteration can be recovered from (see _recover).
-                trainer._save('latest', True, {'eval_return': math.nan})
-            while trainer.iteration < iterations:
-                if self.stop_requested.is_set():
-                    break
-                k = trainer.iteration
-                row = self._run_iteration(trainer, k)
-                if row is None:  # stop requested while waiting for a lost robot
-                    break
-                self._publish_progress(row, iterations)
-                if (k + 1) % trainer.cfg.train.checkpoint_every == 0 or k + 1 == iterations:
-                    saved_at = trainer.iteration
-                    self._publish_checkpoint(trainer)
-            if trainer.iteration != saved_at:  # stopped between checkpoints: save now
-                trainer._save('latest', True, {'eval_return': trainer.last_eval.get(
-                    'eval_return', math.nan), 'stopped': True})
-                self._publish_checkpoint(trainer)
-            if trainer.cfg.train.plot:
-                trainer.plot()
-            self.get_logger().info(f'stopped after iteration {trainer.iteration} in '
-                                   f'{trainer.run_dir}')
-
-        def _run_iteration(self, trainer: Any, k: int) -> Optional[Dict[str, Any]]:
-            """Run iteration k; if a ROS robot goes silent, wait for it and redo the iteration."""
-            from logo_agent.envs.robot_ros import RosTimeoutError
-            while not self.stop_requested.is_set():
+                trainer.save_checkpoint('latest', eval_return=math.nan)
+                self._published = 0  # not announced: nothing for a robot to load
+            while True:
                 try:
-                    return trainer._iteration(k)
+                    trainer.run(should_stop=self.stop_requested.is_set,
+                                on_iteration=lambda row: self._on_iteration(trainer, row,
+                                                                            iterations))
+                    break
                 except RosTimeoutError as err:
+                    k = trainer.interrupted_iteration
+                    k = trainer.iteration if k is None else k
                     self.get_logger().warning(
                         f'iteration {k + 1}: robot lost ({err}); waiting for it to return, '
                         'the partial rollout is discarded')
                     if not self._recover(trainer):
-                        return None
-                    k = trainer.iteration
+                        # Stopped while waiting: latest.pt stays the last complete state,
+                        # unless complete iterations ran since (checkpoint_every > 1).
+                        trainer.save_if_unsaved(stopped=True)
+                        if trainer.cfg.train.plot:
+                            trainer.plot()
+                        break
                     self.get_logger().info(f'robot back: continuing from the last complete '
-                                           f'checkpoint (iteration {k})')
-            return None
+                                           f'checkpoint (iteration {trainer.iteration})')
+            if trainer.checkpoint_iteration is not None \
+                    and trainer.checkpoint_iteration != self._published:
+                self._publish_checkpoint(trainer)  # the final one of a stop
+            self.get_logger().info(f'stopped after iteration {trainer.iteration} in '
+                                   f'{trainer.run_dir}')
+
+        def _on_iteration(self, trainer: Any, row: Dict[str, Any], iterations: int) -> None:
+            self._publish_progress(row, iterations)
+            if trainer.checkpoint_iteration == trainer.iteration:  # latest.pt just written
+                self._publish_checkpoint(trainer)
 
         def _recover(self, trainer: Any) -> bool:
             """Restore the last complete checkpoint once every robot answers a reset again.
 
-            ``Trainer._resume`` reloads policy, normaliser, learner and RNG state from
+            ``Trainer.restore`` reloads policy, normaliser, learner and RNG state from
             checkpoints/latest.pt (nothing written since is kept) and resets every env, which
             starts fresh episodes: the partial episodes die with the discarded rollout. Each
             attempt waits up to ros_timeout for the robots; returns False when stopped.
             """
             from logo_agent.envs.robot_ros import RosTimeoutError
-            latest = os.path.join(trainer.ckpt_dir, 'latest.pt')
             attempt = 0
             while not self.stop_requested.is_set():
                 try:
-                    trainer._resume(latest)
+                    trainer.restore()
                     return True
                 except RosTimeoutError as err:
                     attempt += 1
@@ -199,6 +193,7 @@ def _make_node_class():
 
         def _publish_checkpoint(self, trainer: Any) -> None:
             path = os.path.join(trainer.ckpt_dir, 'latest.pt')
+            self._published = trainer.checkpoint_iteration
             try:
                 from logo_agent.inference import export_npz
                 export_npz(path, os.path.join(trainer.ckpt_dir, 'latest.npz'))

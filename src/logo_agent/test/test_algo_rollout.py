@@ -1,0 +1,223 @@
+"""The trainer's rollout collector and its public API, in-process (no ROS graph).
+
+The collector sends every split-step env (robot envs) its action before finishing any step;
+for in-process envs that must give exactly the batch of stepping the envs in turn, which is
+what :func:`sequential_collect` (the collector before it stepped robots concurrently) does.
+"""
+import math
+
+import gymnasium
+from logo_agent.config import load_config
+from logo_agent.envs import register_all
+from logo_agent.policies import Policy, RunningMeanStd
+from logo_agent.trainer import read_metrics, split_step_env, Trainer, TrainError, VectorRollout
+import numpy as np
+import pytest
+import torch
+
+# Short episodes that both end by reaching the waypoint (terminated) and by time (truncated)
+# within a few dozen random steps.
+SHORT = {'episode_seconds': 3.0, 'waypoint_y': 0.2, 'waypoint_x_range': [-0.2, 0.2],
+         'goal_tolerance': 0.1, 'boundary': 0.4}
+
+
+def sequential_collect(rollout, policy, rms, steps_per_env, generator):
+    """Step each env in turn with its plain ``step`` (the trainer's loop before concurrency)."""
+    n, dtype = len(rollout.envs), next(policy.parameters()).dtype
+    raw = np.zeros((steps_per_env, n) + rollout.obs.shape[1:])
+    raw_next = np.zeros_like(raw)
+    rewards = np.zeros((steps_per_env, n))
+    term = np.zeros((steps_per_env, n), dtype=bool)
+    trunc = np.zeros((steps_per_env, n), dtype=bool)
+    acts, logps, finished, successes = [], [], [], []
+    for t in range(steps_per_env):
+        raw[t] = rollout.obs
+        x = torch.as_tensor(rms.normalize(rollout.obs), dtype=dtype)
+        with torch.no_grad():
+            a = policy.sample(x, generator=generator)
+            logps.append(policy.log_prob(x, a))
+        acts.append(a)
+        for i, env in enumerate(rollout.envs):
+            env_a = int(a.numpy()[i]) if rollout.discrete else np.clip(
+                a.numpy()[i], rollout.space.low, rollout.space.high)
+            obs, r, te, tr, info = env.step(env_a)
+            rewards[t, i], term[t, i], trunc[t, i] = r, te, tr
+            raw_next[t, i] = obs
+            rollout.episode_return[i] += r
+            if te or tr:
+                finished.append(float(rollout.episode_return[i]))
+                if 'is_success' in info:
+                    successes.append(float(info['is_success']))
+                rollout.episode_return[i] = 0.0
+                obs, _ = env.reset()
+            rollout.obs[i] = obs
+    trunc[-1] |= ~term[-1]
+    return (raw, raw_next, rewards, term, trunc, torch.stack(acts), torch.stack(logps),
+            finished, successes)
+
+
+@pytest.mark.parametrize('env_id, kwargs, split', [
+    ('logo_agent/KinematicWaypoint-v0', {'task_overrides': SHORT}, True),
+    ('logo_agent/BulletWaypoint-v0', {'task_overrides': SHORT}, True),
+    ('CartPole-v1', {}, False),
+    ('Pendulum-v1', {'max_episode_steps': 30}, False),
+])
+def test_collect_is_bit_identical_to_stepping_the_envs_in_turn(env_id, kwargs, split):
+    register_all()
+    fast = VectorRollout(env_id, kwargs, 3, seed=11)
+    ref = VectorRollout(env_id, kwargs, 3, seed=11, concurrent=False)
+    try:
+        assert [s is not None for s in fast.split] == [split] * 3
+        assert ref.split == [None] * 3
+        obs_dim = fast.obs.shape[1]
+        n_out = int(fast.space.n) if fast.discrete else int(fast.space.shape[0])
+        torch.manual_seed(3)
+        policy = Policy(obs_dim, n_out, fast.discrete, (16, 16), log_std_init=-0.5)
+        rms = RunningMeanStd(obs_dim)
+        rms.update(np.random.default_rng(0).normal(size=(50, obs_dim)))
+        gen_fast, gen_ref = torch.Generator().manual_seed(7), torch.Generator().manual_seed(7)
+        ended = 0
+        for _ in range(2):  # episodes run on across iterations
+            batch, finished, extra = fast.collect(policy, rms, 40, gen_fast)
+            raw, raw_next, rewards, term, trunc, acts, logps, fin_ref, succ = \
+                sequential_collect(ref, policy, rms, 40, gen_ref)
+            np.testing.assert_array_equal(batch.raw_obs, raw)
+            assert torch.equal(batch.next_obs, torch.as_tensor(rms.normalize(raw_next),
+                                                               dtype=batch.next_obs.dtype))
+            assert torch.equal(batch.actions, acts) and torch.equal(batch.log_probs, logps)
+            assert torch.equal(batch.rewards, torch.as_tensor(rewards,
+                                                              dtype=batch.rewards.dtype))
+            assert torch.equal(batch.terminated, torch.as_tensor(term))
+            assert torch.equal(batch.truncated, torch.as_tensor(trunc))
+            assert finished == fin_ref
+            expect = float(np.mean(succ)) if succ else math.nan
+            assert extra['train_success_rate'] == pytest.approx(expect, nan_ok=True)
+            ended += len(finished)
+        np.testing.assert_array_equal(fast.obs, ref.obs)
+        assert ended > 0  # resets happened inside the compared batches
+    finally:
+        fast.close()
+        ref.close()
+
+
+def test_robot_envs_get_every_command_before_any_reply_is_awaited():
+    register_all()
+    rollout = VectorRollout('logo_agent/KinematicWaypoint-v0', {'task_overrides': SHORT}, 3,
+                            seed=0)
+    events = []
+    for i, inner in enumerate(rollout.split):
+        backend = inner.backend  # the real simulator backend; calls are only recorded
+
+        def send(command, _i=i, _send=backend.send):
+            events.append(('send', _i))
+            _send(command)
+
+        def receive(_i=i, _receive=backend.receive):
+            events.append(('receive', _i))
+            return _receive()
+
+        backend.send, backend.receive = send, receive
+    try:
+        torch.manual_seed(0)
+        policy = Policy(3, 15, True, (16, 16))
+        batch, finished, _ = rollout.collect(policy, RunningMeanStd(3), 30,
+                                             torch.Generator().manual_seed(0))
+    finally:
+        rollout.close()
+    assert batch.size == 90 and finished  # episodes ended (resets in between)
+    round_ = [('send', i) for i in range(3)] + [('receive', i) for i in range(3)]
+    assert events == round_ * 30
+
+
+def test_envs_under_other_wrappers_keep_the_plain_step():
+    register_all()
+    plain = gymnasium.make('logo_agent/KinematicWaypoint-v0')
+    limited = gymnasium.make('logo_agent/KinematicWaypoint-v0', max_episode_steps=5)
+    try:
+        assert split_step_env(plain) is plain.unwrapped
+        assert split_step_env(limited) is None  # TimeLimit changes what a step returns
+        assert split_step_env(gymnasium.make('CartPole-v1')) is None  # no split step
+    finally:
+        plain.close()
+        limited.close()
+
+
+TRPO_WAYPOINT = '''
+name: api
+env: {id: logo_agent/KinematicWaypoint-v0, num_envs: 2}
+algorithm: {name: trpo, hidden: [16, 16]}
+train: {iterations: 5, batch_size: 64, eval_every: 2, eval_episodes: 1, checkpoint_every: 2,
+        progress: false, tensorboard: false, plot: false}
+'''
+
+
+def _trainer(tmp_path, resume=False):
+    path = tmp_path / 'api.yaml'
+    path.write_text(TRPO_WAYPOINT)
+    register_all()
+    return Trainer(load_config(str(path)), str(tmp_path / 'run'), resume=resume)
+
+
+def test_run_stops_on_request_saves_and_continues(tmp_path):
+    from logo_agent.checkpoint import load_checkpoint
+    trainer = _trainer(tmp_path)
+    rows = []
+    try:
+        # Stop asked after the third iteration: latest.pt held iteration 2, so run() saves 3.
+        trainer.run(should_stop=lambda: len(rows) == 3, on_iteration=rows.append)
+        assert [r['iteration'] for r in rows] == [0, 1, 2] and not trainer.finished
+        assert trainer.checkpoint_iteration == 3
+        latest = load_checkpoint(tmp_path / 'run' / 'checkpoints' / 'latest.pt')
+        assert latest['trainer']['iteration'] == 3 and latest['meta']['stopped'] is True
+        assert latest['trainer']['env_steps'] == 3 * 64
+        trainer.run(on_iteration=rows.append)  # the same trainer carries on to the end
+        assert [r['iteration'] for r in rows] == [0, 1, 2, 3, 4] and trainer.finished
+        with pytest.raises(TrainError, match='all 5 iterations are done'):
+            trainer.iterate()
+    finally:
+        trainer.close()
+    assert [int(r['iteration']) for r in read_metrics(str(tmp_path / 'run'))] == list(range(5))
+    wall = [r['wall_time'] for r in read_metrics(str(tmp_path / 'run'))]
+    assert wall == sorted(wall)
+
+
+def test_iterate_restore_and_an_interrupted_iteration(tmp_path):
+    trainer = _trainer(tmp_path)
+    try:
+        rows = [trainer.iterate() for _ in range(2)]
+        saved = {k: v.clone() for k, v in trainer.learner.policy.state_dict().items()}
+        rows.append(trainer.iterate())
+        assert [r['iteration'] for r in rows] == [0, 1, 2]
+        assert trainer.iteration == 3 and trainer.checkpoint_iteration == 2
+
+        def lost(action):
+            raise RuntimeError('robot lost')
+
+        eval_step = trainer.eval_env.step
+        trainer.eval_env.step = lost  # iteration 3 evaluates (eval_every 2): it dies there
+        with pytest.raises(RuntimeError, match='robot lost'):
+            trainer.iterate()
+        trainer.eval_env.step = eval_step
+        assert trainer.interrupted_iteration == 3
+        with pytest.raises(TrainError, match='iteration 3 was interrupted'):
+            trainer.iterate()
+        with pytest.raises(TrainError, match='iteration 3 was interrupted'):
+            trainer.save_checkpoint('latest')
+        assert trainer.save_if_unsaved() is None
+        trainer.restore()  # back to latest.pt: iteration 2, its policy, its metrics rows
+        assert trainer.interrupted_iteration is None and trainer.iteration == 2
+        assert trainer.env_steps == 2 * 64
+        for key, value in trainer.learner.policy.state_dict().items():
+            assert torch.equal(value, saved[key])
+        assert [int(r['iteration']) for r in read_metrics(trainer.run_dir)] == [0, 1]
+        assert trainer.iterate()['iteration'] == 2
+    finally:
+        trainer.close()
+    resumed = _trainer(tmp_path, resume=True)  # latest.pt: 2 iterations (3 was not saved)
+    try:
+        assert resumed.iteration == 2 and resumed.checkpoint_iteration == 2
+        resumed.run()
+        assert resumed.finished
+    finally:
+        resumed.close()
+    assert [int(r['iteration']) for r in read_metrics(str(tmp_path / 'run'))] == list(range(5))
