@@ -129,3 +129,93 @@ def test_missing_robot_times_out_with_a_clear_message(sims):
         env.reset(seed=0)
     assert time.monotonic() - t0 < 5.0
     env.close()
+
+
+# Short episodes: within 80 random steps some reach the waypoint (terminated) and some run
+# out of time (truncated, 30 steps).
+SHORT = {'episode_seconds': 3.0, 'waypoint_y': 0.2, 'waypoint_x_range': [-0.2, 0.2],
+         'goal_tolerance': 0.1, 'boundary': 0.4}
+EPISODE_STEPS = 30
+
+
+def _record_calls(rollout, events):
+    for i, inner in enumerate(rollout.split):
+        backend = inner.backend
+
+        def send(command, _i=i, _send=backend.send):
+            events.append(('send', _i))
+            _send(command)
+
+        def receive(_i=i, _receive=backend.receive):
+            events.append(('receive', _i))
+            return _receive()
+
+        backend.send, backend.receive = send, receive
+
+
+def test_trainer_rollout_steps_two_robots_together_with_correct_episodes(sims):
+    import torch
+    from logo_agent.policies import Policy, RunningMeanStd
+    from logo_agent.trainer import VectorRollout
+
+    kwargs = {'task_overrides': SHORT,
+              'backend_kwargs': {'namespaces': ['/e1', '/e2'], 'timeout': 30.0}}
+    batches = []
+    for concurrent in (True, False):  # the robots together, then in turn (the reference)
+        rollout = VectorRollout('logo_agent/RosWaypoint-v0', kwargs, 2, seed=4,
+                                concurrent=concurrent)
+        events = []
+        try:
+            if concurrent:
+                assert [inner.backend.namespace for inner in rollout.split] == ['/e1', '/e2']
+                _record_calls(rollout, events)
+            torch.manual_seed(0)
+            policy = Policy(3, 15, True, (16, 16))
+            batches.append(rollout.collect(policy, RunningMeanStd(3), 80,
+                                           torch.Generator().manual_seed(2)))
+            events = list(events)  # (close() sends the stop commands)
+        finally:
+            rollout.close()
+        if concurrent:  # both commands out before either reply is awaited, every step
+            assert events == ([('send', 0), ('send', 1), ('receive', 0), ('receive', 1)]
+                              * 80)
+    (batch, finished, extra), (ref, ref_finished, ref_extra) = batches
+    # Lockstep sims are deterministic: in turn or together, the same batch.
+    np.testing.assert_array_equal(batch.raw_obs, ref.raw_obs)
+    for key in ('next_obs', 'actions', 'rewards', 'terminated', 'truncated', 'log_probs'):
+        assert torch.equal(getattr(batch, key), getattr(ref, key)), key
+    assert finished == ref_finished and extra == ref_extra
+    # Complete and consistent per robot: episodes chain, end right, restart at the start.
+    term, trunc, rewards = (batch.terminated.numpy(), batch.truncated.numpy(),
+                            batch.rewards.numpy())
+    assert batch.raw_obs.shape == (80, 2, 3) and np.isfinite(batch.raw_obs).all()
+    rms = RunningMeanStd(3)
+    ended = reached = 0
+    for i in range(2):
+        length = 0
+        for t in range(80):
+            length += 1
+            if t == 79:  # the cut bootstraps; a real episode end there still counts
+                assert trunc[t, i] or term[t, i]
+                ended += int(term[t, i] or length == EPISODE_STEPS)
+                reached += int(rewards[t, i] == 1.0)
+                break
+            if not (term[t, i] or trunc[t, i]):
+                assert rewards[t, i] == 0.0
+                # the step's observation is where the next step starts
+                assert torch.equal(batch.next_obs[t, i], torch.as_tensor(
+                    rms.normalize(batch.raw_obs[t + 1, i]), dtype=batch.next_obs.dtype))
+                continue
+            ended += 1
+            reached += int(rewards[t, i] == 1.0)
+            assert term[t, i] != trunc[t, i]
+            if trunc[t, i]:  # out of time, never rewarded
+                assert length == EPISODE_STEPS and rewards[t, i] == 0.0
+            else:  # reached (+1) or left the boundary (0)
+                assert length <= EPISODE_STEPS and rewards[t, i] in (0.0, 1.0)
+            # the next observation starts a fresh episode at the robot's start pose
+            assert batch.raw_obs[t + 1, i][1] == pytest.approx(
+                -SHORT['waypoint_y'] / SHORT['boundary'], abs=0.02)
+            length = 0
+    assert ended == len(finished) and reached == round(extra['train_success_rate'] * ended)
+    assert term[:-1].any() and trunc[:-1].any()  # both kinds of episode end were exercised
