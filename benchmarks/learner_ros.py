@@ -1,15 +1,19 @@
 """Learning over ROS: environment steps per second with one and two lockstep sim nodes.
 
-    python benchmarks/learner_ros.py [--steps 1000] [--iterations 2]
+    nice -n 10 python benchmarks/learner_ros.py [--steps 1000] [--iterations 2]
 
-Three figures per robot count, all against ``ros2 run turtlebot_sim sim`` nodes in lockstep
+Figures per robot count, all against ``ros2 run turtlebot_sim sim`` nodes in lockstep
 (PyBullet, lidar off, waypoint task), in their own processes:
 
-- ``env_sequential``: one RobotEnv per robot, stepped in turn (what the trainer's
-  VectorRollout does), random actions;
+- ``env_sequential``: one RobotEnv per robot, stepped in turn, random actions;
 - ``env_parallel``: RosVectorEnv, every robot's command sent before waiting for any reply;
-- ``learner``: the LOGO trainer over ROS (rollout steps / rollout time, from metrics.csv),
-  i.e. with policy sampling in the loop.
+- ``learner_in_turn``: the LOGO trainer's rollouts (rollout steps / rollout time, from
+  metrics.csv, policy sampling in the loop) with its envs stepped in turn (the collector
+  before it stepped robots together: ``VectorRollout(concurrent=False)``);
+- ``learner``: the same with the trainer's collector as it is (every robot's command out
+  before any reply is awaited);
+- ``learner_iteration``: env steps per second of whole learner iterations (rollout + LOGO
+  update, evaluation excluded), with the collector as it is.
 
 In-process PyBullet (no ROS) is measured the same way for reference. Each figure is the
 median of ``--repeats`` runs (the machine is shared). Writes benchmarks/results/learner_ros.json.
@@ -88,7 +92,8 @@ def parallel_rate(namespaces, steps):
     return rate
 
 
-def learner_rate(backend, namespaces, iterations, batch):
+def learner_rates(backend, namespaces, iterations, batch, concurrent=True):
+    """Return (rollout steps/s, iteration steps/s) of a short LOGO run."""
     from logo_agent.nodes.learner_setup import LearnerSettings, resolve_experiment
     from logo_agent.trainer import Trainer
     with tempfile.TemporaryDirectory() as tmp:
@@ -96,18 +101,33 @@ def learner_rate(backend, namespaces, iterations, batch):
             backend=backend, namespaces=tuple(namespaces), ros_timeout=30.0,
             run_dir=os.path.join(tmp, 'run'), iterations=iterations,
             overrides=(f'train.batch_size={batch}', 'train.eval_every=1000',
-                       'train.tensorboard=false', 'train.plot=false',
-                       'train.progress=false'))
+                       'train.eval_episodes=1', 'train.tensorboard=false',
+                       'train.plot=false', 'train.progress=false'))
         cfg, run_dir, _ = resolve_experiment(settings)
         trainer = Trainer(cfg, run_dir)
+        if not concurrent:  # the in-turn reference: every env takes its plain step
+            trainer.rollout.split = [None] * len(trainer.rollout.envs)
         try:
             trainer.run()
         finally:
             trainer.close()
         with open(os.path.join(run_dir, 'metrics.csv'), encoding='utf-8') as stream:
             rows = list(csv.DictReader(stream))
-    steps = sum(int(cfg.env.num_envs * trainer.steps_per_env) for _ in rows)
-    return steps / sum(float(r['rollout_time']) for r in rows)
+    steps = len(rows) * cfg.env.num_envs * trainer.steps_per_env
+    rollout = sum(float(r['rollout_time']) for r in rows)
+    update = sum(float(r['update_time']) for r in rows)
+    return steps / rollout, steps / (rollout + update)
+
+
+def learner_figures(backend, namespaces, iterations, batch, repeats):
+    """Median rollout rate in turn and together, and the median whole-iteration rate."""
+    in_turn = [learner_rates(backend, namespaces, iterations, batch, concurrent=False)[0]
+               for _ in range(repeats)]
+    together = [learner_rates(backend, namespaces, iterations, batch)
+                for _ in range(repeats)]
+    return {'learner_in_turn': float(np.median(in_turn)),
+            'learner': float(np.median([r[0] for r in together])),
+            'learner_iteration': float(np.median([r[1] for r in together]))}
 
 
 def median(measure, repeats):
@@ -134,8 +154,7 @@ def main(argv=None):
            'env_sequential': median(lambda: sequential_rate(
                'logo_agent/BulletWaypoint-v0', [{}], args.steps), args.repeats),
            'env_parallel': None,
-           'learner': median(lambda: learner_rate('inprocess', [''], args.iterations,
-                                                  args.batch), args.repeats)}
+           **learner_figures('inprocess', [''], args.iterations, args.batch, args.repeats)}
     result['rows'].append(ref)
     for count in (1, 2):
         namespaces = [f'/bench_lr{i}' for i in range(count)]
@@ -147,8 +166,8 @@ def main(argv=None):
                        'logo_agent/RosWaypoint-v0', kws, args.steps), args.repeats),
                    'env_parallel': median(lambda: parallel_rate(namespaces, args.steps),
                                           args.repeats),
-                   'learner': median(lambda: learner_rate('ros', namespaces, args.iterations,
-                                                          args.batch), args.repeats)}
+                   **learner_figures('ros', namespaces, args.iterations, args.batch,
+                                     args.repeats)}
         finally:
             stop(sims)
         result['rows'].append(row)
@@ -156,11 +175,12 @@ def main(argv=None):
     tmp = RESULTS.with_suffix('.tmp')
     tmp.write_text(json.dumps(result, indent=2) + '\n')
     os.replace(tmp, RESULTS)
-    print(f"{'robots':<11} {'backend':<13} {'env seq':>9} {'env par':>9} {'learner':>9}"
-          '   (steps/s)')
+    print(f"{'robots':<11} {'backend':<13} {'env seq':>9} {'env par':>9} {'lrn turn':>9} "
+          f"{'learner':>9} {'iteration':>9}   (env steps/s)")
     for r in result['rows']:
         print(f"{str(r['robots']):<11} {r['backend']:<13} {fmt(r['env_sequential'])} "
-              f"{fmt(r['env_parallel'])} {fmt(r['learner'])}")
+              f"{fmt(r['env_parallel'])} {fmt(r['learner_in_turn'])} {fmt(r['learner'])} "
+              f"{fmt(r['learner_iteration'])}")
     print(f"machine: {result['machine']}; wrote {RESULTS}")
     return 0
 

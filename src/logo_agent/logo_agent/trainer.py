@@ -109,7 +109,8 @@ class VectorRollout:
     Envs that step in two halves (:func:`split_step_env`) are sent their actions first, then
     every step is finished in env order, so robots behind them advance concurrently. Two envs
     on the same robot (the same ROS namespace) keep the plain step: their commands must not
-    overlap. ``concurrent=False`` steps every env in turn with its plain ``step`` (the
+    overlap. ``split[i]`` is the env under ``envs[i]`` that gets the two halves, or None
+    (plain step). ``concurrent=False`` steps every env in turn with its plain ``step`` (the
     reference the concurrent rollout is tested and benchmarked against).
     """
 
@@ -449,7 +450,7 @@ class Trainer:
                     **extra_meta)
         save_checkpoint(path, self.learner.policy, self.obs_rms, meta,
                         self._trainer_state() if with_state else None)
-        if name == 'latest':
+        if name == 'latest' and with_state:
             self.checkpoint_iteration = self.iteration
         return path
 
