@@ -218,6 +218,8 @@ def main(args: Optional[List[str]] = None) -> int:
     from rclpy.utilities import remove_ros_args
     argv = sys.argv if args is None else args
     build_parser().parse_args(remove_ros_args(argv)[1:])
+    from logo_agent.policies import limit_torch_threads
+    limit_torch_threads()
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
