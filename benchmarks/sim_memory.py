@@ -83,6 +83,7 @@ def measure(cycle: Callable[[], None], rss: Callable[[], float], cycles: int,
 def _bullet_row(row: str, cycles: int, steps: int, warmup: int, world: str,
                 lidar: bool) -> Dict[str, Any]:
     import psutil
+    import pybullet
     from turtlebot_sim.bullet import BulletSim
 
     proc = psutil.Process()
@@ -102,6 +103,7 @@ def _bullet_row(row: str, cycles: int, steps: int, warmup: int, world: str,
 
     def rebuild_steps() -> None:
         # The pre-fix reset: resetSimulation, reload floor, obstacles and URDF, place the robot.
+        pybullet.resetSimulation(physicsClientId=sim.physics_client)
         sim._build()
         sim._place(np.asarray(sim.start_pose, dtype=np.float64))
         sim._state = sim._observe(collision=False)

@@ -32,6 +32,11 @@ _CASTER_LINK = 'caster_back_link'
 #: the per-physics-step contact query is skipped.
 _ROBOT_REACH = 0.13 + 0.02
 
+#: Collision filter of the robot's links: what the URDF loader gives a movable body's links
+#: (btBroadphaseProxy::DefaultFilter, AllFilter); re-applied on reset to drop cached contacts.
+_ROBOT_FILTER_GROUP = 1
+_ROBOT_FILTER_MASK = -1
+
 _SOLVERS = {'dantzig': pybullet.CONSTRAINT_SOLVER_LCP_DANTZIG,
             'pgs': pybullet.CONSTRAINT_SOLVER_LCP_SI}
 # rayTestBatch rows are (objectUniqueId, linkIndex, hitFraction, hitPosition, hitNormal).
@@ -95,13 +100,18 @@ class BulletSim:
     Timing: each ``step`` runs round(control_period / physics_timestep) physics steps (12 at
     the defaults 0.1 s and 1/120 s); the sensors are read after the last one.
 
-    Starting state: ``reset()`` rebuilds the world from scratch (so a reset run is bit-identical
-    to a fresh one) and places the robot at rest at ``poses`` or the start pose (``start_pose``,
-    else the world's, default (0, 0, pi/2): origin heading +y).
+    Starting state: ``reset()`` places the robot at rest at ``poses`` or the start pose
+    (``start_pose``, else the world's, default (0, 0, pi/2): origin heading +y) in the world
+    built once by the constructor: base pose and velocity, wheel angles and speeds, motor
+    targets and the command ramp are reset, and the robot's cached contacts are dropped, so the
+    state after a reset, and the run that follows, are bit-identical to those of a freshly built
+    world (tested). The world is not rebuilt: PyBullet leaks ~20 KiB per ``resetSimulation``
+    here (the replaced Dantzig solver's work buffers are never freed; README, "Memory").
 
-    Determinism: the physics is deterministic (rebuilt on reset, single-threaded ray casts,
-    deterministic overlapping pairs); the lidar noise comes from a numpy Generator seeded by
-    ``seed`` and by ``reset(seed=...)``. Same seed, same commands: same trajectory and scans.
+    Determinism: the physics is deterministic (no contact history across resets,
+    single-threaded ray casts, deterministic overlapping pairs); the lidar noise comes from a
+    numpy Generator seeded by ``seed`` and by ``reset(seed=...)``. Same seed, same commands:
+    same trajectory and scans.
 
     Args:
         world: a world name in config/worlds/ (``empty``, ``obstacle``, ``cluttered``), a YAML
@@ -174,15 +184,15 @@ class BulletSim:
 
     # -- construction -----------------------------------------------------------------------
     def _build(self) -> None:
-        """(Re)create the whole world: floor, obstacles, robot."""
+        """Create the whole world: floor, obstacles, robot (once, by the constructor)."""
         cid = self._client
-        pybullet.resetSimulation(physicsClientId=cid)
         pybullet.setGravity(0, 0, -9.81, physicsClientId=cid)
         pybullet.setPhysicsEngineParameter(
             fixedTimeStep=self.physics_timestep, numSolverIterations=self.solver_iterations,
             deterministicOverlappingPairs=1, physicsClientId=cid)
         if self.solver == 'dantzig':
-            # resetSimulation restores the default PGS solver: switch again on every build.
+            # Once per client: every switch leaks the replaced solver's buffers (and so does
+            # resetSimulation, which restores PGS), hence the reset in place.
             with _quiet_c_stdout():
                 pybullet.setPhysicsEngineParameter(
                     constraintSolverType=_SOLVERS['dantzig'], globalCFM=1e-6,
@@ -229,9 +239,13 @@ class BulletSim:
                                     physicsClientId=cid)
         pybullet.changeDynamics(self._robot_id, names[_CASTER_LINK], lateralFriction=0.0,
                                 physicsClientId=cid)
+        self._robot_links = [-1] + list(range(len(names) // 2))
         # Centre of mass of base_link in its frame: PyBullet poses the base by its COM.
         self._com_offset = np.asarray(
             pybullet.getDynamicsInfo(self._robot_id, -1, physicsClientId=cid)[3])
+        # Grow the broadphase boxes by the contact threshold, as every physics step does: a
+        # beam grazing a box corner then hits or misses alike in the first scan and later ones.
+        pybullet.performCollisionDetection(physicsClientId=cid)
 
     def _place(self, pose: np.ndarray) -> None:
         """Put the robot at rest at pose (x, y, yaw) of base_footprint."""
@@ -248,20 +262,37 @@ class BulletSim:
             pybullet.resetJointState(self._robot_id, j, 0.0, 0.0, physicsClientId=cid)
         self._target = (0.0, 0.0)
         self._apply_wheels(self._target)
+        self._forget_contacts()
         self._time = 0.0
+
+    def _forget_contacts(self) -> None:
+        """Drop the robot's contact manifolds, as in a world where it was just loaded.
+
+        Setting a link's collision filter makes PyBullet replace its broadphase proxy, which
+        deletes every overlapping pair of that link with its cached contact points (a point
+        still valid at the new pose would otherwise survive the reset and push the robot on the
+        first step). Group and mask are the ones the URDF loader gives the links of a movable
+        body without ``<contact>`` groups (Bullet's DefaultFilter and AllFilter), so what
+        collides with what is unchanged; links are refreshed in load order, so the new proxies
+        are ordered as in a fresh world.
+        """
+        for link in self._robot_links:
+            pybullet.setCollisionFilterGroupMask(self._robot_id, link, _ROBOT_FILTER_GROUP,
+                                                 _ROBOT_FILTER_MASK, physicsClientId=self._client)
 
     # -- interface --------------------------------------------------------------------------
     def reset(self, poses: Optional[np.ndarray] = None, seed: Optional[int] = None) -> SimState:
-        """Rebuild the world, place the robot at ``poses`` (1, 3) or the start pose.
+        """Put the robot at rest at ``poses`` (1, 3) or the start pose; time restarts at 0.
 
-        ``seed`` reseeds the lidar noise (as Gymnasium's ``reset(seed=...)``); without it the
-        noise stream continues from the previous episode.
+        The world is reset in place (see the class docstring): the state and the run that
+        follows equal those of a freshly built world. ``seed`` reseeds the lidar noise (as
+        Gymnasium's ``reset(seed=...)``); without it the noise stream continues from the
+        previous episode.
         """
         if seed is not None:
             self._seed = seed
             self._rng = np.random.default_rng(seed)
         pose = as_poses(poses, 1, self.start_pose)[0]
-        self._build()
         self._place(pose)
         self._state = self._observe(collision=False)
         return self._state
