@@ -1,10 +1,12 @@
 """BulletSim resets in place: same state and run as a fresh world, no residue, no memory growth."""
+import ctypes
+import ctypes.util
 import math
-from typing import List, Sequence
+from typing import Callable, List, Sequence
 
 import numpy as np
-import psutil
 import pybullet
+import pytest
 from turtlebot_sim.bullet import BulletSim
 from turtlebot_sim.types import SimState
 
@@ -97,18 +99,37 @@ def test_reset_after_a_collision_leaves_no_contact_or_motion() -> None:
         sim.close()
 
 
-def _rss_growth_kib(cycle, cycles: int = 300, warmup: int = 30) -> float:
+class _MallInfo2(ctypes.Structure):
+    _fields_ = [(name, ctypes.c_size_t) for name in (
+        'arena', 'ordblks', 'smblks', 'hblks', 'hblkhd', 'usmblks', 'fsmblks', 'uordblks',
+        'fordblks', 'keepcost')]
+
+
+def _malloc_in_use_kib() -> float:
+    """Bytes handed out by glibc malloc and not freed (all arenas plus mmapped chunks) [KiB]."""
+    try:
+        mallinfo2 = ctypes.CDLL(ctypes.util.find_library('c') or 'libc.so.6').mallinfo2
+    except (OSError, AttributeError):
+        pytest.skip('needs glibc >= 2.33 (mallinfo2) to count allocated bytes')
+    mallinfo2.restype = _MallInfo2
+    info = mallinfo2()
+    return (info.uordblks + info.hblkhd) / 1024.0
+
+
+def _growth_kib(cycle: Callable[[], None], cycles: int = 300, warmup: int = 30) -> float:
     for _ in range(warmup):
         cycle()
-    process = psutil.Process()
-    before = process.memory_info().rss
+    before = _malloc_in_use_kib()
     for _ in range(cycles):
         cycle()
-    return (process.memory_info().rss - before) / 1024.0
+    return _malloc_in_use_kib() - before
 
 
-#: RSS growth allowed over 300 reset + 20 step cycles. Measured: the pre-fix reset (rebuild
-#: the world) 7.7-7.9 MiB in every run, the reset in place 0 (see benchmarks/sim_memory.py).
+#: Growth of malloc'd memory allowed over 300 reset + 20 step cycles. Measured: the pre-fix
+#: reset (rebuild the world) 5257 KiB in every run, the reset in place 0 (RSS: 7.7 MiB and 0 in
+#: a fresh process, benchmarks/sim_memory.py). Allocated bytes, not RSS, because in a test
+#: process heap holes left by earlier tests absorb part of a leak (one full-suite run showed
+#: 1.3 MiB of RSS growth for the 7.7 MiB leak).
 GROWTH_BOUND_KIB = 2048.0
 
 
@@ -116,13 +137,13 @@ def test_resets_do_not_grow_memory() -> None:
     """300 reset + 20 step cycles stay within the bound; the pre-fix rebuild exceeds it."""
     command = np.array([[0.2, 0.5]])
 
-    def run(sim: BulletSim, reset) -> float:
+    def run(sim: BulletSim, reset: Callable[[BulletSim], object]) -> float:
         def cycle() -> None:
             reset(sim)
             for _ in range(20):
                 sim.step(command)
         try:
-            return _rss_growth_kib(cycle)
+            return _growth_kib(cycle)
         finally:
             sim.close()
 
@@ -133,8 +154,9 @@ def test_resets_do_not_grow_memory() -> None:
 
     in_place = run(BulletSim(world='empty', lidar=False), BulletSim.reset)
     assert in_place < GROWTH_BOUND_KIB, \
-        'RSS grew %.0f KiB over 300 resets (bound %.0f KiB)' % (in_place, GROWTH_BOUND_KIB)
-    # The measurement detects the leak it guards against (run second: leaked pages stay).
+        'malloc in use grew %.0f KiB over 300 resets (bound %.0f KiB)' % (
+            in_place, GROWTH_BOUND_KIB)
+    # The measurement detects the leak it guards against.
     rebuilt = run(BulletSim(world='empty', lidar=False), rebuild)
     assert rebuilt > GROWTH_BOUND_KIB, \
         'the pre-fix rebuild grew only %.0f KiB: is this a PyBullet without the leak?' % rebuilt

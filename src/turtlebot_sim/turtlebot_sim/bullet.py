@@ -105,8 +105,8 @@ class BulletSim:
     built once by the constructor: base pose and velocity, wheel angles and speeds, motor
     targets and the command ramp are reset, and the robot's cached contacts are dropped, so the
     state after a reset, and the run that follows, are bit-identical to those of a freshly built
-    world (tested). The world is not rebuilt: PyBullet leaks ~20 KiB per ``resetSimulation``
-    here (the replaced Dantzig solver's work buffers are never freed; README, "Memory").
+    world (tested). The world is not rebuilt: with PyBullet 3.2.7 each rebuild leaked ~20 KiB
+    (a Dantzig solver that has stepped is never freed when replaced; README, "Memory").
 
     Determinism: the physics is deterministic (no contact history across resets,
     single-threaded ray casts, deterministic overlapping pairs); the lidar noise comes from a
@@ -191,8 +191,8 @@ class BulletSim:
             fixedTimeStep=self.physics_timestep, numSolverIterations=self.solver_iterations,
             deterministicOverlappingPairs=1, physicsClientId=cid)
         if self.solver == 'dantzig':
-            # Once per client: every switch leaks the replaced solver's buffers (and so does
-            # resetSimulation, which restores PGS), hence the reset in place.
+            # Once per client: a Dantzig solver that has stepped leaks when it is replaced (by
+            # another switch, or by resetSimulation, which restores PGS): reset in place.
             with _quiet_c_stdout():
                 pybullet.setPhysicsEngineParameter(
                     constraintSolverType=_SOLVERS['dantzig'], globalCFM=1e-6,
