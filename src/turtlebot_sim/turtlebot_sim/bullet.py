@@ -354,7 +354,7 @@ class BulletSim:
 
     @property
     def physics_client(self) -> int:
-        """The PyBullet client id (for debugging and GUI tweaks)."""
+        """The PyBullet client id (for debugging and GUI tweaks; they persist across resets)."""
         return self._client
 
     # -- internals --------------------------------------------------------------------------
