@@ -9,6 +9,7 @@ learner:
     backend: ''               # '' (as in the config) | inprocess (PyBullet) | ros (topics)
     namespaces: ['/robot1', '/robot2']   # ros backend: one rollout env per robot
     ros_mode: lockstep        # lockstep (turtlebot_sim sim -p mode:=lockstep) | realtime
-    ros_timeout: 10.0         # s to wait for odom / reset_simulation before failing
+    ros_timeout: 10.0         # s to wait for odom / reset_simulation before a robot is lost
+    ros_connect_timeout: 30.0 # s to wait for the first contact with each robot (discovery)
     run_dir: ''               # '' = runs/<name>-<UTC time>; an existing run dir resumes
     iterations: 0             # 0 = the experiment's train.iterations

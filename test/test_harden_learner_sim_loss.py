@@ -33,12 +33,13 @@ def _sim(ns, log):
     return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
 
 
-def _learner(ns, run_dir, log):
+def _learner(ns, run_dir, log, connect_timeout=30.0):
     cmd = [str(LEARNER)] if LEARNER.exists() else [
         sys.executable, '-m', 'logo_agent.nodes.learner_node']
     cmd += ['--ros-args', '-r', '__ns:=/hl', '-p', 'backend:=ros', '-p',
             f"namespaces:=['{ns}']", '-p', f'iterations:={ITERATIONS}', '-p',
-            f'ros_timeout:={TIMEOUT}', '-p', f'run_dir:={run_dir}', '-p',
+            f'ros_timeout:={TIMEOUT}', '-p', f'ros_connect_timeout:={connect_timeout}', '-p',
+            f'run_dir:={run_dir}', '-p',
             'overrides:=[' + ', '.join(f"'{o}'" for o in FAST) + ']']
     return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
                             env=dict(os.environ, OMP_NUM_THREADS='1'))
@@ -69,8 +70,8 @@ def test_learner_waits_for_a_killed_sim_and_continues_without_loss(tmp_path):
     learner_log_path = tmp_path / 'learner.log'
     learner_log = open(learner_log_path, 'wb')
     sim = _sim(ns, sim_log)
-    # The subject is a sim lost mid-rollout: start the learner once the sim is up (a slow
-    # start under load must not hit the learner's 3 s startup timeout instead).
+    # The subject is a sim lost mid-rollout: start the learner once the sim is up (the
+    # first contact has its own, longer ros_connect_timeout: discovery is slow under load).
     sim_log_path = Path(sim_log.name)
     _wait(lambda: b'sim ready' in sim_log_path.read_bytes() or sim.poll() is not None, 60,
           'the sim to start', sim_log_path)
@@ -126,7 +127,7 @@ def test_learner_without_a_robot_exits_with_one_line(tmp_path):
     """No robot at start: a clean exit status 2 with one line, not an abort from a live thread."""
     log_path = tmp_path / 'learner.log'
     with open(log_path, 'wb') as log:
-        learner = _learner('/hsim_absent', tmp_path / 'run', log)
+        learner = _learner('/hsim_absent', tmp_path / 'run', log, connect_timeout=TIMEOUT)
         try:
             assert learner.wait(timeout=120) == 2, log_path.read_text()[-3000:]
         finally:
@@ -134,5 +135,5 @@ def test_learner_without_a_robot_exits_with_one_line(tmp_path):
                 learner.kill()
                 learner.wait()
     text = log_path.read_text()
-    assert 'no message on /hsim_absent/odom' in text
+    assert 'no message on /hsim_absent/odom within 3 s' in text  # ros_connect_timeout
     assert 'terminate called' not in text and 'Traceback' not in text

@@ -6,7 +6,8 @@ seen (and, with the lidar, a ``scan`` with that stamp or newer); a reset calls
 ``reset_simulation`` (std_srvs/Empty, Gazebo's name) and waits for the fresh odom of the new
 initial state. ``mode: realtime`` (a real robot or Gazebo) instead holds each command for one
 wall-clock control period and takes the newest odom and scan. A missing topic or service
-ends with a one-line error that says what to start, after ``timeout`` seconds.
+ends with a one-line error that says what to start, after ``timeout`` seconds
+(``connect_timeout`` for the first contact: discovery, first odom, first reset).
 
 All topic names are relative to ``namespace``, so ``namespaces: [/robot1, /robot2]`` drive
 two robots (two sim nodes started with ``-r __ns:=/robot1`` and ``/robot2``).
@@ -143,7 +144,8 @@ class RosBackend:
                  cmd_vel_stamped: bool = False, reset_service: str = 'reset_simulation',
                  link: Optional[RosLink] = None,
                  namespaces: Optional[Sequence[str]] = None,
-                 collision_topic: str = 'collision') -> None:
+                 collision_topic: str = 'collision',
+                 connect_timeout: Optional[float] = None) -> None:
         from geometry_msgs.msg import Twist, TwistStamped
         from nav_msgs.msg import Odometry
         from rclpy.qos import qos_profile_sensor_data
@@ -155,6 +157,8 @@ class RosBackend:
             raise ValueError(f"mode: expected 'lockstep' or 'realtime', got {mode!r}")
         if not (timeout > 0 and control_period > 0):
             raise ValueError('timeout and control_period must be positive seconds')
+        if connect_timeout is not None and not connect_timeout > 0:
+            raise ValueError('connect_timeout must be positive seconds (or None: timeout)')
         if namespaces is not None and not isinstance(namespaces, (list, tuple)):
             raise ValueError(f'namespaces: expected a list of robot namespaces, got '
                              f'{namespaces!r}')
@@ -165,6 +169,10 @@ class RosBackend:
         self.need_scan = bool(need_scan)
         self.mode = mode
         self.timeout = float(timeout)
+        # The first contact (DDS discovery, first odom, first reset) may take longer than a
+        # step on a loaded machine or with a robot that is still starting up.
+        self.connect_timeout = float(timeout if connect_timeout is None else connect_timeout)
+        self._reset_once = False
         self.stamped = bool(cmd_vel_stamped)
         self.link = (link or shared_link()).acquire()
         node = self.link.node
@@ -223,25 +231,27 @@ class RosBackend:
         return (f'is the robot up? (for the sim: ros2 run turtlebot_sim sim --ros-args -p '
                 f'mode:={self.mode}{ns})')
 
-    def _wait(self, predicate, what: str) -> None:
-        deadline = time.monotonic() + self.timeout
+    def _wait(self, predicate, what: str, timeout: Optional[float] = None) -> None:
+        timeout = self.timeout if timeout is None else timeout
+        deadline = time.monotonic() + timeout
         with self._cond:
             while not predicate():
                 left = deadline - time.monotonic()
                 if left <= 0:
-                    raise RosTimeoutError(f'no {what} within {self.timeout:g} s; {self._hint()}')
+                    raise RosTimeoutError(f'no {what} within {timeout:g} s; {self._hint()}')
                 self._cond.wait(timeout=min(left, 0.1))
 
     def _connect(self) -> None:
         """Wait until odom flows and cmd_vel has a subscriber (DDS discovery)."""
         if self._connected:
             return
-        self._wait(lambda: self._odom is not None, f'message on {self._full("odom")}')
-        deadline = time.monotonic() + self.timeout
+        limit = self.connect_timeout
+        self._wait(lambda: self._odom is not None, f'message on {self._full("odom")}', limit)
+        deadline = time.monotonic() + limit
         while self._cmd_pub.get_subscription_count() == 0:
             if time.monotonic() > deadline:
                 raise RosTimeoutError(f'no subscriber on {self._full("cmd_vel")} within '
-                                      f'{self.timeout:g} s; {self._hint()}')
+                                      f'{limit:g} s; {self._hint()}')
             time.sleep(0.01)
         self._connected = True
 
@@ -300,23 +310,25 @@ class RosBackend:
             stamp = -1 if self._odom is None else self._odom[0]
             count = self._odom_count
             self._collided = False
+        limit = self.timeout if self._reset_once else self.connect_timeout
         if self._reset is not None:
-            if not self._reset.wait_for_service(timeout_sec=self.timeout):
+            if not self._reset.wait_for_service(timeout_sec=limit):
                 raise RosTimeoutError(f'no service {self._full(self._reset.srv_name)} within '
-                                      f'{self.timeout:g} s; {self._hint()}')
+                                      f'{limit:g} s; {self._hint()}')
             future = self._reset.call_async(self._empty())
-            deadline = time.monotonic() + self.timeout
+            deadline = time.monotonic() + limit
             while not future.done():
                 if time.monotonic() > deadline:
                     raise RosTimeoutError(f'{self._reset.srv_name} did not answer within '
-                                          f'{self.timeout:g} s; {self._hint()}')
+                                          f'{limit:g} s; {self._hint()}')
                 time.sleep(0.001)
         with _SHARED_LOCK:
             resets = _SHARED['resets']
             resets[self.namespace] = self._generation = resets.get(self.namespace, 0) + 1
         # Lockstep: the sim publishes the new initial state with a newer stamp.
         self._wait(self._fresh_after(stamp, count), f'fresh odom on {self._full("odom")} '
-                   'after reset')
+                   'after reset', limit)
+        self._reset_once = True
         self._pending = False  # realtime's stop command is answered by the reset's odom
         return self._reading()
 

@@ -2,8 +2,9 @@
 
 Parameters (config/learner.yaml; see :mod:`logo_agent.nodes.learner_setup`): ``config``,
 ``overrides``, ``backend`` ('' / inprocess / ros), ``namespaces``, ``ros_mode``,
-``ros_timeout``, ``run_dir``, ``iterations``. With none it trains LOGO on the waypoint task in
-the in-process PyBullet sim, guided by the shipped behavior policy.
+``ros_timeout``, ``ros_connect_timeout``, ``run_dir``, ``iterations``. With none it trains
+LOGO on the waypoint task in the in-process PyBullet sim, guided by the shipped behavior
+policy.
 
 Publishes ``~/progress`` (diagnostic_msgs/DiagnosticArray, one status per iteration whose
 values are the metrics.csv row) and ``~/checkpoint`` (std_msgs/String, transient-local: the
@@ -53,6 +54,7 @@ def _make_node_class():
             self.declare_parameter('namespaces', Parameter.Type.STRING_ARRAY)
             self.declare_parameter('ros_mode', 'lockstep')
             self.declare_parameter('ros_timeout', 10.0)
+            self.declare_parameter('ros_connect_timeout', 30.0)
             self.declare_parameter('run_dir', '')
             self.declare_parameter('iterations', 0)
             self.settings = LearnerSettings(
@@ -62,6 +64,7 @@ def _make_node_class():
                 namespaces=as_tuple(self._param('namespaces')) or ('',),
                 ros_mode=self._param('ros_mode'),
                 ros_timeout=float(self._param('ros_timeout')),
+                ros_connect_timeout=float(self._param('ros_connect_timeout')),
                 run_dir=self._param('run_dir'),
                 iterations=int(self._param('iterations')))
             self.progress_pub = self.create_publisher(DiagnosticArray, '~/progress', 10)

@@ -40,8 +40,11 @@ class LearnerSettings:
     namespaces: Tuple[str, ...] = ('',)
     #: 'lockstep' (our sim node) or 'realtime' (Gazebo, a real robot).
     ros_mode: str = 'lockstep'
-    #: Seconds to wait for a robot before failing with a clear error.
+    #: Seconds to wait for a robot's reply before counting it lost.
     ros_timeout: float = 10.0
+    #: Seconds to wait for the first contact with each robot (DDS discovery, first odom and
+    #: reset) before failing with a clear error: a robot may still be starting up.
+    ros_connect_timeout: float = 30.0
     #: Run directory ('' = runs/<name>-<time>); an existing run resumes.
     run_dir: str = ''
     #: Iterations (0 = the experiment's).
@@ -62,6 +65,9 @@ class LearnerSettings:
             raise ValueError('parameter iterations: expected >= 0 (0 = the experiment value)')
         if not self.ros_timeout > 0:
             raise ValueError('parameter ros_timeout: expected a positive number of seconds')
+        if not self.ros_connect_timeout > 0:
+            raise ValueError('parameter ros_connect_timeout: expected a positive number of '
+                             'seconds')
 
 
 def default_config_path() -> str:
@@ -99,7 +105,8 @@ def resolve_experiment(settings: LearnerSettings) -> Tuple[Any, str, bool]:
             env['eval_id'] = _twin(env['eval_id'], settings.backend)
     if env['id'].rpartition('/')[2].startswith('Ros'):
         ros = {'namespaces': list(settings.namespaces), 'mode': settings.ros_mode,
-               'timeout': float(settings.ros_timeout)}
+               'timeout': float(settings.ros_timeout),
+               'connect_timeout': float(settings.ros_connect_timeout)}
         for key in ('kwargs', 'eval_kwargs'):
             kwargs = dict(env.get(key) or {})
             kwargs['backend_kwargs'] = dict(kwargs.get('backend_kwargs') or {}, **ros)
