@@ -292,6 +292,12 @@ def _make_node_class():
                 reason = 'scan stale'
             elif self.trigger == 'odom':
                 decision = self.controller.decide(self.now())
+                previous = getattr(self, 'decision', None)
+                if decision.driving and previous is not None and not previous.driving:
+                    # What the last odom's tick lacked (a scan, say) arrived after it: drive
+                    # now. Otherwise a lockstep sim, which steps only on a command, waits.
+                    self.tick()
+                    return
                 reason = None if decision.driving else decision.reason
             if reason is None:
                 return
