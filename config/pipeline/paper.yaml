@@ -21,3 +21,5 @@ tasks:
     iterations: 80
     methods: [logo, logo_demos, trpo, gail, pofd]
     demo_episodes: 30
+    # Through the obstacle's line: the behavior policy, which never saw it, drives into it.
+    trajectory_waypoints: [[0.0, 1.0], [-0.4, 1.9], [0.3, 2.7]]

@@ -27,3 +27,5 @@ tasks:
     methods: [logo, trpo]
     method_seeds: {trpo: [0]}
     demo_episodes: 10
+    # Through the obstacle's line: the behavior policy, which never saw it, drives into it.
+    trajectory_waypoints: [[0.0, 1.0], [-0.4, 1.9], [0.3, 2.7]]

@@ -98,6 +98,8 @@ class TaskPlan:
     overrides: Tuple[str, ...] = ()       # for every run of the task
     method_overrides: Dict[str, Tuple[str, ...]] = dataclasses.field(default_factory=dict)
     demo_episodes: int = 10
+    # The waypoint sequence of this task's trajectory plot (None: the preset's).
+    trajectory_waypoints: Optional[Tuple[Tuple[float, float], ...]] = None
 
     def runs(self) -> List[Tuple[str, int]]:
         return [(m, s) for m in self.methods for s in self.method_seeds.get(m, self.seeds)]
@@ -123,6 +125,18 @@ def config_root() -> Path:
     """Return the directory holding experiments/, pipeline/ (logo_agent's config)."""
     from logo_agent.tasks.task import config_dir
     return Path(config_dir())
+
+
+def _waypoints(rows) -> Tuple[Tuple[float, float], ...]:
+    out = tuple(tuple(float(v) for v in w) for w in rows)
+    if not out or any(len(w) != 2 for w in out):
+        raise ValueError('trajectory_waypoints: expected a list of [x, y] pairs')
+    return out
+
+
+def trajectory_waypoints(preset: 'Preset', task: TaskPlan) -> Tuple[Tuple[float, float], ...]:
+    """Return the waypoint sequence of ``task``'s trajectory plot."""
+    return task.trajectory_waypoints or preset.trajectory_waypoints
 
 
 def load_preset(name_or_path: str) -> Preset:
@@ -157,15 +171,17 @@ def load_preset(name_or_path: str) -> Preset:
                 overrides=tuple(t.get('overrides') or ()),
                 method_overrides={k: tuple(v) for k, v in (t.get('method_overrides')
                                                            or {}).items()},
-                demo_episodes=int(t.get('demo_episodes', 10))))
+                demo_episodes=int(t.get('demo_episodes', 10)),
+                trajectory_waypoints=_waypoints(t['trajectory_waypoints'])
+                if t.get('trajectory_waypoints') else None))
         ev = data.get('eval') or {}
         preset = Preset(
             name=str(data.get('name', path.stem)), tasks=tuple(tasks),
             behavior_config=str(data.get('behavior_config',
                                          'experiments/behavior_waypoint.yaml')),
             eval_episodes=int(ev.get('episodes', 30)), eval_seed=int(ev.get('seed', 1000)),
-            trajectory_waypoints=tuple(tuple(float(v) for v in w) for w in data.get(
-                'trajectory_waypoints', Preset.trajectory_waypoints)),
+            trajectory_waypoints=_waypoints(data.get('trajectory_waypoints',
+                                                     Preset.trajectory_waypoints)),
             deployment=bool(data.get('deployment', True)),
             expected_minutes=data.get('expected_minutes'),
             workers=int(data.get('workers', 2)))
@@ -408,7 +424,10 @@ def drive_sequence(policy_path: str, task: str, waypoints: Sequence[Sequence[flo
                 reason = decision.reason
                 break
             state = sim.step(np.array([decision.command]))
-            collided = collided or bool(state.collision[0])
+            if bool(state.collision[0]):  # as in training, a collision ends the drive
+                collided, reason = True, 'collision'
+                path.append([float(v) for v in state.pose[0][:2]])
+                break
     finally:
         sim.close()
     return {'policy': policy_path, 'path': path, 'reason': reason,
@@ -502,7 +521,7 @@ def run_pipeline(preset: Preset, out: str, workers: Optional[int] = None,
                              str(run / 'pipeline_eval.json'))] = key
         trajectories = {}
         for task in preset.tasks:
-            wps = preset.trajectory_waypoints
+            wps = trajectory_waypoints(preset, task)
             for method in ('behavior', 'trpo', 'logo'):
                 if method == 'behavior':
                     policy = behavior['npz'][task.name]

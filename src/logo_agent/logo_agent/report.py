@@ -152,7 +152,7 @@ def _plot_paths(preset, paths, deployment, out_dir: Path) -> Dict[str, str]:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    from logo_agent.pipeline import LABELS
+    from logo_agent.pipeline import LABELS, trajectory_waypoints
     files = {}
     for task in preset.tasks:
         items = [(m, p) for (t, m), p in paths.items() if t == task.name]
@@ -164,7 +164,7 @@ def _plot_paths(preset, paths, deployment, out_dir: Path) -> Dict[str, str]:
             ax.plot(xy[:, 0], xy[:, 1], label=f"{LABELS[method]}: {p['reached']}/"
                     f"{len(p['waypoints'])} in {p['time']:.1f} s"
                     + (' (collided)' if p['collision'] else ''))
-        wps = np.asarray(preset.trajectory_waypoints)
+        wps = np.asarray(trajectory_waypoints(preset, task))
         ax.plot(wps[:, 0], wps[:, 1], 'k*', markersize=12, label='waypoints')
         ax.plot([0], [0], 'ko', label='start')
         if task.name == 'obstacle':
@@ -234,7 +234,7 @@ def _gaps(task: str, methods: Dict[str, Any]) -> List[str]:
 def write_report(preset, out_dir: Path, runs, evals, paths, behavior, bags, shipped,
                  deployment, timing) -> Dict[str, Any]:
     """Write OUT/summary.json, OUT/REPORT.md and the PNGs; return the summary."""
-    from logo_agent.pipeline import LABELS
+    from logo_agent.pipeline import LABELS, trajectory_waypoints
     tasks = summarize(preset, runs, evals, behavior, out_dir)
     curves = _plot_curves(preset, runs, out_dir)
     figs = _plot_paths(preset, paths, deployment, out_dir)
@@ -302,9 +302,9 @@ def write_report(preset, out_dir: Path, runs, evals, paths, behavior, bags, ship
         if task.name in figs:
             lines += [f'![trajectories]({figs[task.name]})', '',
                       'Paths through the waypoint sequence '
-                      f'{list(map(list, preset.trajectory_waypoints))} (odom frame), driven '
-                      "by the policy node's tracking logic (each waypoint in a frame anchored "
-                      'where tracking it began) in PyBullet; policies of seed '
+                      f'{list(map(list, trajectory_waypoints(preset, task)))} (odom frame), '
+                      "driven by the policy node's tracking logic (each waypoint in a frame "
+                      'anchored where tracking it began) in PyBullet; policies of seed '
                       f'{task.seeds[0]}.', '']
     if deployment:
         lines += ['## Deployment over ROS 2', '',
