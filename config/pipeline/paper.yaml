@@ -1,9 +1,10 @@
 # `logo pipeline --preset paper`: every method of the paper's TurtleBot experiments, 3 seeds,
-# the experiment configs' full budgets. Expected time: about 4.5 hours of wall time on 2 free
-# cores (36 runs: waypoint 21 x 60 iterations at ~8 s, obstacle 15 x 80 iterations at
-# ~16 s, plus evaluation), more on a shared machine. Resumable: re-running continues.
+# the experiment configs' full budgets (waypoint 21 runs x 60 iterations, obstacle 15 runs x 80
+# iterations), 30 demonstration episodes per task, 100 evaluation episodes. Measured: 89 min
+# wall, 121 min CPU with 2 workers on the 2-core machine shared with other jobs (load 3-5);
+# about 61 min on idle cores. Resumable: re-running continues. Results: results/paper/.
 name: paper
-expected_minutes: 270
+expected_minutes: 90
 workers: 2
 seeds: [0, 1, 2]
 behavior_config: experiments/behavior_waypoint.yaml
