@@ -20,6 +20,7 @@ import os
 import signal
 import sys
 import threading
+import time
 import traceback
 from typing import Any, Dict, List, Optional
 
@@ -253,9 +254,33 @@ def main(args: Optional[List[str]] = None) -> int:
             if node.error:
                 sys.stderr.write(f'learner: {node.error}\n')
                 code = 2
+            _deliver_checkpoint(node)
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def _deliver_checkpoint(node: Any, linger: float = 3.0) -> None:
+    """Give the last checkpoint announcement up to ``linger`` s to reach its subscribers.
+
+    ``~/checkpoint`` is transient-local, which only helps while this process lives: a policy
+    node whose discovery of the learner is not complete when training ends would otherwise
+    never hear of the final checkpoint. Wait until some subscriber has matched, then until
+    every matched one has acknowledged; never longer than ``linger`` in all.
+    """
+    if getattr(node, '_published', None) in (None, 0):
+        return
+    from rclpy.duration import Duration
+    deadline = time.monotonic() + linger
+    pub = node.checkpoint_pub
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    left = deadline - time.monotonic()
+    if left > 0 and pub.get_subscription_count() > 0:
+        try:
+            pub.wait_for_all_acked(Duration(seconds=left))
+        except Exception:  # noqa: BLE001 - an rmw without acknowledgements: best effort
+            time.sleep(min(left, 0.2))
 
 
 if __name__ == '__main__':
