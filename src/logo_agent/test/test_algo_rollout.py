@@ -100,23 +100,12 @@ def test_collect_is_bit_identical_to_stepping_the_envs_in_turn(env_id, kwargs, s
         ref.close()
 
 
-def test_robot_envs_get_every_command_before_any_reply_is_awaited():
+def test_robot_envs_get_every_command_before_any_reply_is_awaited(record_backend_calls):
     register_all()
     rollout = VectorRollout('logo_agent/KinematicWaypoint-v0', {'task_overrides': SHORT}, 3,
                             seed=0)
     events = []
-    for i, inner in enumerate(rollout.split):
-        backend = inner.backend  # the real simulator backend; calls are only recorded
-
-        def send(command, _i=i, _send=backend.send):
-            events.append(('send', _i))
-            _send(command)
-
-        def receive(_i=i, _receive=backend.receive):
-            events.append(('receive', _i))
-            return _receive()
-
-        backend.send, backend.receive = send, receive
+    record_backend_calls(rollout, events)  # the real simulator backends; calls only logged
     try:
         torch.manual_seed(0)
         policy = Policy(3, 15, True, (16, 16))

@@ -138,22 +138,8 @@ SHORT = {'episode_seconds': 3.0, 'waypoint_y': 0.2, 'waypoint_x_range': [-0.2, 0
 EPISODE_STEPS = 30
 
 
-def _record_calls(rollout, events):
-    for i, inner in enumerate(rollout.split):
-        backend = inner.backend
-
-        def send(command, _i=i, _send=backend.send):
-            events.append(('send', _i))
-            _send(command)
-
-        def receive(_i=i, _receive=backend.receive):
-            events.append(('receive', _i))
-            return _receive()
-
-        backend.send, backend.receive = send, receive
-
-
-def test_trainer_rollout_steps_two_robots_together_with_correct_episodes(sims):
+def test_trainer_rollout_steps_two_robots_together_with_correct_episodes(
+        sims, record_backend_calls):
     import torch
     from logo_agent.policies import Policy, RunningMeanStd
     from logo_agent.trainer import VectorRollout
@@ -168,7 +154,7 @@ def test_trainer_rollout_steps_two_robots_together_with_correct_episodes(sims):
         try:
             if concurrent:
                 assert [inner.backend.namespace for inner in rollout.split] == ['/e1', '/e2']
-                _record_calls(rollout, events)
+                record_backend_calls(rollout, events)
             torch.manual_seed(0)
             policy = Policy(3, 15, True, (16, 16))
             batches.append(rollout.collect(policy, RunningMeanStd(3), 80,
