@@ -90,9 +90,11 @@ def test_logo_learns_sparse_corridor_where_trpo_does_not(tmp_path):
     trpo_rows = read_metrics(str(tmp_path / 'trpo'))
     assert logo['eval_success_rate'] >= 0.9
     assert trpo['eval_success_rate'] <= 0.6
-    # TRPO almost never saw the sparse reward in training (seed 3: 6 rewarded episodes with
-    # raw observations, at most 2 with the normaliser).
-    assert np.nansum([r['train_return'] * r['train_episodes'] for r in trpo_rows]) <= 10
+    # The premise: TRPO almost never saw the sparse reward in training. Measured (seed 3):
+    # 6 rewarded episodes of ~240 with raw observations, 2 with the old running normaliser.
+    rewarded = np.nansum([r['train_return'] * r['train_episodes'] for r in trpo_rows])
+    episodes = sum(r['train_episodes'] for r in trpo_rows)
+    assert rewarded <= 0.05 * episodes, (rewarded, episodes)
     logo_rows = read_metrics(str(tmp_path / 'logo'))
     assert len(logo_rows) == 12 and all(r['delta_k'] > 0 for r in logo_rows[:6])
 
