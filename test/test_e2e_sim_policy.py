@@ -118,14 +118,23 @@ def test_obstacle_policy_goes_around_the_cylinder_with_real_lidar_conventions(li
     sim = launch(SIM, 'turtlebot_sim.sim_node', ns,
                  ['mode:=lockstep', 'world:=obstacle', 'lidar:=true', 'publish_clock:=false',
                   f'lidar_model:={lidar_model}'])
-    policy = launch(POLICY, 'logo_agent.nodes.policy_node', ns,
-                    ['task:=obstacle', 'trigger:=odom', 'waypoints:=[1.0, 0.0]',
-                     'sensor_timeout:=1.0'])
     watcher = Watcher(ns)
     collisions = []
     watcher.node.create_subscription(Bool, 'collision',
                                      lambda m: collisions.append(bool(m.data)), 10)
+    procs = [sim]
     try:
+        # Hear the idle sim (it republishes its state every second) before the robot moves:
+        # on a loaded machine discovery can take longer than the drive, and every step counts.
+        deadline = time.monotonic() + 30
+        while not collisions and time.monotonic() < deadline:
+            assert sim.poll() is None, sim.stderr.read()
+            time.sleep(0.05)
+        assert collisions, 'no collision message from the sim node in 30 s'
+        policy = launch(POLICY, 'logo_agent.nodes.policy_node', ns,
+                        ['task:=obstacle', 'trigger:=odom', 'waypoints:=[1.0, 0.0]',
+                         'sensor_timeout:=1.0'])
+        procs.insert(0, policy)
         deadline = time.monotonic() + 90
         while watcher.status.get('reason') != 'goal reached' and time.monotonic() < deadline:
             assert policy.poll() is None, policy.stderr.read()
@@ -137,7 +146,7 @@ def test_obstacle_policy_goes_around_the_cylinder_with_real_lidar_conventions(li
         assert math.hypot(x - 1.0, y) <= 0.05 * math.sqrt(2) + 0.03
     finally:
         watcher.close()
-        for proc in (policy, sim):
+        for proc in procs:
             proc.terminate()
             try:
                 proc.wait(timeout=10)
