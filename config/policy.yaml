@@ -29,6 +29,7 @@ policy:
     graph_check_period: 1.0   # s between looks for cmd_vel/odom/scan endpoints of another
                               # type or incompatible QoS (each logged once as an error)
     checkpoint_topic: ''      # e.g. /learner/checkpoint: hot-reload each checkpoint published
-    action_selection: argmax  # argmax (deterministic) | sample (draw from the policy, as in
-                              # training: escapes the dithering a weak argmax policy can show)
+    action_selection: auto    # auto (the policy's stamp, from evaluating both when shipped;
+                              # argmax without one) | argmax (deterministic) | sample (draw
+                              # from the policy, as in training)
     seed: 0                   # of the sampling generator

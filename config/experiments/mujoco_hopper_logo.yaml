@@ -10,6 +10,8 @@ algorithm:
   name: logo
 guidance:
   type: demonstrations
+  # Measured without the absorbing state (termination here is falling; .npz without ends).
+  absorbing: false
   path: ../../../shared/data/logo_official_demos/Hopper.npz
   delta_0: 0.01
   alpha: 0.95

@@ -9,6 +9,8 @@ algorithm:
   name: gail
 guidance:
   type: demonstrations
+  # Measured without the absorbing state (termination here is falling; .npz without ends).
+  absorbing: false
   path: ../../benchmarks/results/idp_behavior_demos.npz
 train:
   iterations: 40

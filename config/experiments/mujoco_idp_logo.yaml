@@ -10,6 +10,8 @@ algorithm:
   name: logo
 guidance:
   type: demonstrations
+  # Measured without the absorbing state (termination here is falling; .npz without ends).
+  absorbing: false
   path: ../../benchmarks/results/idp_behavior_demos.npz
   delta_0: 0.2
   alpha: 0.9

@@ -10,6 +10,8 @@ algorithm:
   name: pofd
 guidance:
   type: demonstrations
+  # Measured without the absorbing state (termination here is falling; .npz without ends).
+  absorbing: false
   path: ../../benchmarks/results/idp_behavior_demos.npz
   projection: [0, 1, 2, 3, 4, 5, 6]
 train:

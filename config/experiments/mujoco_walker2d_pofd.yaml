@@ -9,6 +9,8 @@ algorithm:
   name: pofd
 guidance:
   type: demonstrations
+  # Measured without the absorbing state (termination here is falling; .npz without ends).
+  absorbing: false
   path: ../../../shared/data/logo_official_demos/Walker2d.npz
 train:
   iterations: 1500

@@ -136,15 +136,15 @@ def final_success(run: Path) -> float:
 
 
 #: Measured with this bag (kinematic waypoint, batch 2048, raw observations, fresh episodes
-#: every batch, 20 argmax eval episodes after every iteration), final success after 20
-#: iterations for seeds 0-4: LOGO 0.75 / 1.00 / 1.00 / 1.00 / 1.00 (seed 3: >= 0.80 from
-#: iteration 9 on); TRPO (sparse) 0.00 for seeds 0 and 3. With the running observation
-#: normaliser updated after each step (the code before) the same runs ended at 0.95 / 0.20 /
-#: 0.15 / 0.00 / 0.20; with normalize_obs true (statistics folded in, nets re-expressed) seeds
-#: 0-4 ended at 0.00 / 0.80 / 0.15 / 0.90 / 0.00. Seed 3 is a typical seed, not the best:
-#: four of five end at 1.00. Evaluating after every iteration keeps the runs' random streams
-#: those of the measurement.
-SEED = 3
+#: every batch, the discriminator's absorbing states on, 20 argmax eval episodes after every
+#: iteration), final success after 20 iterations for seeds 0-4: LOGO 0.85 / 0.75 / 1.00 /
+#: 0.85 / 1.00 (seed 0: >= 0.75 from iteration 13 on); TRPO (sparse) 0.00 / 0.90 / 0.00 for
+#: seeds 0 / 2 / 3 (a lucky seed finds the goal by chance, then learns).
+#: Without the absorbing states: 0.75 / 1.00 / 1.00 / 1.00 / 1.00; with the running
+#: observation normaliser the code had before (updated after each step, no absorbing
+#: states): 0.95 / 0.20 / 0.15 / 0.00 / 0.20. Evaluating after every iteration keeps the
+#: runs' random streams those of the measurement.
+SEED = 0
 ITERATIONS = 20
 
 

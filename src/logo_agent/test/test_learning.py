@@ -129,7 +129,7 @@ def behavior_demonstrations(path, episodes: int = 30, seed: int = 0):
     """Episodes of pi_b (88% towards the goal) as a demonstration .npz."""
     rng = np.random.default_rng(seed)
     env = SparseCorridor()
-    obs_list, act_list = [], []
+    obs_list, act_list, ends = [], [], []
     for ep in range(episodes):
         obs, _ = env.reset(seed=seed + ep)
         for _ in range(60):
@@ -139,25 +139,76 @@ def behavior_demonstrations(path, episodes: int = 30, seed: int = 0):
             obs_list.append(obs)
             act_list.append(action)
             obs, _, done, _, _ = env.step(action)
+            ends.append(1 if done else 0)  # TERMINAL_SUCCESS: it reached the goal
             if done:
                 break
-    np.savez(path, observations=np.asarray(obs_list), actions=np.asarray(act_list))
+    np.savez(path, observations=np.asarray(obs_list), actions=np.asarray(act_list),
+             terminals=np.asarray(ends, dtype=np.int8))
 
 
 @pytest.mark.parametrize('form, learns', [('neg_log_b', True), ('log_one_minus_b', False)])
 def test_discriminator_cost_sign_where_termination_is_success(tmp_path, form, learns):
     """Episodes end on success here: C = -log B >= 0 learns, C = log(1 - B) <= 0 does not.
 
-    The negative form pays a bonus for every step the episode lasts, so the guidance steers the
-    policy away from the terminating goal (the reason the robot configs use ``neg_log_b``).
+    Both without the absorbing state (see the pit test for it). The negative form pays a bonus
+    for every step the episode lasts, so the guidance steers the policy away from the
+    terminating goal (the reason the robot configs use ``neg_log_b``).
     """
     demos = tmp_path / 'demos.npz'
     behavior_demonstrations(demos)
     cfg = config(tmp_path, 'logo', GuidanceConfig(
         type='demonstrations', path=str(demos), delta_0=0.05, alpha=0.9, k_delta=5,
-        discriminator_updates=20, discriminator_cost=form))
+        discriminator_updates=20, discriminator_cost=form, absorbing=False))
     result = train(cfg, str(tmp_path / form))
     if learns:
         assert result['eval_success_rate'] >= 0.9
     else:
         assert result['eval_success_rate'] <= 0.2
+
+
+PIT_ID = 'TestPitCorridor-v0'
+
+
+class PitCorridor(SparseCorridor):
+    """SparseCorridor with a pit 3 steps behind the start: stepping in ends the episode.
+
+    A quick way out: with a positive per-step cost (C = -log B), 3 steps into the pit cost
+    less than the demonstrators' ~28 to the goal, however demonstrator-like those are.
+    """
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        fell = self.x * self.side <= -3
+        info['is_failure'] = fell
+        return obs, reward, terminated or fell, truncated, info
+
+
+@pytest.fixture()
+def pit_corridor():
+    if PIT_ID not in gymnasium.registry:
+        gymnasium.register(PIT_ID, entry_point=PitCorridor, max_episode_steps=60)
+    yield
+
+
+@pytest.mark.parametrize('absorbing', [False, True])
+def test_the_absorbing_state_removes_the_early_termination_bias(tmp_path, pit_corridor,
+                                                                absorbing):
+    """GAIL on the reward log B (C = -log B >= 0) alone.
+
+    Without the absorbing states it learns to jump into the pit: its last batch holds ~360
+    episodes of ~3 steps (seeds 0-3 alike). With them (a terminated episode moves to s_a+ at
+    the goal or s_a- elsewhere, whose costs B learns from how often each side ends there) it
+    stays out of the pit as the demonstrations do and walks to the goal.
+    """
+    demos = tmp_path / 'demos.npz'
+    behavior_demonstrations(demos)
+    cfg = config(tmp_path, 'gail', GuidanceConfig(
+        type='demonstrations', path=str(demos), discriminator_updates=20,
+        discriminator_cost='neg_log_b', absorbing=absorbing))
+    cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, id=PIT_ID))
+    result = train(cfg, str(tmp_path / 'gail'))
+    last = read_metrics(str(tmp_path / 'gail'))[-1]
+    if absorbing:
+        assert last['train_episodes'] <= 30 and result['eval_success_rate'] >= 0.5, last
+    else:
+        assert last['train_episodes'] >= 240 and result['eval_success_rate'] == 0.0, last

@@ -96,7 +96,9 @@ def test_learner_over_ros_against_two_namespaced_sims(tmp_path, listener):
 
 def test_learner_defaults_to_logo_waypoint_in_pybullet(tmp_path):
     run_dir = tmp_path / 'default_run'
-    run(learner_cmd('iterations:=1', f'run_dir:={run_dir}', overrides=FAST), 240)
+    out = run(learner_cmd('iterations:=1', f'run_dir:={run_dir}', overrides=FAST), 240)
+    # One log line per iteration where the user looks (the node's log on the terminal).
+    assert ']: iteration 1/1, 128 steps, train return' in out.stderr, out.stderr[-2000:]
     cfg = yaml.safe_load((run_dir / 'config.yaml').read_text())
     assert cfg['env']['id'] == 'logo_agent/BulletWaypoint-v0'
     assert cfg['algorithm']['name'] == 'logo' and cfg['guidance']['type'] == 'policy'

@@ -3,6 +3,7 @@ import math
 
 from logo_agent.core.inference import NumpyPolicy
 from logo_agent.core.paths import pretrained
+from logo_agent.experiments.ship import choose_action_selection, ship_policy
 from logo_agent.tasks import load_task, Scan
 from logo_agent.tasks.controller import ControllerConfig, parse_waypoints, PolicyController
 import numpy as np
@@ -207,3 +208,49 @@ def test_odom_frame_goals_are_reached_from_any_start_heading(heading, x0, y0):
     decision, (x, y, _) = drive(ctl, (x0, y0, heading))
     assert decision.reason == 'goal reached', decision
     assert math.hypot(x - goals[-1][0], y - goals[-1][1]) <= 0.05 * math.sqrt(2)
+
+
+class Stamped:
+    """A stand-in policy with a meta stamp; records whether it was asked to sample."""
+
+    def __init__(self, stamp=None):
+        self.meta = {} if stamp is None else {'action_selection': stamp}
+        self.sampled = []
+
+    def command(self, obs, rng=None):
+        self.sampled.append(rng is not None)
+        return np.zeros(2)
+
+
+@pytest.mark.parametrize('requested, stamp, used', [
+    ('auto', None, 'argmax'), ('auto', 'sample', 'sample'), ('auto', 'argmax', 'argmax'),
+    ('auto', 'bogus', 'argmax'), ('argmax', 'sample', 'argmax'), ('sample', None, 'sample')])
+def test_auto_action_selection_follows_the_policys_stamp(requested, stamp, used):
+    policy = Stamped(stamp)
+    ctl = PolicyController(load_task('waypoint'), ControllerConfig(action_selection=requested),
+                           policy)
+    assert ControllerConfig().action_selection == 'auto'
+    assert ctl.action_selection == used
+    ctl.on_odom(START, 0.0)
+    ctl.set_goals([(0.0, 1.0)])
+    assert ctl.decide(0.1).driving
+    assert policy.sampled == [used == 'sample']
+    with pytest.raises(ValueError, match="'auto', 'argmax' or 'sample'"):
+        ControllerConfig(action_selection='mean')
+
+
+def test_shipping_stamps_the_selection_its_evaluations_favour(tmp_path):
+    assert choose_action_selection({'success_rate': 0.5, 'collision_rate': 0.0},
+                                   {'success_rate': 0.98, 'collision_rate': 0.0}) == 'sample'
+    assert choose_action_selection({'success_rate': 0.95, 'collision_rate': 0.0},
+                                   {'success_rate': 0.95, 'collision_rate': 0.0}) == 'argmax'
+    assert choose_action_selection({'success_rate': 0.5, 'collision_rate': 0.1},
+                                   {'success_rate': 0.9, 'collision_rate': 0.2}) == 'argmax'
+    stem = str(tmp_path / 'wp')
+    paths = ship_policy(str(pretrained('waypoint_logo.pt')), stem, 'waypoint',
+                        action_selection='sample')
+    shipped = NumpyPolicy.load(paths[0])
+    assert shipped.meta['action_selection'] == 'sample'
+    ctl = PolicyController(load_task('waypoint'), ControllerConfig(), shipped)
+    assert ctl.action_selection == 'sample'
+    assert NumpyPolicy.load(paths[1]).meta['action_selection'] == 'sample'

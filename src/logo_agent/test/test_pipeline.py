@@ -3,11 +3,22 @@
 One LOGO and one TRPO run of a single 256-step iteration on the PyBullet waypoint task (no
 ROS: no demonstrations, no deployment); the real presets are config/pipeline/*.yaml.
 """
+import importlib.util
 import json
 import os
+from pathlib import Path
 
-from logo_agent.experiments import pipeline, plan
+from logo_agent.core.demos import load_demonstration_set
+from logo_agent.core.inference import NumpyPolicy
+from logo_agent.experiments import pipeline, plan, report
+from logo_agent.experiments.ship import choose_action_selection
 import pytest
+
+ROOT = Path(__file__).resolve().parents[3]
+_spec = importlib.util.spec_from_file_location(
+    'demo_teleop_drive', ROOT / 'src' / 'demo_recorder' / 'test' / 'teleop_drive.py')
+teleop = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(teleop)
 
 TINY = '''
 name: tiny
@@ -65,7 +76,9 @@ def test_summary_and_report(tiny_run):
     assert '| LOGO (pi_b) | 1 | 256 |' in report and 'TRPO (sparse)' in report
     for png in ('learning_curves_waypoint.png', 'trajectories_waypoint.png'):
         assert (out / png).stat().st_size > 1000
-    assert (out / 'policies' / 'waypoint_logo.npz').is_file()
+    shipped = NumpyPolicy.load(str(out / 'policies' / 'waypoint_logo.npz'))
+    logo = methods['logo']
+    assert shipped.meta['action_selection'] == choose_action_selection(logo, logo['sampled'])
     assert set(data['trajectories']) == {'waypoint/behavior', 'waypoint/trpo',
                                          'waypoint/logo'}
 
@@ -95,3 +108,18 @@ def test_shipped_presets_load():
     assert set(paper.tasks[0].methods) == set(plan.METHODS['waypoint'])
     assert set(paper.tasks[1].methods) == set(plan.METHODS['obstacle'])
     assert all(len(t.seeds) == 3 for t in quick.tasks + paper.tasks)
+
+
+def test_the_report_counts_what_the_demonstration_methods_read(tmp_path):
+    goals = [(1.0, 0.3), (1.9, 1.2), (0.7, 2.4), (-0.5, 1.4), (0.0, 0.3)]
+    bag = teleop.write_record_bag(tmp_path / 'bags' / 'waypoint',
+                                  teleop.scripted_drive(goals).events, 'mcap')
+    preset = pipeline.load_preset('quick')
+    demos = report.demonstration_summary(preset, {'waypoint': bag}, tmp_path)
+    read = load_demonstration_set(str(bag), task='waypoint')
+    entry = demos['waypoint']
+    assert entry['bag'] == 'bags/waypoint' and entry['methods'] == ['logo_demos']
+    assert entry['samples'] == len(read.actions) and entry['observation_columns'] == 3
+    assert entry['at_goal'] == 7  # every hindsight segment ends at its goal
+    lines = report._demonstration_lines(demos)
+    assert lines[0] == '## Demonstrations' and '| waypoint | `bags/waypoint` |' in lines[-2]

@@ -18,7 +18,9 @@ TINY = '''
 name: tiny
 env: {id: DelayedInvertedDoublePendulum-v5, eval_id: InvertedDoublePendulum-v5, num_envs: 2}
 algorithm: {name: logo, hidden: [16, 16]}
-guidance: {type: demonstrations, path: DEMOS, demo_obs_columns: 9, delta_0: 0.2}
+# As the MuJoCo configs: the arrays carry no episode ends, so no absorbing states.
+guidance: {type: demonstrations, path: DEMOS, demo_obs_columns: 9, delta_0: 0.2,
+           absorbing: false}
 train: {iterations: 2, batch_size: 200, eval_episodes: 2, progress: false}
 '''
 # The authors' arrays, where a checkout has them beside it (four levels up); else a stand-in.

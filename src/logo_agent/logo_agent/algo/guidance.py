@@ -9,7 +9,7 @@
 * ``DeltaSchedule``: the guidance trust region delta_k (appendix "Implementation Details").
 """
 import dataclasses
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence, Tuple
 
 from logo_agent.core.policies import mlp, Policy, RunningMeanStd
 import numpy as np
@@ -78,20 +78,57 @@ class BehaviorPolicyCost:
         return policy_log_prob.detach() - blp
 
 
+#: Absorbing states of the discriminator: after a success, after any other termination.
+ABSORBING_KINDS = 2
+
+
+def _cost_from_logit(x: torch.Tensor, form: str) -> torch.Tensor:
+    """C from x = logit(B) in the given form (see ``Discriminator.cost``)."""
+    if form == 'neg_log_b':
+        return nn.functional.softplus(-x)
+    if form == 'log_one_minus_b':
+        return -nn.functional.softplus(x)
+    if form == 'logit':
+        return -x
+    raise ValueError(f'unknown discriminator cost form {form!r}')
+
+
 class Discriminator(nn.Module):
     """B(o(s), a) = P(sample comes from the demonstrations); 128x128 tanh MLP + sigmoid.
 
     Inputs: the projected observation normalised with the learner's running statistics (the
     same transform for demonstrations and policy samples) and the action (one-hot when
     discrete). Trained by Adam on the binary cross-entropy of eq. "descriminator".
+
+    ``absorbing``: two more input columns flag the absorbing states a terminated episode
+    moves to and stays in (Discriminator-Actor-Critic, Kostrikov et al. 2019): s_a+ after
+    a success (the env's ``is_success``: a robot at its goal) and s_a- after any other
+    termination (a collision, leaving the boundary, a walker falling). DAC has one absorbing
+    state; a goal task ends in two different ones, and with one shared state, demonstrations
+    that always end at their goal would make every ending look demonstrator-like, leaving
+    the boundary included. Real samples carry flags (0, 0); s_a+ is ``absorbing_obs`` with
+    (1, 0), s_a- with (0, 1), both with a zero action. B learns them like any state, from how
+    often each side ends in them (one absorbing sample per terminated episode), and their
+    cost enters the returns: see ``Learner.cost``.
     """
 
     def __init__(self, obs_dim: int, action_dim: int, discrete: bool,
-                 hidden: Sequence[int] = (128, 128), lr: float = 3e-4) -> None:
+                 hidden: Sequence[int] = (128, 128), lr: float = 3e-4,
+                 absorbing: bool = False) -> None:
         super().__init__()
         self.discrete = discrete
         self.action_dim = int(action_dim)
-        self.net = mlp(obs_dim + action_dim, 1, hidden, 'tanh')
+        self.obs_dim = int(obs_dim)
+        self.absorbing = bool(absorbing)
+        #: Normalised observation columns of s_a (kept at the same raw point when the
+        #: learner re-expresses the first layer for new observation statistics).
+        absorbing_obs = torch.zeros(self.obs_dim, dtype=torch.float64)
+        if self.absorbing:  # saved with B (a resumed run keeps s_a where it was)
+            self.register_buffer('absorbing_obs', absorbing_obs)
+        else:
+            self.absorbing_obs = absorbing_obs
+        self.net = mlp(obs_dim + ABSORBING_KINDS * int(self.absorbing) + action_dim, 1,
+                       hidden, 'tanh')
         # Start from B = 0.5 everywhere (as the authors' discriminator): otherwise the random
         # initial logits, not what was learned, dominate the normalised advantage of C.
         with torch.no_grad():
@@ -102,10 +139,30 @@ class Discriminator(nn.Module):
     def _inputs(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         if self.discrete:
             actions = nn.functional.one_hot(actions.long().reshape(-1), self.action_dim)
-        return torch.cat([obs, actions.to(obs.dtype).reshape(obs.shape[0], -1)], -1)
+        parts = [obs]
+        if self.absorbing:
+            parts.append(torch.zeros(obs.shape[0], ABSORBING_KINDS, dtype=obs.dtype))
+        parts.append(actions.to(obs.dtype).reshape(obs.shape[0], -1))
+        return torch.cat(parts, -1)
 
     def logits(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         return self.net(self._inputs(obs, actions)).squeeze(-1)
+
+    def absorbing_logits(self) -> torch.Tensor:
+        """Return logit B of (s_a+, s_a-), shape (2,); needs ``absorbing``."""
+        if not self.absorbing:
+            raise RuntimeError('this discriminator has no absorbing state')
+        dtype = self.net[0].weight.dtype
+        obs = self.absorbing_obs.to(dtype).expand(ABSORBING_KINDS, -1)
+        x = torch.cat([obs, torch.eye(ABSORBING_KINDS, dtype=dtype),
+                       torch.zeros(ABSORBING_KINDS, self.action_dim, dtype=dtype)], -1)
+        return self.net(x).squeeze(-1)
+
+    def absorbing_costs(self, form: str = 'neg_log_b') -> Tuple[float, float]:
+        """C(s_a+), C(s_a-) in the given ``form`` (see ``cost``)."""
+        with torch.no_grad():
+            success, other = _cost_from_logit(self.absorbing_logits(), form).tolist()
+        return success, other
 
     def cost(self, obs: torch.Tensor, actions: torch.Tensor, form: str = 'neg_log_b'
              ) -> torch.Tensor:
@@ -125,14 +182,7 @@ class Discriminator(nn.Module):
         waypoint), ``neg_log_b``, or the survival bonus pays the agent to avoid the goal.
         """
         with torch.no_grad():
-            x = self.logits(obs, actions)
-            if form == 'neg_log_b':
-                return nn.functional.softplus(-x)
-            if form == 'log_one_minus_b':
-                return -nn.functional.softplus(x)
-            if form == 'logit':
-                return -x
-        raise ValueError(f'unknown discriminator cost form {form!r}')
+            return _cost_from_logit(self.logits(obs, actions), form)
 
     def gail_reward(self, obs: torch.Tensor, actions: torch.Tensor,
                     form: str = 'log_one_minus_b') -> torch.Tensor:
@@ -144,13 +194,30 @@ class Discriminator(nn.Module):
 
     def train_step(self, demo_obs: torch.Tensor, demo_actions: torch.Tensor,
                    policy_obs: torch.Tensor, policy_actions: torch.Tensor,
-                   updates: int = 1) -> Dict[str, float]:
-        """Take ``updates`` full-batch Adam steps on the BCE; returns loss and accuracy."""
+                   updates: int = 1, demo_absorbing: Sequence[int] = (0, 0),
+                   policy_absorbing: Sequence[int] = (0, 0)) -> Dict[str, float]:
+        """Take ``updates`` full-batch Adam steps on the BCE; returns loss and accuracy.
+
+        ``demo_absorbing`` / ``policy_absorbing``: how many samples of (s_a+, s_a-) each side
+        holds (its terminated episodes, by outcome); they are weighted like any other sample
+        of their side, each side's loss being its mean.
+        """
         bce = nn.functional.binary_cross_entropy_with_logits
+        d_abs = torch.as_tensor(demo_absorbing if self.absorbing else (0, 0),
+                                dtype=self.net[0].weight.dtype)
+        p_abs = torch.as_tensor(policy_absorbing if self.absorbing else (0, 0),
+                                dtype=self.net[0].weight.dtype)
+        use_absorbing = bool((d_abs + p_abs).sum() > 0)
         for _ in range(updates):
             d = self.logits(demo_obs, demo_actions)
             p = self.logits(policy_obs, policy_actions)
-            loss = bce(d, torch.ones_like(d)) + bce(p, torch.zeros_like(p))
+            d_sum = bce(d, torch.ones_like(d), reduction='sum')
+            p_sum = bce(p, torch.zeros_like(p), reduction='sum')
+            if use_absorbing:
+                z = self.absorbing_logits()
+                d_sum = d_sum + (d_abs * bce(z, torch.ones_like(z), reduction='none')).sum()
+                p_sum = p_sum + (p_abs * bce(z, torch.zeros_like(z), reduction='none')).sum()
+            loss = d_sum / (d.numel() + d_abs.sum()) + p_sum / (p.numel() + p_abs.sum())
             self.optimizer.zero_grad()
             loss.backward()
             self.optimizer.step()

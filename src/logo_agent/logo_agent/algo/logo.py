@@ -38,6 +38,7 @@ from typing import Callable, Dict, List, NamedTuple, Optional, Tuple
 from logo_agent.algo.guidance import BehaviorPolicyCost, DeltaSchedule, Discriminator, Projection
 from logo_agent.algo.trpo import fit_value, gae, trust_region_step
 from logo_agent.core.config import AlgoConfig, GuidanceConfig
+from logo_agent.core.demos import TERMINAL_OTHER, TERMINAL_SUCCESS
 from logo_agent.core.policies import OBS_EPS, Policy, RunningMeanStd, ValueNet
 import numpy as np
 import torch
@@ -56,6 +57,9 @@ class Batch(NamedTuple):
     rewards: torch.Tensor      # training-env reward r_t
     terminated: torch.Tensor   # bool
     truncated: torch.Tensor    # bool (time limit)
+    #: bool, terminated with the env's ``info['is_success']`` (the robot reached its goal);
+    #: None: the env reports no success (every termination is a failure, as in MuJoCo).
+    succeeded: Optional[torch.Tensor] = None
 
     @property
     def size(self) -> int:
@@ -99,6 +103,14 @@ def _reexpress_inputs(layer: torch.nn.Linear, scale: np.ndarray, shift: np.ndarr
         w[:, :n].mul_(s)
 
 
+def _terminal_outcomes(batch: Batch) -> Tuple[torch.Tensor, torch.Tensor]:
+    """(T, N) masks: terminated in a success, terminated otherwise."""
+    succeeded = (batch.succeeded if batch.succeeded is not None
+                 else torch.zeros_like(batch.terminated))
+    success = batch.terminated & succeeded
+    return success, batch.terminated & ~success
+
+
 def _normalize(adv: torch.Tensor) -> torch.Tensor:
     return (adv - adv.mean()) / (adv.std() + 1e-8)
 
@@ -127,12 +139,24 @@ class Learner:
         self.behavior = behavior
         self.discriminator: Optional[Discriminator] = None
         self.demos = None
+        #: Absorbing samples (s_a+, s_a-) on the demonstrations' side of B: their episodes
+        #: that terminated in a success, and otherwise.
+        self.demo_absorbing = (0, 0)
         if demonstrations is not None:
-            obs, actions = demonstrations
+            obs, actions = demonstrations[:2]
             self.demos = (np.asarray(obs, dtype=np.float64), actions)
+            terminals = demonstrations[2] if len(demonstrations) > 2 else None
+            # Without the demonstrations' episode ends B cannot learn s_a (the trainer
+            # refuses that combination for the algorithms that use B).
+            absorbing = guidance.absorbing and terminals is not None
+            if absorbing:
+                terminals = np.asarray(terminals).reshape(-1)
+                self.demo_absorbing = (int(np.count_nonzero(terminals == TERMINAL_SUCCESS)),
+                                       int(np.count_nonzero(terminals == TERMINAL_OTHER)))
             self.discriminator = Discriminator(self.projection.dim, action_dim, discrete,
                                                guidance.discriminator_hidden,
-                                               guidance.discriminator_lr).to(self.dtype)
+                                               guidance.discriminator_lr,
+                                               absorbing=absorbing).to(self.dtype)
         #: Statistics fixed for good (a policy fitted by behavior cloning under them).
         self.normalizer_frozen = False
         #: Iterations run (DAPG's k).
@@ -182,8 +206,30 @@ class Learner:
         if self.discriminator is None:
             raise RuntimeError('no guidance source: configure guidance.type')
         x, a = self.discriminator_inputs(batch)
-        return self.discriminator.cost(x, a, self.guidance.discriminator_cost).reshape(
+        cost = self.discriminator.cost(x, a, self.guidance.discriminator_cost).reshape(
             batch.rewards.shape)
+        return cost + self.absorbing_return(batch)
+
+    def absorbing_return(self, batch: Batch) -> torch.Tensor:
+        """Return what the absorbing states add to C at each step, shape (T, N).
+
+        A terminated episode moves to s_a+ (success) or s_a- (otherwise) and stays there,
+        paying its C at every later step: ``gamma C(s_a) / (1 - gamma)`` from the terminal
+        step on (gamma = 1: the remaining steps up to the time limit are unknown, so one
+        C(s_a)). Zero where the episode did not terminate, and everywhere without
+        ``guidance.absorbing``. GAE sees this as the terminal step's cost (no bootstrap after
+        termination), which equals bootstrapping with V_C(s_a) = C(s_a) / (1 - gamma).
+        """
+        zero = torch.zeros(batch.rewards.shape, dtype=self.dtype)
+        if self.discriminator is None or not self.discriminator.absorbing:
+            return zero
+        gamma = self.algo.gamma
+        tail = gamma / (1.0 - gamma) if gamma < 1.0 else 1.0
+        c_success, c_other = self.discriminator.absorbing_costs(
+            self.guidance.discriminator_cost)
+        success, other = _terminal_outcomes(batch)
+        return zero + tail * (c_success * success.to(self.dtype) +
+                              c_other * other.to(self.dtype))
 
     def discriminator_inputs(self, batch: Batch) -> Tuple[torch.Tensor, torch.Tensor]:
         """(o(s), a) of the policy's samples as B sees them.
@@ -201,8 +247,11 @@ class Learner:
     def train_discriminator(self, batch: Batch) -> Dict[str, float]:
         demo_x, demo_a = self._demo_tensors()
         x, a = self.discriminator_inputs(batch)
-        return self.discriminator.train_step(demo_x, demo_a, x, a,
-                                             self.guidance.discriminator_updates)
+        return self.discriminator.train_step(
+            demo_x, demo_a, x, a, self.guidance.discriminator_updates,
+            demo_absorbing=self.demo_absorbing,
+            policy_absorbing=tuple(int(torch.count_nonzero(m))
+                                   for m in _terminal_outcomes(batch)))
 
     # ------------------------------------------------------------------------ the update
     def update(self, batch: Batch, delta_k: Optional[float] = None) -> Dict[str, float]:
@@ -253,6 +302,10 @@ class Learner:
         if self.discriminator is not None:
             idx = self.projection.indices
             _reexpress_inputs(self.discriminator.net[0], scale[idx], shift[idx])
+            # s_a keeps its raw point: x' = (x - shift) / scale in the new coordinates.
+            d = self.discriminator
+            d.absorbing_obs.copy_((d.absorbing_obs - torch.as_tensor(shift[idx])) /
+                                  torch.as_tensor(scale[idx]))
         # s_{t+1} was normalised with the old statistics: map it, as the nets were.
         x_next = batch.next_obs.detach().numpy() * old_std + old_mean
         return batch._replace(
@@ -415,9 +468,8 @@ def bc_iteration(learner: Learner, collect: Collect, delta_k: Optional[float] = 
 
 
 def _discriminator_reward(learner: Learner, batch: Batch) -> torch.Tensor:
-    x, a = learner.discriminator_inputs(batch)
-    return learner.discriminator.gail_reward(
-        x, a, learner.guidance.discriminator_cost).reshape(batch.rewards.shape)
+    """GAIL / POfD reward -C, the absorbing state's share included (``Learner.cost``)."""
+    return -learner.cost(batch)
 
 
 def gail_iteration(learner: Learner, collect: Collect, delta_k: Optional[float] = None

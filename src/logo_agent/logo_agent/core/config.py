@@ -83,7 +83,8 @@ class AlgoConfig:
     # float32 (default: ~2x faster updates) or float64 (the authors' code; the MuJoCo
     # experiment configs set it).
     dtype: str = 'float32'
-    # POfD: weight of the discriminator reward added to the environment reward.
+    # POfD: weight of the discriminator reward added to the environment reward (0.1: the
+    # default reward_coeff of the public POfD reimplementation on OpenAI baselines' GAIL).
     pofd_lambda: float = 0.1
     # DAPG: demonstration weight lambda_0 * lambda_1 ** k in the augmented gradient
     # (Rajeswaran et al. 2018: lambda_0 0.1, lambda_1 0.95).
@@ -153,6 +154,11 @@ class GuidanceConfig:
     # use the reward -C. A negative C is a survival bonus: right where episodes end in
     # failure (MuJoCo), wrong where they end in success (robot tasks: neg_log_b). See README.
     discriminator_cost: str = 'log_one_minus_b'
+    # Terminated episodes move to an absorbing state whose cost B learns and the returns
+    # carry (Discriminator-Actor-Critic): ending an episode is then not free of C, so a
+    # positive C no longer pays for ending early, nor a negative one for lasting. Needs the
+    # demonstrations' episode ends (bags: every episode; .npz: a `terminals` array).
+    absorbing: bool = True
     # Keep only the first max_demos demonstration samples.
     max_demos: Optional[int] = None
     # Keep the first N observation columns of the file (official -v2 IDP arrays: 11 -> 9).

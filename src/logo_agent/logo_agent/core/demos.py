@@ -1,7 +1,11 @@
 """Demonstration data: load (``.npz`` built in, bags via demo_recorder), save, generate.
 
 ``.npz`` files hold ``observations`` (N, d) and ``actions`` ((N,) int for discrete, (N, k)
-float for continuous actions); nothing is unpickled (``allow_pickle=False``).
+float for continuous actions), and optionally ``terminals`` ((N,), at the last sample of
+each episode that terminated: 1 (``TERMINAL_SUCCESS``) where it reached its goal, 2
+(``TERMINAL_OTHER``) for any other termination, 0 elsewhere; a bool array means 2 for
+True), which the discriminator's absorbing states count; nothing is unpickled
+(``allow_pickle=False``).
 
 Bags come in two kinds, told apart per bag by whether a ``goal_pose`` topic holds messages:
 
@@ -16,7 +20,7 @@ import dataclasses
 import logging
 import math
 import os
-from typing import List, Optional, Tuple
+from typing import List, NamedTuple, Optional, Tuple
 
 from demo_recorder import hindsight, reader
 from logo_agent.core.fileio import atomic_open
@@ -31,15 +35,59 @@ class DemonstrationError(ValueError):
     """Demonstrations cannot be read or do not fit the task (one-line message)."""
 
 
+#: ``terminals`` codes: the episode goes on, it terminated at its goal, it terminated otherwise.
+TERMINAL_NONE, TERMINAL_SUCCESS, TERMINAL_OTHER = 0, 1, 2
+
+
+class Demonstrations(NamedTuple):
+    """Demonstration samples, and where and how their episodes terminated when known."""
+
+    observations: np.ndarray          # (N, d) float64
+    actions: np.ndarray               # (N,) int or (N, k) float
+    terminals: Optional[np.ndarray]   # (N,) int8 TERMINAL_* codes, or None (unknown)
+
+
+def episode_ends(episode_ids: np.ndarray) -> np.ndarray:
+    """(N,) bool: True at the last sample of each episode (ids in recording order)."""
+    ids = np.asarray(episode_ids).reshape(-1)
+    ends = np.ones(ids.shape, dtype=bool)
+    ends[:-1] = ids[1:] != ids[:-1]
+    return ends
+
+
+def _terminal_codes(values: np.ndarray, where: str) -> np.ndarray:
+    values = np.asarray(values).reshape(-1)
+    if values.dtype == bool:
+        return np.where(values, TERMINAL_OTHER, TERMINAL_NONE).astype(np.int8)
+    codes = values.astype(np.int8)
+    if values.size and (not np.array_equal(codes, values) or codes.min() < 0
+                        or codes.max() > TERMINAL_OTHER):
+        raise DemonstrationError(f'{where}: terminals must be bool or the codes 0 (none), '
+                                 '1 (terminated at the goal), 2 (terminated otherwise)')
+    return codes
+
+
 def load_demonstrations(path: str, obs_columns: Optional[int] = None,
                         max_samples: Optional[int] = None, **kwargs
                         ) -> Tuple[np.ndarray, np.ndarray]:
-    """Load (observations (N, d), actions) from ``path``.
+    """Load (observations (N, d), actions) from ``path`` (see :func:`load_demonstration_set`)."""
+    demos = load_demonstration_set(path, obs_columns, max_samples, **kwargs)
+    return demos.observations, demos.actions
 
-    ``.npz``: keys ``observations`` and ``actions``. A rosbag2 directory or ``.mcap``/``.db3``
-    file is read by demo_recorder (``kwargs`` go to it). ``obs_columns`` keeps the first
-    columns only (e.g. 9 of the 11 of the official -v2 InvertedDoublePendulum arrays).
+
+def load_demonstration_set(path: str, obs_columns: Optional[int] = None,
+                           max_samples: Optional[int] = None, **kwargs) -> Demonstrations:
+    """Load observations (N, d), actions and episode terminations from ``path``.
+
+    ``.npz``: keys ``observations`` and ``actions``, optionally ``terminals``. A rosbag2
+    directory or ``.mcap``/``.db3`` file is read by demo_recorder (``kwargs`` go to it): a
+    hindsight segment terminates at its goal (the goal is where it ends); a goal episode
+    at its goal when its last command was sent within the goal tolerance plus one control
+    period's full-speed travel of it, and is left unlabelled otherwise (a bag does not tell
+    a timeout from a collision). ``obs_columns`` keeps the first columns only (e.g. 9 of
+    the 11 of the official -v2 InvertedDoublePendulum arrays).
     """
+    terminals = None
     path = os.fspath(path)
     if not os.path.exists(path):
         raise DemonstrationError(f'{path}: no such demonstration file or bag')
@@ -52,12 +100,14 @@ def load_demonstrations(path: str, obs_columns: Optional[int] = None,
                         f'{", ".join(data.files) or "none"}')
                 obs = np.asarray(data['observations'], dtype=np.float64)
                 actions = np.asarray(data['actions'])
+                if 'terminals' in data:
+                    terminals = _terminal_codes(data['terminals'], path)
         except DemonstrationError:
             raise
         except Exception as exc:  # noqa: B902 - any unreadable archive
             raise DemonstrationError(f'{path}: not a readable .npz ({exc})') from None
     elif os.path.isdir(path) or path.endswith(('.mcap', '.db3')):
-        obs, actions = _load_bags(path, **kwargs)
+        obs, actions, terminals = _load_bags(path, **kwargs)
     else:
         raise DemonstrationError(f'{path}: unknown demonstration format (use .npz or a bag)')
     if obs.ndim != 2 or obs.shape[0] == 0:
@@ -66,20 +116,25 @@ def load_demonstrations(path: str, obs_columns: Optional[int] = None,
     if actions.shape[0] != obs.shape[0]:
         raise DemonstrationError(f'{path}: {obs.shape[0]} observations but '
                                  f'{actions.shape[0]} actions')
+    if terminals is not None and terminals.shape[0] != obs.shape[0]:
+        raise DemonstrationError(f'{path}: {obs.shape[0]} observations but '
+                                 f'{terminals.shape[0]} terminals')
     if obs_columns is not None:
         if obs_columns > obs.shape[1]:
             raise DemonstrationError(f'{path}: asked for {obs_columns} observation columns, '
                                      f'the file has {obs.shape[1]}')
         obs = obs[:, :obs_columns]
-    if max_samples is not None:
+    if max_samples is not None and max_samples < obs.shape[0]:
         obs, actions = obs[:max_samples], actions[:max_samples]
-    return obs, actions
+        if terminals is not None:  # the cut episode did not terminate where it was cut
+            terminals = terminals[:max_samples]
+    return Demonstrations(obs, actions, terminals)
 
 
 def _load_bags(path: str, task: Optional[str] = None, skip_stops: bool = True,
                alignment: Optional[str] = None, hindsight_rules: Optional[dict] = None,
-               **kwargs) -> Tuple[np.ndarray, np.ndarray]:
-    """Demonstration bags -> (observations, action indices) through a robot task.
+               **kwargs) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Demonstration bags -> (observations, action indices, episode ends) through a task.
 
     ``task`` (a name or task YAML, e.g. the experiment's ``env.task``) supplies the
     observation function and the action table (nearest row). Bags with goals: ``skip_stops``
@@ -105,17 +160,49 @@ def _load_bags(path: str, task: Optional[str] = None, skip_stops: bool = True,
         goal_bags, drive_bags = _split_by_goals(path, kwargs['topics'])
         parts = []
         if goal_bags:
-            parts.append(_load_goal_bags(goal_bags, robot_task, skip_stops, alignment, **kwargs))
+            data = _load_goal_bags(goal_bags, robot_task, skip_stops, alignment, **kwargs)
+            parts.append((data, _goal_episode_terminals(data, robot_task,
+                                                        kwargs.get('projection'))))
         if drive_bags:
-            parts.append(_load_drive_bags(drive_bags, robot_task, hindsight_rules or {},
-                                          kwargs.get('projection'), kwargs['topics']))
+            data = _load_drive_bags(drive_bags, robot_task, hindsight_rules or {},
+                                    kwargs.get('projection'), kwargs['topics'])
+            ends = episode_ends(data.episode_ids)
+            parts.append((data, np.where(ends, TERMINAL_SUCCESS, TERMINAL_NONE).astype(np.int8)))
     except reader.BagError as exc:
         raise DemonstrationError(str(exc)) from None
     except ValueError as exc:
         raise DemonstrationError(f'{path}: {exc}') from None
-    obs = np.concatenate([p[0] for p in parts])
-    actions = np.concatenate([p[1] for p in parts])
-    return np.asarray(obs, dtype=np.float64), np.asarray(actions)
+    obs = np.concatenate([p[0].observations for p in parts])
+    actions = np.concatenate([p[0].actions for p in parts])
+    ends = np.concatenate([p[1] for p in parts])
+    return np.asarray(obs, dtype=np.float64), np.asarray(actions), ends
+
+
+def _goal_episode_terminals(data: 'reader.Dataset', robot_task: RobotTask,
+                            projection: Optional[List[int]]) -> np.ndarray:
+    """TERMINAL_* codes of goal-bag episodes: at the goal if the last command was sent near it.
+
+    Near: within the goal tolerance (per axis, as the task checks) plus the distance one
+    control period covers at the fastest action. Any other end is left unlabelled: a bag
+    does not say whether the episode timed out (a truncation, not a termination; the
+    policy node's front stop makes it the usual end in front of an obstacle) or collided.
+    Needs the relative-position columns the tasks put first (observation columns 0 and 1,
+    scaled by the boundary).
+    """
+    ends = episode_ends(data.episode_ids)
+    codes = np.full(ends.shape, TERMINAL_NONE, dtype=np.int8)
+    if projection is not None and list(projection[:2]) != [0, 1]:
+        LOG.warning('the demonstrations do not observe the offset to the goal (projection '
+                    '%s): no episode end is known, the absorbing states learn from the '
+                    "policy's samples only", list(projection))
+        return codes
+    cfg = robot_task.config
+    reach = cfg.goal_tolerance + float(np.max(np.abs(robot_task.config.action_table[:, 0]))
+                                       ) * cfg.control_period
+    offset = np.abs(np.asarray(data.observations[:, :2], dtype=np.float64)) * cfg.boundary
+    at_goal = ends & np.all(offset <= reach, axis=1)
+    codes[at_goal] = TERMINAL_SUCCESS
+    return codes
 
 
 def _split_by_goals(path: str, topics: 'reader.TopicNames') -> Tuple[List[str], List[str]]:
@@ -130,7 +217,7 @@ def _split_by_goals(path: str, topics: 'reader.TopicNames') -> Tuple[List[str], 
 
 
 def _load_goal_bags(bags: List[str], robot_task: RobotTask, skip_stops: bool,
-                    alignment: Optional[str], **kwargs) -> Tuple[np.ndarray, np.ndarray]:
+                    alignment: Optional[str], **kwargs) -> 'reader.Dataset':
     def observation(sample):
         if skip_stops and sample.command is not None and not np.any(sample.command):
             return None
@@ -139,7 +226,7 @@ def _load_goal_bags(bags: List[str], robot_task: RobotTask, skip_stops: bool,
     if alignment is None:
         alignment = 'header' if all(_stamped_commands(reader, b) and _one_clock(
             b, kwargs['topics']) for b in bags) else 'receive'
-    return reader.load_demonstrations(
+    return reader.load_dataset(
         bags, observation, robot_task.config.action_table, alignment=alignment,
         require=('odom', 'cmd_vel', 'goal') + (
             ('scan',) if robot_task.config.uses_lidar else ()), **kwargs)
@@ -182,7 +269,7 @@ def hindsight_observation(robot_task: RobotTask, sample: 'reader.AlignedSample'
 
 
 def _load_drive_bags(bags: List[str], robot_task: RobotTask, overrides: dict,
-                     projection, topics) -> Tuple[np.ndarray, np.ndarray]:
+                     projection, topics) -> 'reader.Dataset':
     try:
         rules = hindsight.HindsightRules.for_task(task_parameters(robot_task), **overrides)
     except TypeError as exc:
@@ -196,7 +283,7 @@ def _load_drive_bags(bags: List[str], robot_task: RobotTask, overrides: dict,
             LOG.warning('%s: %.0f%% of the commands are far from every action of the task '
                         '(more than %g grid steps): the nearest action misrepresents them',
                         bag, 100 * report.far_share, reader.FAR_ACTION_STEPS)
-    return dataset.observations, dataset.actions
+    return dataset
 
 
 def _one_clock(bag: str, topics: 'reader.TopicNames') -> bool:

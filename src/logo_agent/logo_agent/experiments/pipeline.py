@@ -52,7 +52,7 @@ from logo_agent.experiments.plan import (
     resolve, run_overrides, TaskPlan, trajectory_waypoints,
 )
 from logo_agent.experiments.record_demos import record_demos
-from logo_agent.experiments.ship import ship_policy
+from logo_agent.experiments.ship import choose_action_selection, ship_policy
 from logo_agent.tasks import load_task, load_task_config
 from logo_agent.tasks.controller import ControllerConfig, PolicyController
 from logo_agent.training import evaluation
@@ -339,22 +339,28 @@ def run_pipeline(preset: Preset, out: str, workers: Optional[int] = None,
 
 
 def ship_logo(preset: Preset, runs, evals, out_dir: Path) -> Dict[str, str]:
-    """Export each task's best-evaluated LOGO (pi_b) run to OUT/policies/TASK_logo.{npz,pt}."""
+    """Export each task's best-evaluated LOGO (pi_b) run to OUT/policies/TASK_logo.{npz,pt}.
+
+    Each is stamped with the action selection its two evaluations favour (the policy node's
+    ``action_selection: auto`` follows it).
+    """
     shipped = {}
     for task in preset.tasks:
-        cands = [(evals[k]['success_rate'], -k[2], run) for k, run in runs.items()
+        cands = [(evals[k]['success_rate'], -k[2], run, k) for k, run in runs.items()
                  if k[0] == task.name and k[1] == 'logo' and k in evals]
         if not cands:
             continue
-        best = max(cands, key=lambda c: (c[0], c[1]))[2]
+        _, _, best, key = max(cands, key=lambda c: (c[0], c[1]))
+        selection = choose_action_selection(evals[key], evals[key]['sampled'])
         stem = out_dir / 'policies' / f'{task.name}_logo'
         stem.parent.mkdir(parents=True, exist_ok=True)
         source = best / 'checkpoints' / 'latest.pt'
         marker = stem.with_suffix('.source')
-        if not (marker.is_file() and marker.read_text() == f'{source} {source.stat().st_mtime}'
+        stamp = f'{source} {source.stat().st_mtime} {selection}'
+        if not (marker.is_file() and marker.read_text() == stamp
                 and stem.with_suffix('.npz').is_file()):
-            ship_policy(str(source), str(stem), task.name)
-            marker.write_text(f'{source} {source.stat().st_mtime}')
+            ship_policy(str(source), str(stem), task.name, action_selection=selection)
+            marker.write_text(stamp)
         shipped[task.name] = str(stem) + '.npz'
     return shipped
 

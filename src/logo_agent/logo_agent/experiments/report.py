@@ -6,10 +6,16 @@ from pathlib import Path
 import platform
 from typing import Any, Dict, List, Optional, Tuple
 
-from logo_agent.core.fileio import write_json, write_text
+from logo_agent.core.config import load_config
+from logo_agent.core.demos import (
+    DemonstrationError, load_demonstration_set, TERMINAL_OTHER, TERMINAL_SUCCESS,
+)
+from logo_agent.core.fileio import read_json, write_json, write_text
 from logo_agent.core.paths import PACKAGE_DIR
 from logo_agent.core.plots import pyplot, save_figure
-from logo_agent.experiments.plan import EVAL_METRICS, LABELS, trajectory_waypoints
+from logo_agent.experiments.plan import (
+    config_root, EVAL_METRICS, LABELS, needs_bags, trajectory_waypoints,
+)
 from logo_agent.training.rundir import read_metrics
 import numpy as np
 
@@ -301,12 +307,81 @@ def _gaps(task: str, methods: Dict[str, Any]) -> List[str]:
     return lines
 
 
+def demonstration_summary(preset, bags: Dict[str, Path], out_dir: Path
+                          ) -> Dict[str, Dict[str, Any]]:
+    """Per task with bags: what was recorded, and what the demonstration methods read from it.
+
+    Read back the way training reads it (``load_demonstration_set`` with the task's
+    projection), so the counts are what each method's discriminator or BC saw.
+    """
+    out: Dict[str, Dict[str, Any]] = {}
+    for task in preset.tasks:
+        bag = bags.get(task.name)
+        if bag is None:
+            continue
+        methods = [m for m in task.methods if needs_bags(task.name, m)]
+        base = load_config(str(config_root() / task.base))
+        projection = base.guidance.projection
+        entry: Dict[str, Any] = {'bag': display_path(str(bag), out_dir),
+                                 'methods': methods, 'projection': projection}
+        recorded = read_json(Path(bag).with_suffix('.json')) or {}
+        outcomes: Dict[str, int] = {}
+        for r in recorded.get('results', []):
+            outcomes[r.get('outcome', '?')] = outcomes.get(r.get('outcome', '?'), 0) + 1
+        entry['recorded'] = {'episodes': recorded.get('episodes'), 'outcomes': outcomes}
+        try:
+            demos = load_demonstration_set(str(bag), task=base.env.task,
+                                           projection=projection)
+        except DemonstrationError as exc:
+            entry['error'] = str(exc)
+            out[task.name] = entry
+            continue
+        actions = np.asarray(demos.actions).reshape(-1).astype(int)
+        counts = np.bincount(actions)
+        top = [(int(i), int(counts[i])) for i in np.argsort(-counts)[:3] if counts[i]]
+        terminals = demos.terminals if demos.terminals is not None else np.zeros(0)
+        entry.update(samples=int(len(actions)), observation_columns=int(
+            demos.observations.shape[1]), at_goal=int(np.sum(terminals == TERMINAL_SUCCESS)),
+            other_ends=int(np.sum(terminals == TERMINAL_OTHER)), top_actions=top)
+        out[task.name] = entry
+    return out
+
+
+def _demonstration_lines(demos: Dict[str, Dict[str, Any]]) -> List[str]:
+    if not demos:
+        return []
+    lines = ['## Demonstrations', '',
+             'Each task with demonstration methods records one bag (sim node, the behavior '
+             'policy in the policy node, demo_recorder); every such method reads the same '
+             'bag the same way. "at their goal": episodes whose last command was sent within '
+             "the goal tolerance (plus one period's travel) of it, the absorbing state s_a+ "
+             'of the discriminator; the rest ended otherwise (the bag does not tell a timeout '
+             'from a collision) and are left unlabelled.', '',
+             '| task | bag | recorded episodes (outcomes) | samples read | observation '
+             'columns | episodes at their goal | most frequent actions (index: samples) | '
+             'methods |', '|---|---|---|---:|---:|---:|---|---|']
+    for task, d in demos.items():
+        rec = d.get('recorded') or {}
+        outcomes = ', '.join(f'{k} {v}' for k, v in sorted(rec.get('outcomes', {}).items()))
+        if 'error' in d:
+            lines.append(f"| {task} | `{d['bag']}` | {rec.get('episodes', '-')} ({outcomes}) "
+                         f"| unreadable: {d['error']} | | | | |")
+            continue
+        top = ', '.join(f'{i}: {n}' for i, n in d['top_actions'])
+        methods = ', '.join(LABELS.get(m, m) for m in d['methods'])
+        lines.append(f"| {task} | `{d['bag']}` | {rec.get('episodes', '-')} ({outcomes}) | "
+                     f"{d['samples']} | {d['observation_columns']} | {d['at_goal']} | {top} | "
+                     f'{methods} |')
+    return lines + ['']
+
+
 def write_report(preset, out_dir: Path, runs, evals, paths, behavior, bags, shipped,
                  deployment, timing) -> Dict[str, Any]:
     """Write OUT/summary.json, OUT/REPORT.md and the PNGs; return the summary."""
     tasks = summarize(preset, runs, evals, behavior, out_dir)
     curves = _plot_curves(preset, runs, out_dir, tasks)
     figs = _plot_paths(preset, paths, deployment, out_dir)
+    demos = demonstration_summary(preset, bags or {}, out_dir)
     summary = {
         'preset': preset.name, 'tasks': tasks, 'timing': timing,
         'behavior_policy': dict({k: behavior[k] for k in ('source', 'fingerprint')},
@@ -321,6 +396,7 @@ def write_report(preset, out_dir: Path, runs, evals, paths, behavior, bags, ship
         'trajectories': {
             f'{t}/{m}': {k: p[k] for k in ('reached', 'time', 'collision', 'reason')}
             for (t, m), p in paths.items()},
+        'demonstrations': demos,
     }
     write_json(out_dir / 'summary.json', summary, allow_nan=False, default=str)
     lines = [f'# TurtleBot experiments in PyBullet (`logo pipeline --preset {preset.name}`)',
@@ -382,6 +458,7 @@ def write_report(preset, out_dir: Path, runs, evals, paths, behavior, bags, ship
                       "driven by the policy node's tracking logic (each waypoint in a frame "
                       'anchored where tracking it began) in PyBullet; policies of seed '
                       f'{task.seeds[0]}.', '']
+    lines += _demonstration_lines(demos)
     if deployment:
         lines += ['## Deployment over ROS 2', '',
                   'The shipped LOGO waypoint policy '

@@ -55,13 +55,34 @@ def evaluate_policy(policy: NumpyPolicy, env_id: str, episodes: int = 100, seed:
     return {'env_id': env_id, 'seed': seed, 'actions': actions, **summarize(rows)}
 
 
+def choose_action_selection(argmax: Dict[str, Any], sampled: Dict[str, Any]) -> str:
+    """Return the selection a policy does best with, from its two evaluations.
+
+    'sample' only when sampling reaches more goals without more collisions; a tie keeps
+    'argmax' (a deterministic robot is easier to predict and to debug).
+    """
+    better = sampled['success_rate'] > argmax['success_rate']
+    safe = sampled.get('collision_rate', 0.0) <= argmax.get('collision_rate', 0.0)
+    return 'sample' if better and safe else 'argmax'
+
+
 def ship_policy(checkpoint: str, out_stem: str, task: str,
-                projection: Optional[List[int]] = None) -> List[str]:
-    """Write OUT_STEM.npz (and OUT_STEM.pt without projection); return the paths."""
+                projection: Optional[List[int]] = None,
+                action_selection: Optional[str] = None) -> List[str]:
+    """Write OUT_STEM.npz (and OUT_STEM.pt without projection); return the paths.
+
+    ``action_selection`` ('argmax' or 'sample') is stamped into the policy's meta, where the
+    policy node's default ``action_selection: auto`` reads it.
+    """
     cfg = load_task_config(task)
     policy = NumpyPolicy.load(checkpoint)
     action = dict(policy.meta['action'], table=cfg.action_table.tolist())
     updates: Dict[str, Any] = {'task': cfg.name, 'action': action}
+    if action_selection is not None:
+        if action_selection not in ('argmax', 'sample'):
+            raise ValueError(f"action_selection: expected 'argmax' or 'sample', got "
+                             f'{action_selection!r}')
+        updates['action_selection'] = action_selection
     if projection is not None:
         updates['input_projection'] = [int(i) for i in projection]
         updates['observation'] = {'dim': cfg.observation_dim, 'names': cfg.observation_names}
@@ -72,7 +93,8 @@ def ship_policy(checkpoint: str, out_stem: str, task: str,
     shipped.save_npz(paths[0])
     if projection is None:
         obj = load_checkpoint(checkpoint)
-        obj['meta'] = dict(obj['meta'], task=cfg.name, action=action)
+        obj['meta'] = dict(obj['meta'], **{k: v for k, v in updates.items()
+                                           if k in ('task', 'action', 'action_selection')})
         obj.pop('trainer', None)  # the optimiser state is not part of a shipped policy
         atomic_torch_save(obj, out_stem + '.pt')
         os.chmod(out_stem + '.pt', 0o644)
@@ -93,10 +115,22 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--ship', metavar='OUT_STEM', help='export instead of evaluating')
     parser.add_argument('--task', default='waypoint', help='task of the shipped policy')
     parser.add_argument('--projection', type=int, nargs='+', help='censored input indices')
+    parser.add_argument('--selection', choices=('argmax', 'sample', 'measure'),
+                        help="with --ship: stamp how the policy node's 'auto' picks actions; "
+                        "'measure' evaluates both on --env first (--episodes, --seed)")
     args = parser.parse_args(argv)
     if args.ship:
         try:
-            print('\n'.join(ship_policy(args.policy, args.ship, args.task, args.projection)))
+            selection = args.selection
+            if selection == 'measure':
+                policy = NumpyPolicy.load(args.policy)
+                both = [evaluate_policy(policy, args.env, args.episodes, args.seed,
+                                        stochastic=s) for s in (False, True)]
+                selection = choose_action_selection(*both)
+                sys.stderr.write(f"argmax {both[0]['success_rate']:.2f}, sampled "
+                                 f"{both[1]['success_rate']:.2f} success: {selection}\n")
+            print('\n'.join(ship_policy(args.policy, args.ship, args.task, args.projection,
+                                        selection)))
         except (InferenceError, ValueError) as err:
             sys.stderr.write(f'ship: {err}\n')
             return 2

@@ -32,7 +32,8 @@ from logo_agent.core.policies import limit_torch_threads
 from logo_agent.envs.robot import register
 from logo_agent.envs.ros import RosTimeoutError
 from logo_agent.nodes.learner_setup import (
-    as_tuple, ensure_guidance, LearnerSettings, progress_values, resolve_experiment,
+    as_tuple, ensure_guidance, iteration_line, LearnerSettings, progress_values,
+    resolve_experiment,
 )
 from logo_agent.training.rundir import TrainError
 from logo_agent.training.trainer import Trainer
@@ -169,6 +170,7 @@ class LearnerNode(Node):
                                f'{trainer.run_dir}')
 
     def _on_iteration(self, trainer: Any, row: Dict[str, Any], iterations: int) -> None:
+        self.get_logger().info(iteration_line(row, iterations))
         self._publish_progress(row, iterations)
         if trainer.checkpoint_iteration == trainer.iteration:  # latest.pt just written
             self._publish_checkpoint(trainer)

@@ -16,6 +16,7 @@ A guidance checkpoint that is not found where the config says is looked up by fi
 the package's pretrained/ directory (installed trees do not keep the source layout).
 """
 import dataclasses
+import math
 import os
 import time
 from typing import Any, Dict, List, Optional, Sequence, Tuple
@@ -169,6 +170,25 @@ def progress_values(row: Dict[str, Any]) -> List[Tuple[str, str]]:
         else:
             out.append((key, str(value)))
     return out
+
+
+def iteration_line(row: Dict[str, Any], iterations: int) -> str:
+    """One log line for an iteration's metrics row: where the run is and how it does."""
+    def num(key: str, fmt: str = '{:.3g}') -> str:
+        value = row.get(key)
+        if value is None or (isinstance(value, float) and math.isnan(value)):
+            return '-'
+        return fmt.format(value)
+
+    parts = [f"iteration {int(row['iteration']) + 1}/{iterations}",
+             f"{int(row.get('env_steps', 0))} steps", f"train return {num('train_return')}"]
+    if not math.isnan(float(row.get('train_success_rate', math.nan))):
+        parts.append(f"train success {num('train_success_rate', '{:.0%}')}")
+    parts.append(f"eval return {num('eval_return')}")
+    if not math.isnan(float(row.get('eval_success_rate', math.nan))):
+        parts.append(f"eval success {num('eval_success_rate', '{:.0%}')}")
+    parts += [f"delta_k {num('delta_k')}", f"{num('wall_time', '{:.0f}')} s"]
+    return ', '.join(parts)
 
 
 def as_tuple(values: Optional[Sequence[str]]) -> Tuple[str, ...]:

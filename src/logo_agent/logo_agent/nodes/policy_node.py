@@ -35,7 +35,9 @@ Parameters (config/policy.yaml):
                    this node (another type on cmd_vel/odom/scan, or QoS that cannot match):
                    each new one is logged once as an error naming both sides and the fix
   checkpoint_topic topic of checkpoint paths to hot-reload from ('' = off)
-  action_selection 'argmax' (deterministic) or 'sample' (from the policy, seeded by seed)
+  action_selection 'auto' (default: the policy's own stamp, written when it was shipped
+                   from evaluating both; 'argmax' without one), 'argmax' (deterministic) or
+                   'sample' (from the policy, seeded by seed)
 
 Commands: while driving, one per control tick. When there is nothing to do (no goal, the
 last waypoint reached, stale or invalid sensor data, goal timeout) the node sends ONE zero
@@ -151,7 +153,7 @@ class PolicyNode(Node):
         p('cmd_vel_frame_id', '')
         p('graph_check_period', 1.0)
         p('checkpoint_topic', '')
-        p('action_selection', 'argmax')
+        p('action_selection', 'auto')
         p('seed', 0)
         get = self.get_parameter
         self.task = load_task(get('task').value)
@@ -235,7 +237,8 @@ class PolicyNode(Node):
         self.create_timer(graph_period, self.check_graph,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
-            f'policy {self.policy_path} for task {self.task.config.name!r}, '
+            f'policy {self.policy_path} ({self.controller.action_selection} actions) for task '
+            f'{self.task.config.name!r}, '
             f'{len(self.controller.goals)} waypoint(s) in frame {self.odom_frame!r}, trigger '
             f'{self.trigger}, cmd_vel {TWIST_STAMPED_TYPE if self.stamped else TWIST_TYPE}')
 
@@ -284,7 +287,8 @@ class PolicyNode(Node):
         # Every message is a new checkpoint, even at the same path (latest.pt rewritten).
         if msg.data and self.load_policy(msg.data):
             self.reloads += 1
-            self.get_logger().info(f'reloaded policy {msg.data}')
+            self.get_logger().info(f'reloaded policy {msg.data} '
+                                   f'({self.controller.action_selection} actions)')
         self.publish_status(force=True)
 
     # -- sensors and goals ----------------------------------------------------------

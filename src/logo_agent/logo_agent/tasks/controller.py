@@ -41,6 +41,9 @@ from typing import Any, List, Optional, Sequence, Tuple
 from logo_agent.tasks import as_scan, nearest_ahead, RobotTask, Scan, ScanError, wrap_angle
 import numpy as np
 
+#: How a discrete policy's action is chosen each tick.
+ACTION_SELECTIONS = ('argmax', 'sample')
+
 
 @dataclasses.dataclass(frozen=True)
 class ControllerConfig:
@@ -54,8 +57,10 @@ class ControllerConfig:
     max_angular: float = 2.84
     #: Per-axis tolerance [m] to call a waypoint reached; <= 0 uses the task's (0.05).
     goal_tolerance: float = 0.0
-    #: 'argmax' (deterministic) or 'sample' (draw from the policy, as during training).
-    action_selection: str = 'argmax'
+    #: 'argmax' (deterministic), 'sample' (draw from the policy, as during training), or
+    #: 'auto': what the policy's ``meta['action_selection']`` says (stamped when it was
+    #: shipped, from evaluating both), else 'argmax'.
+    action_selection: str = 'auto'
     #: Seed of the sampling generator.
     seed: int = 0
     #: Seconds [node clock] to reach a waypoint before stopping ('goal timeout'); 0 = no limit.
@@ -69,8 +74,8 @@ class ControllerConfig:
     stop_half_angle: float = 30.0
 
     def __post_init__(self) -> None:
-        if self.action_selection not in ('argmax', 'sample'):
-            raise ValueError(f"action_selection: expected 'argmax' or 'sample', got "
+        if self.action_selection not in ACTION_SELECTIONS + ('auto',):
+            raise ValueError(f"action_selection: expected 'auto', 'argmax' or 'sample', got "
                              f'{self.action_selection!r}')
         for key in ('sensor_timeout', 'max_linear', 'max_angular'):
             value = getattr(self, key)
@@ -84,6 +89,14 @@ class ControllerConfig:
         if not (math.isfinite(self.stop_half_angle) and 0 < self.stop_half_angle <= 180):
             raise ValueError(f'stop_half_angle: expected degrees in (0, 180], got '
                              f'{self.stop_half_angle!r}')
+
+
+def resolve_action_selection(requested: str, policy: Optional[Any]) -> str:
+    """Return 'argmax' or 'sample': ``requested``, or for 'auto' the policy's stamp."""
+    if requested != 'auto':
+        return requested
+    stamp = (getattr(policy, 'meta', None) or {}).get('action_selection')
+    return stamp if stamp in ACTION_SELECTIONS else 'argmax'
 
 
 @dataclasses.dataclass(frozen=True)
@@ -123,8 +136,7 @@ class PolicyController:
         self.policy = policy
         self.tolerance = (config.goal_tolerance if config.goal_tolerance > 0
                           else task.config.goal_tolerance)
-        self._rng = (np.random.default_rng(config.seed)
-                     if config.action_selection == 'sample' else None)
+        self._rng = np.random.default_rng(config.seed)
         self.goals: List[Tuple[float, float]] = []
         self.goal_index = 0
         self._anchor: Optional[np.ndarray] = None
@@ -135,6 +147,11 @@ class PolicyController:
         self._scan: Optional[Scan] = None
         self._scan_time = -math.inf
         self._scan_stamp: Optional[int] = None
+
+    @property
+    def action_selection(self) -> str:
+        """'argmax' or 'sample': how the current policy's actions are chosen."""
+        return resolve_action_selection(self.config.action_selection, self.policy)
 
     # -- inputs -------------------------------------------------------------------------
     def set_goals(self, goals: Sequence[Tuple[float, float]]) -> None:
@@ -236,8 +253,8 @@ class PolicyController:
             return self._stop('scan invalid')
         if not np.all(np.isfinite(obs)):
             return self._stop('odom invalid')
-        raw = (self.policy.command(obs) if self._rng is None
-               else self.policy.command(obs, rng=self._rng))
+        raw = (self.policy.command(obs, rng=self._rng) if self.action_selection == 'sample'
+               else self.policy.command(obs))
         command = np.asarray(raw, dtype=np.float64).reshape(2)
         if not np.all(np.isfinite(command)):
             return self._stop('policy output invalid')

@@ -97,6 +97,8 @@ class VectorRollout:
         rewards = np.zeros((steps_per_env, n))
         term = np.zeros((steps_per_env, n), dtype=bool)
         trunc = np.zeros((steps_per_env, n), dtype=bool)
+        succeeded = np.zeros((steps_per_env, n), dtype=bool)
+        reports_success = False
         acts, logps, finished = [], [], []
         successes, collisions = [], []
         for t in range(steps_per_env):
@@ -125,7 +127,9 @@ class VectorRollout:
                 if te or tr:
                     finished.append(float(self.episode_return[i]))
                     if 'is_success' in info:
+                        reports_success = True
                         successes.append(float(info['is_success']))
+                        succeeded[t, i] = bool(te and info['is_success'])
                     if 'collision' in info:
                         collisions.append(float(bool(info['collision'])))
                     self.episode_return[i] = 0.0
@@ -140,7 +144,8 @@ class VectorRollout:
             actions=torch.stack(acts),
             log_probs=torch.stack(logps),
             rewards=torch.as_tensor(rewards, dtype=dtype),
-            terminated=torch.as_tensor(term), truncated=torch.as_tensor(trunc))
+            terminated=torch.as_tensor(term), truncated=torch.as_tensor(trunc),
+            succeeded=torch.as_tensor(succeeded) if reports_success else None)
         extra = {'train_success_rate': float(np.mean(successes)) if successes else math.nan,
                  'train_collision_rate': float(np.mean(collisions)) if collisions else math.nan}
         return batch, finished, extra

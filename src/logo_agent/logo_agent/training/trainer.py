@@ -29,7 +29,7 @@ from logo_agent.core.checkpoint import (
     policy_from_checkpoint, save_checkpoint,
 )
 from logo_agent.core.config import ConfigError, ExperimentConfig, to_dict
-from logo_agent.core.demos import load_demonstrations
+from logo_agent.core.demos import load_demonstration_set
 from logo_agent.core.policies import RunningMeanStd
 from logo_agent.training.evaluation import evaluate, summarize
 from logo_agent.training.rollout import make_env, VectorRollout
@@ -40,6 +40,9 @@ from tqdm import tqdm
 
 
 LOG = logging.getLogger(__name__)
+
+#: The algorithms whose guidance or reward comes from the discriminator B.
+DISCRIMINATOR_ALGORITHMS = ('logo', 'gail', 'pofd')
 
 
 def load_guidance(cfg: ExperimentConfig, obs_dim: int, action_space, learner_kwargs: dict
@@ -57,8 +60,9 @@ def load_guidance(cfg: ExperimentConfig, obs_dim: int, action_space, learner_kwa
         learner_kwargs['behavior'] = BehaviorPolicyCost(behavior, brms, proj)
     elif g.type == 'demonstrations':
         try:
-            obs, actions = load_demonstrations(g.path, obs_columns=g.demo_obs_columns,
-                                               max_samples=g.max_demos, task=cfg.env.task)
+            obs, actions, terminals = load_demonstration_set(
+                g.path, obs_columns=g.demo_obs_columns, max_samples=g.max_demos,
+                task=cfg.env.task)
         except ValueError as exc:
             raise ConfigError(f'guidance.path: {exc}') from None
         if obs.shape[1] == obs_dim and proj.dim != obs_dim:
@@ -77,7 +81,12 @@ def load_guidance(cfg: ExperimentConfig, obs_dim: int, action_space, learner_kwa
             if actions.shape[1] != action_space.shape[0]:
                 raise ConfigError(f'guidance.path: demonstration actions have '
                                   f'{actions.shape[1]} dims, the env {action_space.shape[0]}')
-        learner_kwargs['demonstrations'] = (obs, actions)
+        uses_b = cfg.algorithm.name in DISCRIMINATOR_ALGORITHMS
+        if g.absorbing and terminals is None and uses_b:
+            raise ConfigError(f'guidance.absorbing: {g.path} carries no episode ends (an .npz '
+                              'needs a boolean `terminals` array, True where an episode '
+                              'terminated); add it or set guidance.absorbing false')
+        learner_kwargs['demonstrations'] = (obs, actions, terminals)
 
 
 class Trainer:

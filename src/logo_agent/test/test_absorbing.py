@@ -1,0 +1,167 @@
+"""The discriminator's absorbing states (DAC): what B learns of them, and how they enter C."""
+import math
+
+from demo_recorder.reader import Dataset
+from logo_agent.algo.guidance import Discriminator
+from logo_agent.algo.logo import Batch, Learner
+from logo_agent.core.config import (
+    AlgoConfig, ConfigError, EnvConfig, ExperimentConfig, GuidanceConfig, TrainConfig,
+)
+from logo_agent.core.demos import (
+    _goal_episode_terminals, episode_ends, load_demonstration_set, TERMINAL_SUCCESS,
+)
+from logo_agent.core.policies import RunningMeanStd
+from logo_agent.tasks import load_task
+from logo_agent.training.trainer import Trainer
+import numpy as np
+import pytest
+import torch
+
+
+def learner(terminals, gamma=0.99, normalize_obs=False, obs_dim=3, seed=0):
+    rng = np.random.default_rng(seed)
+    demos = (rng.normal(size=(len(terminals), obs_dim)), rng.integers(0, 4, len(terminals)),
+             np.asarray(terminals, dtype=np.int8))
+    torch.manual_seed(seed)
+    return Learner(obs_dim, 4, True,
+                   AlgoConfig(name='logo', hidden=(16, 16), dtype='float64', gamma=gamma,
+                              normalize_obs=normalize_obs),
+                   GuidanceConfig(type='demonstrations', path='unused.npz',
+                                  discriminator_cost='neg_log_b', discriminator_updates=200,
+                                  discriminator_lr=1e-2),
+                   RunningMeanStd(obs_dim), demonstrations=demos)
+
+
+def batch_with(learner, terminated, succeeded=None, seed=1):
+    t, n = terminated.shape
+    rng = np.random.default_rng(seed)
+    raw = rng.normal(size=(t, n, learner.obs_rms.dim))
+    obs = torch.as_tensor(learner.obs_rms.normalize(raw))
+    actions = torch.as_tensor(rng.integers(0, 4, (t, n)))
+    with torch.no_grad():
+        logp = learner.policy.log_prob(obs.reshape(t * n, -1), actions.reshape(-1)).reshape(t, n)
+    return Batch(obs, torch.roll(obs, -1, 0), raw, actions, logp,
+                 torch.zeros(t, n, dtype=torch.float64), torch.as_tensor(terminated),
+                 torch.zeros(t, n, dtype=torch.bool),
+                 None if succeeded is None else torch.as_tensor(succeeded))
+
+
+def test_b_learns_each_absorbing_state_from_how_often_each_side_ends_there():
+    # The demonstrations end an episode at the goal every 8 samples; the policy's batch ends
+    # 8 of its 64 samples elsewhere and never at a goal.
+    ends = np.zeros(64, dtype=np.int8)
+    ends[7::8] = TERMINAL_SUCCESS
+    ln = learner(ends)
+    assert ln.demo_absorbing == (8, 0) and ln.discriminator.absorbing
+    terminated = np.zeros((16, 4), dtype=bool)
+    terminated[0] = terminated[8] = True
+    for _ in range(3):
+        ln.train_discriminator(batch_with(ln, terminated, np.zeros_like(terminated)))
+    success, other = ln.discriminator.absorbing_costs('neg_log_b')
+    # s_a+ is pure demonstration: B -> 1, C = -log B -> 0; s_a- pure policy: C large.
+    assert success < 0.05 and other > 3.0
+    # Mixed: one of the demonstrations' 65 samples ends elsewhere, 8 of the policy's 72: the
+    # BCE optimum is B*(s_a-) = p_d / (p_d + p_p), each side's share of its samples.
+    ln = learner(ends, seed=2)
+    ln.demo_absorbing = (0, 1)
+    for _ in range(3):
+        ln.train_discriminator(batch_with(ln, terminated, np.zeros_like(terminated)))
+    p_d, p_p = 1 / 65, 8 / 72
+    expected = -math.log(p_d / (p_d + p_p))
+    assert abs(ln.discriminator.absorbing_costs('neg_log_b')[1] - expected) < 0.1
+
+
+def test_a_terminated_step_pays_its_absorbing_states_cost_for_ever():
+    ends = np.zeros(40, dtype=np.int8)
+    ends[9::10] = TERMINAL_SUCCESS
+    ln = learner(ends, gamma=0.9)
+    terminated = np.zeros((6, 2), dtype=bool)
+    terminated[2, 0] = terminated[5, 1] = terminated[3, 1] = True
+    succeeded = np.zeros_like(terminated)
+    succeeded[2, 0] = True
+    batch = batch_with(ln, terminated, succeeded)
+    c_success, c_other = ln.discriminator.absorbing_costs('neg_log_b')
+    extra = ln.cost(batch) - ln.discriminator.cost(
+        *ln.discriminator_inputs(batch), 'neg_log_b').reshape(6, 2)
+    expected = torch.zeros(6, 2, dtype=torch.float64)
+    expected[2, 0] = 0.9 / (1 - 0.9) * c_success
+    expected[5, 1] = expected[3, 1] = 0.9 / (1 - 0.9) * c_other
+    torch.testing.assert_close(extra, expected)
+    assert c_success > 0.0 and c_other > 0.0  # -log B > 0: a real cost, not zero
+    # An env that reports no success (MuJoCo): every termination is s_a-.
+    extra = ln.cost(batch._replace(succeeded=None)) - ln.discriminator.cost(
+        *ln.discriminator_inputs(batch), 'neg_log_b').reshape(6, 2)
+    assert extra[2, 0].item() == pytest.approx(0.9 / (1 - 0.9) * c_other)
+
+
+def test_refreshing_the_normaliser_keeps_the_absorbing_state_in_place():
+    ends = np.zeros(32, dtype=np.int8)
+    ends[-1] = TERMINAL_SUCCESS
+    ln = learner(ends, normalize_obs=True)
+    with torch.no_grad():
+        for p in ln.discriminator.net.parameters():
+            p.add_(0.3 * torch.randn_like(p))
+    before = ln.discriminator.absorbing_logits()
+    batch = batch_with(ln, np.zeros((16, 4), dtype=bool))
+    batch = batch._replace(raw_obs=batch.raw_obs * 3.0 + 2.0)
+    ln.refresh_normalizer(batch)
+    assert not np.allclose(ln.obs_rms.mean, 0.0)
+    torch.testing.assert_close(ln.discriminator.absorbing_logits(), before, rtol=0, atol=1e-9)
+
+
+def test_without_the_absorbing_state_the_discriminator_has_no_extra_input():
+    d = Discriminator(3, 4, True)
+    assert d.net[0].in_features == 7
+    with pytest.raises(RuntimeError):
+        d.absorbing_logits()
+    assert Discriminator(3, 4, True, absorbing=True).net[0].in_features == 9
+
+
+def test_episode_ends_and_npz_terminals(tmp_path):
+    np.testing.assert_array_equal(episode_ends(np.array([0, 0, 1, 1, 1, 4])),
+                                  [False, True, False, False, True, True])
+    path = tmp_path / 'd.npz'
+    np.savez(path, observations=np.zeros((5, 2)), actions=np.zeros(5, dtype=int),
+             terminals=np.array([0, 1, 0, 0, 2]))
+    np.testing.assert_array_equal(load_demonstration_set(str(path)).terminals, [0, 1, 0, 0, 2])
+    np.savez(path, observations=np.zeros((5, 2)), actions=np.zeros(5, dtype=int),
+             terminals=np.array([False, True, False, False, True]))  # bool: outcome unknown
+    np.testing.assert_array_equal(load_demonstration_set(str(path)).terminals, [0, 2, 0, 0, 2])
+    np.savez(path, observations=np.zeros((5, 2)), actions=np.zeros(5, dtype=int),
+             terminals=np.array([0, 1]))
+    with pytest.raises(ValueError, match='5 observations but 2 terminals'):
+        load_demonstration_set(str(path))
+    np.savez(path, observations=np.zeros((5, 2)), actions=np.zeros(5, dtype=int),
+             terminals=np.array([0, 1, 0, 0, 7]))
+    with pytest.raises(ValueError, match='terminals must be bool or the codes'):
+        load_demonstration_set(str(path))
+
+
+def test_demonstrations_without_episode_ends_are_refused_in_one_line(tmp_path):
+    path = tmp_path / 'd.npz'
+    np.savez(path, observations=np.zeros((5, 4)), actions=np.zeros((5, 1)))
+    cfg = ExperimentConfig(
+        env=EnvConfig(id='InvertedPendulum-v5'),
+        algorithm=AlgoConfig(name='gail'),
+        guidance=GuidanceConfig(type='demonstrations', path=str(path)),
+        train=TrainConfig(iterations=1, progress=False, tensorboard=False, plot=False))
+    with pytest.raises(ConfigError) as info:
+        Trainer(cfg, str(tmp_path / 'run'))
+    message = str(info.value)
+    assert '\n' not in message and 'guidance.absorbing' in message and 'terminals' in message
+
+
+def test_a_goal_bag_episode_ends_at_its_goal_only_if_its_last_command_was_near_it():
+    task = load_task('waypoint')
+    g = task.config.boundary
+    obs = np.array([[0.5, -0.5, 0.1], [0.02 / g, 0.04 / g, 0.0],     # episode 0: at the goal
+                    [0.4, -0.4, 0.2], [0.3 / g, 0.0, 0.0],           # episode 1: 30 cm off
+                    [0.4, -0.4, 0.2], [0.08 / g, 0.0, 0.0]])         # episode 2: 8 cm off
+    data = Dataset(observations=obs, actions=np.zeros(6, dtype=np.int64),
+                   episode_ids=np.array([0, 0, 1, 1, 2, 2]), commands=np.zeros((6, 2)),
+                   times=np.arange(6.0))
+    # 8 cm is beyond 5 cm + one period at 0.22 m/s (2.2 cm): not at the goal.
+    # The others may have timed out (no termination) or collided: left unlabelled.
+    np.testing.assert_array_equal(_goal_episode_terminals(data, task, None), [0, 1, 0, 0, 0, 0])
+    # Censored so that the offsets are not observed: nothing is known.
+    np.testing.assert_array_equal(_goal_episode_terminals(data, task, [2]), [0] * 6)
