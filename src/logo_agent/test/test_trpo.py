@@ -1,7 +1,9 @@
 """TRPO machinery against closed forms: CG, Fisher-vector products, step, line search, GAE."""
-from logo_agent.algo.trpo import (conjugate_gradient, fisher_vector_product, flat_params, gae,
-                                  line_search, set_flat_params, trust_region_step)
-from logo_agent.core.policies import detach_distribution, kl_divergence, Policy
+from logo_agent.algo.trpo import (conjugate_gradient, fisher_vector_product, fit_value,
+                                  flat_params, gae, line_search, set_flat_params,
+                                  trust_region_step)
+from logo_agent.core.policies import (detach_distribution, kl_divergence, mlp, mlp_jvp,
+                                      mlp_trace, mlp_vjp, Policy, ValueNet)
 import pytest
 import torch
 
@@ -129,3 +131,58 @@ def test_gae_matches_hand_computation_with_truncation_bootstrap():
     expected = torch.tensor([[a0], [a1], [a2], [a3]])
     torch.testing.assert_close(adv, expected)
     torch.testing.assert_close(ret, expected + v)
+
+
+@pytest.mark.parametrize('activation', ['tanh', 'relu'])
+def test_hand_derivatives_of_the_mlp_equal_autograd(activation):
+    torch.manual_seed(4)
+    net = mlp(3, 2, (6, 5), activation).double()
+    x = torch.randn(10, 3, dtype=torch.float64)
+    params = tuple(p.detach() for p in net.parameters())
+    names = [n for n, _ in net.named_parameters()]
+
+    def f(*ps):
+        return torch.func.functional_call(net, dict(zip(names, ps)), (x,))
+
+    trace = mlp_trace(net, x)
+    torch.testing.assert_close(trace.output, net(x))
+    tangents = tuple(torch.randn_like(p) for p in params)
+    _, expected_jv = torch.func.jvp(f, params, tangents)
+    jv = mlp_jvp(net, trace, list(zip(tangents[0::2], tangents[1::2])))
+    torch.testing.assert_close(jv, expected_jv, rtol=1e-10, atol=1e-12)
+    u = torch.randn(10, 2, dtype=torch.float64)
+    expected = torch.autograd.grad((net(x) * u).sum(), list(net.parameters()))
+    got = [g for pair in mlp_vjp(net, trace, u) for g in pair]
+    for g, e in zip(got, expected):
+        torch.testing.assert_close(g, e, rtol=1e-10, atol=1e-12)
+
+
+def test_fit_value_reaches_the_ridge_regression_solution_of_a_linear_value():
+    """With no hidden layer V is linear: the regularised fit has a closed form."""
+    gen = torch.Generator().manual_seed(5)
+    x = torch.randn(200, 3, generator=gen, dtype=torch.float64)
+    y = x @ torch.tensor([1.0, -2.0, 0.5], dtype=torch.float64) + 3.0 \
+        + 0.1 * torch.randn(200, generator=gen, dtype=torch.float64)
+    l2 = 0.05
+    value = ValueNet(3, hidden=()).double()
+    mse = fit_value(value, x, y, iters=50, l2_reg=l2)
+    # argmin mean((X w + b - y)^2) + l2 (|w|^2 + b^2): (Z^T Z / n + l2 I) theta = Z^T y / n.
+    z = torch.cat([x, torch.ones(200, 1, dtype=torch.float64)], 1)
+    theta = torch.linalg.solve(z.T @ z / 200 + l2 * torch.eye(4, dtype=torch.float64),
+                               z.T @ y / 200)
+    fitted = torch.cat([value.net[0].weight.reshape(-1), value.net[0].bias])
+    torch.testing.assert_close(fitted, theta, rtol=1e-6, atol=1e-8)
+    assert mse == pytest.approx((z @ theta - y).pow(2).mean().item(), rel=1e-6)
+
+
+def test_a_conjugate_gradient_iterate_has_x_a_x_equal_to_x_b_before_convergence():
+    """What the trust-region step's length relies on: s^T (F + damping I) s = s^T g."""
+    torch.manual_seed(6)
+    policy = Policy(4, 2, False, hidden=(16, 16)).double()
+    obs = torch.randn(128, 4, dtype=torch.float64)
+    fvp = fisher_vector_product(policy, obs, damping=0.1)
+    g = torch.randn(sum(p.numel() for p in policy.parameters()), dtype=torch.float64)
+    for iters in (1, 3, 6):
+        x = conjugate_gradient(fvp, g, iters=iters)
+        assert (fvp(x) - g).norm() > 1e-3 * g.norm()  # not converged
+        torch.testing.assert_close(torch.dot(x, g), torch.dot(x, fvp(x)), rtol=1e-9, atol=0.0)

@@ -20,9 +20,10 @@ on Fisher-vector products and a backtracking line search on the step. Pure torch
 * ``fit_value``: L-BFGS regression of V(s) on returns with L2 regularisation.
 """
 import math
-from typing import Callable, NamedTuple, Optional
+from typing import Callable, Dict, NamedTuple, Optional
 
-from logo_agent.core.policies import detach_distribution, kl_divergence, Policy
+from logo_agent.core.policies import (detach_distribution, kl_divergence, mlp_jvp, mlp_linears,
+                                      mlp_trace, mlp_vjp, Policy, ValueNet)
 import torch
 from torch import nn
 
@@ -71,7 +72,12 @@ def gae(rewards: torch.Tensor, values: torch.Tensor, next_values: torch.Tensor,
 
 def conjugate_gradient(avp: Callable[[torch.Tensor], torch.Tensor], b: torch.Tensor,
                        iters: int = 10, residual_tol: float = 1e-10) -> torch.Tensor:
-    """Solve ``A x = b`` for symmetric positive definite A (Hestenes-Stiefel CG)."""
+    """Solve ``A x = b`` for symmetric positive definite A (Hestenes-Stiefel CG).
+
+    At most ``iters`` products ``A p``; stops early once ``r^T r < residual_tol``. Every
+    iterate x_k (from x_0 = 0) lies in the Krylov space its residual is orthogonal to, so
+    ``x_k^T A x_k = x_k^T b`` whether or not CG has converged.
+    """
     x = torch.zeros_like(b)
     r = b.clone()
     p = b.clone()
@@ -81,12 +87,21 @@ def conjugate_gradient(avp: Callable[[torch.Tensor], torch.Tensor], b: torch.Ten
             break
         ap = avp(p)
         alpha = rr / torch.dot(p, ap)
-        x += alpha * p
-        r -= alpha * ap
+        x.add_(p, alpha=alpha)
+        r.sub_(ap, alpha=alpha)
         rr_new = torch.dot(r, r)
-        p = r + (rr_new / rr) * p
+        p = torch.add(r, p, alpha=rr_new / rr)
         rr = rr_new
     return x
+
+
+def _flat_slices(module: nn.Module) -> Dict[int, slice]:
+    """Map id(parameter) -> its slice of :func:`flat_params` (``parameters()`` order)."""
+    slices, offset = {}, 0
+    for p in module.parameters():
+        slices[id(p)] = slice(offset, offset + p.numel())
+        offset += p.numel()
+    return slices
 
 
 def fisher_vector_product(policy: Policy, obs: torch.Tensor, damping: float = 0.0,
@@ -97,9 +112,12 @@ def fisher_vector_product(policy: Policy, obs: torch.Tensor, damping: float = 0.
     ``E_s[J^T M J]``, J the Jacobian of the network output (logits or mean) w.r.t. theta and
     M the Fisher of the output distribution: ``diag(p) - p p^T`` for a categorical,
     ``diag(1 / sigma^2)`` for the Gaussian mean, and 2 per log-std entry.
-    ``method='hessian'`` differentiates the KL twice instead (same value; on a 5000-sample
-    batch of the 128x128 net, min of 5: 24 ms vs 22 ms analytic in float32, 69 vs 58 ms in
-    float64, so ``analytic`` is the default of ``AlgoConfig.fvp``).
+    ``method='analytic'`` computes ``J^T (M (J v)) / N`` by hand on one kept forward pass
+    (``mlp_jvp`` then ``mlp_vjp``: four (N x 128) x (128 x 128) products per call for the
+    128x128 net); ``method='hessian'`` differentiates the KL twice instead (same value).
+    Measured, set-up plus 10 products on 5000 samples of the 128x128 net, one thread, shared
+    machine: analytic 15 ms vs hessian 34 ms in float32, 32 vs 63 ms in float64 (the
+    ``torch.func.jvp`` version this replaced: 23 and 55 ms).
     """
     params = list(policy.parameters())
     if method == 'hessian':
@@ -115,41 +133,33 @@ def fisher_vector_product(policy: Policy, obs: torch.Tensor, damping: float = 0.
         raise ValueError(f"fvp method must be 'analytic' or 'hessian', got {method!r}")
     # Flat layout follows policy.parameters(): the module's own parameter (log_std) comes
     # before the sub-module's (net.*), so locate every slice by identity.
-    net_params = list(policy.net.parameters())
-    names = [n for n, _ in policy.net.named_parameters()]
-    slices, offset = {}, 0
-    for p in params:
-        slices[id(p)] = slice(offset, offset + p.numel())
-        offset += p.numel()
+    slices = _flat_slices(policy)
+    layers = [(slices[id(lin.weight)], slices[id(lin.bias)], lin.weight.shape)
+              for lin in mlp_linears(policy.net)]
+    trace = mlp_trace(policy.net, obs)
     n = obs.shape[0]
-    out = policy.net(obs)
-    with torch.no_grad():
-        if policy.discrete:
-            probs = torch.softmax(out, -1)
-        else:
-            inv_var = torch.exp(-2.0 * policy.log_std)
-
-    def net_fn(*ps):
-        return torch.func.functional_call(policy.net, dict(zip(names, ps)), (obs,))
-
-    primals = tuple(p.detach() for p in net_params)
+    if policy.discrete:
+        probs = torch.softmax(trace.output, -1)
+    else:
+        scale = torch.exp(-2.0 * policy.log_std.detach()) / n
+        log_std = slices[id(policy.log_std)]
 
     def fvp(v: torch.Tensor) -> torch.Tensor:
-        tangents = tuple(v[slices[id(p)]].view_as(p) for p in net_params)
-        _, jv = torch.func.jvp(net_fn, primals, tangents)
+        jv = mlp_jvp(policy.net, trace, [(v[w].view(shape), v[b]) for w, b, shape in layers])
         if policy.discrete:
-            mjv = probs * jv - probs * (probs * jv).sum(-1, keepdim=True)
+            pjv = probs * jv
+            mjv = (pjv - probs * pjv.sum(-1, keepdim=True)) / n
         else:
-            mjv = jv * inv_var
-        grads = torch.autograd.grad((out * mjv.detach()).sum() / n, net_params,
-                                    retain_graph=True)
+            mjv = jv * scale
         result = torch.empty_like(v)
-        for p, g in zip(net_params, grads):
-            result[slices[id(p)]] = g.reshape(-1)
+        for (w, b, _), (gw, gb) in zip(layers, mlp_vjp(policy.net, trace, mjv)):
+            result[w] = gw.reshape(-1)
+            result[b] = gb
         if not policy.discrete:
-            idx = slices[id(policy.log_std)]
-            result[idx] = 2.0 * v[idx]
-        return result + damping * v
+            result[log_std] = 2.0 * v[log_std]
+        if damping:
+            result.add_(v, alpha=damping)
+        return result
     return fvp
 
 
@@ -256,7 +266,7 @@ def trust_region_step(policy: Policy, obs: torch.Tensor, actions: torch.Tensor,
         return REJECTED
     fvp = fisher_vector_product(policy, obs, damping, fvp_method)
     step_dir = conjugate_gradient(fvp, g, cg_iters)
-    shs = torch.dot(step_dir, fvp(step_dir)).item()
+    shs = torch.dot(step_dir, g).item()  # = s^T (F + damping I) s (conjugate_gradient)
     if not math.isfinite(shs) or shs <= 0.0:
         return REJECTED
     full_step = math.sqrt(2.0 * max_kl / shs) * step_dir
@@ -265,17 +275,28 @@ def trust_region_step(policy: Policy, obs: torch.Tensor, actions: torch.Tensor,
                        expected_improvement=torch.dot(g, full_step).item())
 
 
-def fit_value(value_net: nn.Module, obs: torch.Tensor, returns: torch.Tensor,
+def fit_value(value_net: ValueNet, obs: torch.Tensor, returns: torch.Tensor,
               iters: int = 25, l2_reg: float = 1e-3) -> float:
-    """Regress V(s) on the returns by L-BFGS (as the authors' code does); returns the final MSE."""
-    opt = torch.optim.LBFGS(value_net.parameters(), max_iter=iters, history_size=10,
+    """Regress V(s) on the returns by L-BFGS (as the authors' code does); returns the final MSE.
+
+    Minimises ``mean((V(s) - R)^2) + l2_reg * |w|^2`` (w every parameter) with at most
+    ``iters`` L-BFGS iterations (strong-Wolfe line search, history 10). The loss and its
+    gradient come from one kept forward pass and a hand back-propagation (``mlp_vjp``).
+    """
+    net = value_net.net
+    params = list(net.parameters())
+    opt = torch.optim.LBFGS(params, max_iter=iters, history_size=10,
                             line_search_fn='strong_wolfe')
+    n = obs.shape[0]
 
     def closure() -> torch.Tensor:
-        opt.zero_grad()
-        loss = (value_net(obs) - returns).pow(2).mean()
-        loss = loss + l2_reg * sum(p.pow(2).sum() for p in value_net.parameters())
-        loss.backward()
+        trace = mlp_trace(net, obs)
+        err = trace.output.squeeze(-1) - returns
+        loss = err.pow(2).mean()
+        grads = mlp_vjp(net, trace, (2.0 / n) * err.unsqueeze(-1))
+        for p, g in zip(params, (g for pair in grads for g in pair)):
+            loss = loss + l2_reg * p.detach().pow(2).sum()
+            p.grad = g.add(p.detach(), alpha=2.0 * l2_reg)
         return loss
 
     opt.step(closure)

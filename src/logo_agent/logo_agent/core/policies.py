@@ -17,9 +17,15 @@ Box actions ``log_std`` (act_dim,). ``out`` is the logits of a categorical distr
 ``exp(log_std)`` (state independent). The deterministic action is ``argmax(logits)`` or ``mean``.
 Observation normalisation is kept outside the network (``RunningMeanStd``) and stored next to it
 in checkpoints as ``obs_rms``.
+
+Exact derivatives of an ``mlp`` by hand (``mlp_trace``, ``mlp_jvp``, ``mlp_vjp``): the trust-
+region step needs ``J v`` and ``J^T u`` (J the Jacobian of the output w.r.t. the parameters) at
+one point many times, and the value fit the gradient of a squared error many times; keeping the
+forward pass once and doing the few matrix products by hand costs about half what
+``torch.func.jvp`` plus autograd do for the same numbers.
 """
 import os
-from typing import Dict, Optional, Sequence
+from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 import torch
@@ -100,6 +106,89 @@ def mlp(in_dim: int, out_dim: int, hidden: Sequence[int] = (128, 128),
         last = int(width)
     layers.append(nn.Linear(last, out_dim))
     return nn.Sequential(*layers)
+
+
+class MlpTrace(NamedTuple):
+    """What one forward pass of an :func:`mlp` keeps for its derivatives.
+
+    ``inputs[l]`` is the input of the l-th Linear layer: ``inputs[0]`` the network input,
+    ``inputs[l]`` (l >= 1) the activation ``h_l = act(z_l)`` of the layer before;
+    ``activations[l]`` the name of that activation (``tanh`` or ``relu``); ``output`` the
+    network output.
+    """
+
+    inputs: List[torch.Tensor]
+    activations: List[str]
+    output: torch.Tensor
+
+
+_ACTIVATIONS = {nn.Tanh: 'tanh', nn.ReLU: 'relu'}
+
+
+def mlp_linears(net: nn.Sequential) -> List[nn.Linear]:
+    """Return the Linear layers of an :func:`mlp` in order (``net.parameters()`` order)."""
+    return [m for m in net if isinstance(m, nn.Linear)]
+
+
+def mlp_trace(net: nn.Sequential, x: torch.Tensor) -> MlpTrace:
+    """Forward pass of an :func:`mlp` (no autograd graph), keeping what the derivatives need."""
+    inputs, names = [], []
+    h = x
+    with torch.no_grad():
+        for module in net:
+            if isinstance(module, nn.Linear):
+                inputs.append(h)
+                h = torch.addmm(module.bias, h, module.weight.t())
+            elif type(module) in _ACTIVATIONS:
+                names.append(_ACTIVATIONS[type(module)])
+                h = torch.tanh(h) if names[-1] == 'tanh' else torch.relu(h)
+            else:
+                raise TypeError(f'mlp_trace: unsupported layer {module!r}')
+    return MlpTrace(inputs, names, h)
+
+
+def _through_activation(name: str, grad: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
+    """``act'(z) * grad`` given the activation's output ``h = act(z)`` (one fused kernel)."""
+    if name == 'tanh':
+        return torch.ops.aten.tanh_backward(grad, h)   # grad * (1 - h^2)
+    return torch.ops.aten.threshold_backward(grad, h, 0)  # grad * 1[h > 0]
+
+
+def mlp_jvp(net: nn.Sequential, trace: MlpTrace,
+            tangents: Sequence[Tuple[torch.Tensor, torch.Tensor]]) -> torch.Tensor:
+    """``J v``: the change of the output along parameter tangents ``(dW_l, db_l)`` per Linear.
+
+    Forward-mode chain rule at the traced point: ``dz_l = h_{l-1} dW_l^T + db_l +
+    dh_{l-1} W_l^T``, ``dh_l = act'(z_l) * dz_l``, with ``dh_0 = 0`` (the input is data).
+    """
+    dh = None
+    with torch.no_grad():
+        for i, (layer, (dw, db)) in enumerate(zip(mlp_linears(net), tangents)):
+            dz = torch.addmm(db, trace.inputs[i], dw.t())
+            if dh is not None:
+                dz.addmm_(dh, layer.weight.t())
+            if i < len(trace.activations):
+                dh = _through_activation(trace.activations[i], dz, trace.inputs[i + 1])
+    return dz
+
+
+def mlp_vjp(net: nn.Sequential, trace: MlpTrace, grad_output: torch.Tensor
+            ) -> List[Tuple[torch.Tensor, torch.Tensor]]:
+    """``J^T u``: the gradient ``(dL/dW_l, dL/db_l)`` per Linear of ``L = sum(u * output)``.
+
+    Back-propagation at the traced point: ``delta_L = u``, ``dL/dW_l = delta_l^T h_{l-1}``,
+    ``dL/db_l = sum_i delta_l``, ``delta_{l-1} = act'(z_{l-1}) * (delta_l W_l)``.
+    """
+    linears = mlp_linears(net)
+    grads: List[Tuple[torch.Tensor, torch.Tensor]] = []
+    delta = grad_output
+    with torch.no_grad():
+        for i in range(len(linears) - 1, -1, -1):
+            grads.append((delta.t() @ trace.inputs[i], delta.sum(0)))
+            if i > 0:
+                delta = _through_activation(trace.activations[i - 1],
+                                            delta @ linears[i].weight, trace.inputs[i])
+    return grads[::-1]
 
 
 class Policy(nn.Module):
