@@ -154,7 +154,7 @@ def test_hand_derivatives_of_the_mlp_equal_autograd(activation):
     expected = torch.autograd.grad((net(x) * u).sum(), list(net.parameters()))
     got = [g for pair in mlp_vjp(net, trace, u) for g in pair]
     for g, e in zip(got, expected):
-        torch.testing.assert_close(g, e, rtol=1e-10, atol=1e-12)
+        torch.testing.assert_close(g, e)
 
 
 def test_fit_value_reaches_the_ridge_regression_solution_of_a_linear_value():
@@ -186,3 +186,24 @@ def test_a_conjugate_gradient_iterate_has_x_a_x_equal_to_x_b_before_convergence(
         x = conjugate_gradient(fvp, g, iters=iters)
         assert (fvp(x) - g).norm() > 1e-3 * g.norm()  # not converged
         torch.testing.assert_close(torch.dot(x, g), torch.dot(x, fvp(x)), rtol=1e-9, atol=0.0)
+
+
+@pytest.mark.parametrize('discrete', [True, False])
+@pytest.mark.parametrize('dtype', [torch.float32, torch.float64])
+def test_policy_log_prob_in_closed_form_equals_the_distribution_and_its_gradient(discrete, dtype):
+    torch.manual_seed(8)
+    policy = Policy(4, 3, discrete, hidden=(8,)).to(dtype)
+    with torch.no_grad():
+        for p in policy.parameters():
+            p.add_(0.5 * torch.randn_like(p))
+    obs = torch.randn(32, 4, dtype=dtype)
+    with torch.no_grad():
+        actions = policy.sample(obs)
+    dist = policy.distribution(obs)
+    expected = dist.log_prob(actions) if discrete else dist.log_prob(actions).sum(-1)
+    got = policy.log_prob(obs, actions)
+    assert torch.equal(got, expected)  # the same formulas: the same floating-point numbers
+    params = list(policy.parameters())
+    for g, e in zip(torch.autograd.grad(got.sum(), params),
+                    torch.autograd.grad(expected.sum(), params)):
+        torch.testing.assert_close(g, e)

@@ -24,6 +24,7 @@ one point many times, and the value fit the gradient of a squared error many tim
 forward pass once and doing the few matrix products by hand costs about half what
 ``torch.func.jvp`` plus autograd do for the same numbers.
 """
+import math
 import os
 from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
@@ -32,6 +33,7 @@ import torch
 from torch import nn
 
 OBS_CLIP = 10.0
+LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 OBS_EPS = 1e-8
 
 
@@ -222,11 +224,20 @@ class Policy(nn.Module):
         return torch.distributions.Normal(out, self.log_std.exp().expand_as(out))
 
     def log_prob(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """Return log pi(a|s), one value per sample (summed over action dims for the Gaussian)."""
-        dist = self.distribution(obs)
+        """Return log pi(a|s), one value per sample (summed over action dims for the Gaussian).
+
+        The values of ``distribution(obs).log_prob``, by the same formulas (so the same
+        floating-point numbers) without building the distribution object, which costs several
+        forward passes of a small batch: ``(out - logsumexp(out))[a]``, or
+        ``sum_j -(a_j - mean_j)^2 / (2 std_j^2) - log std_j - log sqrt(2 pi)``.
+        """
+        out = self.net(obs)
         if self.discrete:
-            return dist.log_prob(actions.long().reshape(-1))
-        return dist.log_prob(actions).sum(-1)
+            index = actions.long().reshape(out.shape[:-1]).unsqueeze(-1)
+            logp = out - out.logsumexp(dim=-1, keepdim=True)
+            return logp.gather(-1, index).squeeze(-1)
+        std = self.log_std.exp()
+        return (-((actions - out) ** 2) / (2 * std ** 2) - std.log() - LOG_SQRT_2PI).sum(-1)
 
     def mean_action(self, obs: torch.Tensor) -> torch.Tensor:
         out = self.net(obs)
