@@ -24,6 +24,7 @@ from typing import Callable, Dict, NamedTuple, Optional
 
 from logo_agent.core.policies import (detach_distribution, kl_divergence, mlp_jvp, mlp_linears,
                                       mlp_trace, mlp_vjp, Policy, ValueNet)
+import numpy as np
 import torch
 from torch import nn
 
@@ -62,11 +63,16 @@ def gae(rewards: torch.Tensor, values: torch.Tensor, next_values: torch.Tensor,
     not_term = 1.0 - terminated.to(values.dtype)
     not_done = 1.0 - (terminated | truncated).to(values.dtype)
     deltas = rewards + gamma * not_term * next_values - values
+    # The backward recursion on numpy views of the same arrays (a torch op per step of a
+    # 1000-step rollout costs more than the arithmetic).
+    carry = (gamma * lam * not_done).numpy()
+    d = deltas.numpy()
     adv = torch.zeros_like(values)
-    last = torch.zeros_like(values[0])
+    out = adv.numpy()
+    last = np.zeros_like(out[0])
     for t in range(values.shape[0] - 1, -1, -1):
-        last = deltas[t] + gamma * lam * not_done[t] * last
-        adv[t] = last
+        last = d[t] + carry[t] * last
+        out[t] = last
     return adv, adv + values
 
 
