@@ -2,50 +2,87 @@
 """Wall time of one full LOGO update vs sb3-contrib TRPO ``train()``, same batch, one process.
 
 Batch: 5000 samples of DelayedInvertedDoublePendulum-v5 (LOGO) / InvertedDoublePendulum-v5
-(sb3-contrib; same observation and action spaces), policy and value nets 128x128 tanh for
-both. One LOGO update = discriminator step + TRPO improvement step (V_R fit, CG, line search) +
-guidance step (V_C fit, CG, line search), i.e. ``Learner.update``. sb3-contrib's ``train()``
-is its TRPO step + 10 critic epochs of 128-sample minibatches (its defaults). Both are timed
-on the same collected buffer, interleaved repeats; min and median reported (min = the least
-disturbed by other load on a shared machine). Single thread.
+(sb3-contrib; same observation and action spaces), or with ``--task hopper`` of SparseHopper-v5
+/ Hopper-v5; policy and value nets 128x128 tanh for both. One LOGO update = discriminator step
++ TRPO improvement step (CG on Fisher-vector products, line search) + guidance step (the same)
++ the V_C and V_R fits (L-BFGS), i.e. ``Learner.update``. sb3-contrib's ``train()`` is its TRPO
+step + 10 critic epochs of 128-sample minibatches (its defaults). Both are timed on the same
+collected buffer, interleaved repeats; min and median reported (min = the least disturbed by
+other load on a shared machine). One thread (``OMP_NUM_THREADS=1``, ``torch.set_num_threads``).
+
+``--profile``: instead, cProfile one update per dtype (after a warm-up) and write the stages
+and the top functions to benchmarks/results/update_profile.md (``--profile-out``).
 
 Usage (after ``source scripts/env.sh``):
-``OMP_NUM_THREADS=1 nice -n 10 python benchmarks/update_speed.py [--repeats 7]``.
-Writes benchmarks/results/update_speed.json and prints a table.
+``nice -n 5 python benchmarks/update_speed.py [--task idp|hopper] [--repeats 7] [--profile]``.
+Writes benchmarks/results/update_speed.json (``update_speed_hopper.json``) and prints a table.
 """
 import argparse
 import copy
-import json
+import cProfile
 import os
 import platform
+import pstats
 import statistics
+import subprocess
 import sys
 import time
+from typing import Callable, Dict, List, Tuple
 
-from logo_agent.algo.logo import Learner
-from logo_agent.core.config import AlgoConfig, GuidanceConfig
-from logo_agent.core.demos import load_demonstrations
-from logo_agent.core.policies import RunningMeanStd
-from logo_agent.training.rollout import VectorRollout
-import torch
+os.environ['OMP_NUM_THREADS'] = '1'  # before torch starts its thread pool
+
+from logo_agent.algo.logo import Learner  # noqa: E402
+from logo_agent.core.config import AlgoConfig, GuidanceConfig  # noqa: E402
+from logo_agent.core.demos import load_demonstrations  # noqa: E402
+from logo_agent.core.fileio import write_json, write_text  # noqa: E402
+from logo_agent.core.policies import RunningMeanStd  # noqa: E402
+from logo_agent.training.rollout import VectorRollout  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RESULTS = os.path.join(ROOT, 'benchmarks', 'results')
 
 BATCH = 5000
-DEMOS = os.path.join(ROOT, 'benchmarks', 'results', 'idp_behavior_demos.npz')
+IDP_DEMOS = os.path.join(RESULTS, 'idp_behavior_demos.npz')
+#: task -> (LOGO env, sb3 env with the same spaces, num_envs)
+TASKS = {'idp': ('DelayedInvertedDoublePendulum-v5', 'InvertedDoublePendulum-v5', 5),
+         'hopper': ('SparseHopper-v5', 'Hopper-v5', 8)}
+#: Stages of one update, by the function that runs them (cProfile cumulative time).
+STAGES = [('discriminator step', 'train_step'), ('advantages (GAE)', '_advantages'),
+          ('trust-region steps (both)', 'trust_region_step'),
+          ('  conjugate gradient', 'conjugate_gradient'),
+          ('  Fisher-vector products', 'fvp'), ('  line searches', 'line_search'),
+          ('value fits V_C + V_R (L-BFGS)', 'fit_value'),
+          ('  loss + gradient evaluations', 'closure')]
 
 
-def make_logo(dtype: str, fvp: str):
-    """Return a function timing one LOGO update on a fixed batch (seconds)."""
-    rollout = VectorRollout('DelayedInvertedDoublePendulum-v5', {}, 5, seed=0)
-    rms = RunningMeanStd(9)
-    demos = load_demonstrations(DEMOS)
+def demonstrations(task: str, obs_dim: int, act_dim: int) -> Tuple[np.ndarray, np.ndarray]:
+    """Return IDP's behavior demonstrations, or Gaussian stand-ins of Hopper's shapes.
+
+    The discriminator step costs the same whatever the numbers are.
+    """
+    if task == 'idp':
+        return load_demonstrations(IDP_DEMOS)
+    rng = np.random.default_rng(0)
+    return rng.normal(size=(BATCH, obs_dim)), rng.uniform(-1, 1, size=(BATCH, act_dim))
+
+
+def make_logo(task: str, dtype: str, fvp: str, value_iters: int = 25
+              ) -> Tuple[Callable[[], float], Learner, object]:
+    """Return (a function timing one LOGO update on a fixed batch (s), the learner, the batch)."""
+    env_id, _, num_envs = TASKS[task]
+    rollout = VectorRollout(env_id, {}, num_envs, seed=0)
+    obs_dim = rollout.obs.shape[1]
+    act_dim = rollout.space.shape[0]
+    rms = RunningMeanStd(obs_dim)
+    demos = demonstrations(task, obs_dim, act_dim)
     torch.manual_seed(0)
-    learner = Learner(9, 1, False, AlgoConfig(dtype=dtype, fvp=fvp),
-                      GuidanceConfig(type='demonstrations', path=DEMOS), rms,
+    learner = Learner(obs_dim, act_dim, False,
+                      AlgoConfig(dtype=dtype, fvp=fvp, value_iters=value_iters),
+                      GuidanceConfig(type='demonstrations', path='unused'), rms,
                       demonstrations=demos)
-    rms.update(demos[0])
-    batch, _, _ = rollout.collect(learner.policy, rms, BATCH // 5, torch.Generator())
+    batch, _, _ = rollout.collect(learner.policy, rms, BATCH // num_envs, torch.Generator())
     rollout.close()
 
     def run() -> float:
@@ -55,19 +92,19 @@ def make_logo(dtype: str, fvp: str):
         elapsed = time.perf_counter() - t0
         assert 'guide_kl' in stats
         return elapsed
-    return run
+    return run, learner, batch
 
 
-def make_sb3():
+def make_sb3(task: str) -> Callable[[], float]:
     """Return a function timing sb3-contrib TRPO.train() on its buffer (seconds)."""
-    import gymnasium
+    import gymnasium  # optional benchmark dependencies (requirements-dev)
     from sb3_contrib import TRPO
     from stable_baselines3.common.logger import Logger
 
-    env = gymnasium.make('InvertedDoublePendulum-v5')
-    model = TRPO('MlpPolicy', env, n_steps=BATCH, seed=0, verbose=0, device='cpu',
-                 policy_kwargs={'net_arch': {'pi': [128, 128], 'vf': [128, 128]},
-                                'activation_fn': torch.nn.Tanh})
+    env = gymnasium.make(TASKS[task][1])
+    model = TRPO('MlpPolicy', env, n_steps=BATCH, seed=0, verbose=0,
+                 device='cpu', policy_kwargs={'net_arch': {'pi': [128, 128], 'vf': [128, 128]},
+                                              'activation_fn': torch.nn.Tanh})
     model.set_logger(Logger(None, []))  # configure(None) would make a /tmp/SB3-* dir
     model.learn(total_timesteps=BATCH)  # collects one buffer and runs one train()
 
@@ -78,39 +115,101 @@ def make_sb3():
     return run
 
 
+PROFILE_HEADER = '''# Where one LOGO update spends its time
+
+Written by `python benchmarks/update_speed.py --profile` (cProfile, the standard-library
+deterministic profiler; one update after a warm-up, batch 5000, the 128x128 tanh networks,
+one torch thread, guidance step with delta_k 0.2). `idp`: DelayedInvertedDoublePendulum-v5
+batch (9 observations, 1 action); `hopper`: SparseHopper-v5 batch (11 observations, 3
+actions). cProfile adds overhead per Python call, so shares matter, not the absolute times.
+Machine load (`uptime`) when written: `{uptime}`; torch {torch}.
+
+'''
+
+
+def profile_update(task: str, dtype: str, top: int) -> str:
+    """Markdown: the stages and the ``top`` functions (own time) of one cProfiled update."""
+    run, learner, batch = make_logo(task, dtype, 'analytic')
+    run()  # warm-up
+    wall = min(run() for _ in range(3))
+    trial = copy.deepcopy(learner)
+    prof = cProfile.Profile()
+    prof.enable()
+    trial.update(batch, delta_k=0.2)
+    prof.disable()
+    stats = pstats.Stats(prof)
+    total = max(v[3] for v in stats.stats.values())  # the update's cumulative time
+    lines = [f'### {task}, {dtype}: one update {wall:.3f} s (min of 3, unprofiled); '
+             f'{total:.3f} s under cProfile', '', '| stage | calls | cumulative s | share |',
+             '|---|---|---|---|']
+    for label, func in STAGES:
+        hits = [(v[1], v[3]) for (_, _, name), v in stats.stats.items() if name == func]
+        if hits:
+            calls, cum = sum(h[0] for h in hits), max(h[1] for h in hits)
+            lines.append(f'| {label} | {calls} | {cum:.3f} | {cum / total:.0%} |')
+    lines += ['', f'Top {top} functions by own time:', '', '| function | calls | own s | '
+              'cumulative s |', '|---|---|---|---|']
+    ranked = sorted(stats.stats.items(), key=lambda kv: kv[1][2], reverse=True)[:top]
+    for (path, line, name), v in ranked:
+        where = f'{os.path.basename(path)}:{line}' if line else '~'
+        lines.append(f'| `{name}` ({where}) | {v[1]} | {v[2]:.3f} | {v[3]:.3f} |')
+    return '\n'.join(lines) + '\n'
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--task', choices=sorted(TASKS), default='idp')
     parser.add_argument('--repeats', type=int, default=7)
-    parser.add_argument('--out', default=os.path.join(ROOT, 'benchmarks', 'results',
-                                                      'update_speed.json'))
+    parser.add_argument('--value-iters', type=int, nargs='+', default=[25],
+                        help='L-BFGS iterations per value fit; one variant each (float32)')
+    parser.add_argument('--out', default=None, help='JSON result (default '
+                        'benchmarks/results/update_speed[_hopper].json)')
+    parser.add_argument('--profile', action='store_true',
+                        help='cProfile one update per dtype for both tasks instead')
+    parser.add_argument('--profile-out', default=os.path.join(RESULTS, 'update_profile.md'))
+    parser.add_argument('--top', type=int, default=12)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    fns = {'sb3-contrib TRPO train() float32': make_sb3()}
+    if args.profile:
+        uptime = subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()
+        parts = [profile_update(task, dtype, args.top)
+                 for task in ('idp', 'hopper') for dtype in ('float32', 'float64')]
+        write_text(args.profile_out, PROFILE_HEADER.format(uptime=uptime, torch=torch.__version__)
+                   + '\n'.join(parts))
+        print(f'wrote {args.profile_out}')
+        return 0
+    fns: Dict[str, Callable[[], float]] = {'sb3-contrib TRPO train() float32': make_sb3(args.task)}
     for dtype in ('float64', 'float32'):
         for fvp in ('hessian', 'analytic'):
-            fns[f'LOGO update {dtype} fvp={fvp}'] = make_logo(dtype, fvp)
+            fns[f'LOGO update {dtype} fvp={fvp}'] = make_logo(args.task, dtype, fvp)[0]
+    for iters in args.value_iters:
+        if iters != 25:
+            fns[f'LOGO update float32 value_iters={iters}'] = make_logo(
+                args.task, 'float32', 'analytic', iters)[0]
     for fn in fns.values():  # warm-up
         fn()
-    times = {name: [] for name in fns}
+    times: Dict[str, List[float]] = {name: [] for name in fns}
     for _ in range(args.repeats):  # interleaved, so load changes hit every variant alike
         for name, fn in fns.items():
             times[name].append(fn())
     base_name = 'sb3-contrib TRPO train() float32'
     base_min, base_med = min(times[base_name]), statistics.median(times[base_name])
-    results = {'batch': BATCH, 'repeats': args.repeats, 'torch': torch.__version__,
-               'machine': platform.machine(), 'cpu_count': os.cpu_count(),
-               'load_avg_1min_at_end': os.getloadavg()[0], 'variants': {}}
-    print(f"{'what':<36} {'min s':>7} {'median s':>9} {'ratio(min)':>11} {'ratio(med)':>11}")
+    results = {'task': args.task, 'batch': BATCH, 'repeats': args.repeats,
+               'torch': torch.__version__, 'machine': platform.machine(),
+               'cpu_count': os.cpu_count(), 'load_avg_1min_at_end': os.getloadavg()[0],
+               'variants': {}}
+    print(f"{'what':<42} {'min s':>7} {'median s':>9} {'ratio(min)':>11} {'ratio(med)':>11}")
     for name, t in times.items():
         mn, md = min(t), statistics.median(t)
         results['variants'][name] = {'min_s': mn, 'median_s': md, 'all_s': t,
                                      'ratio_min': mn / base_min, 'ratio_median': md / base_med}
-        print(f'{name:<36} {mn:>7.3f} {md:>9.3f} {mn / base_min:>11.2f} {md / base_med:>11.2f}')
-    default = results['variants']['LOGO update float64 fvp=hessian']
+        print(f'{name:<42} {mn:>7.3f} {md:>9.3f} {mn / base_min:>11.2f} {md / base_med:>11.2f}')
+    default = results['variants']['LOGO update float32 fvp=analytic']
     results['ratio_default_min'] = default['ratio_min']
     results['ratio_default_median'] = default['ratio_median']
-    with open(args.out, 'w') as f:
-        json.dump(results, f, indent=2)
+    out = args.out or os.path.join(
+        RESULTS, 'update_speed.json' if args.task == 'idp' else f'update_speed_{args.task}.json')
+    write_json(out, results, indent=2)
     return 0
 
 

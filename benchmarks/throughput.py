@@ -1,0 +1,333 @@
+#!/usr/bin/env python3
+"""Throughput of training, per task: env stepping, rollouts, one update, a whole iteration.
+
+Tasks (each its experiment config): ``delayed_idp`` (DelayedInvertedDoublePendulum-v5,
+config/experiments/mujoco_idp_logo.yaml), ``sparse_hopper`` (SparseHopper-v5,
+mujoco_hopper_logo.yaml) and ``waypoint`` (the in-process PyBullet TurtleBot3,
+logo_waypoint.yaml). For each, in one run:
+
+- ``env_1core``: raw env steps/s with random actions, one process (resets included);
+- ``env_2cores``: the same in two processes at once (multiprocessing, spawn), summed;
+- ``rollout_n1`` / ``rollout_nN``: steps/s of ``VectorRollout.collect`` with the policy
+  sampling actions, with 1 env and with the config's ``env.num_envs``;
+- ``update``: one ``Learner.update`` (the config's algorithm, LOGO here) on one collected batch
+  of the config's ``train.batch_size``, in the config's dtype and in float32, against
+  sb3-contrib ``TRPO.train()`` (float32, the same 128x128 tanh policy and value networks, its
+  default CG / critic settings) on its own buffer of the same size from an env with the same
+  spaces (the dense MuJoCo env; the same robot env); repeats interleaved, medians compared;
+- ``iteration``: ``Trainer.iterate`` (collect, update, metrics row, latest checkpoint; no
+  evaluation) at the config's batch size, steps/s;
+- ratios: ``update / sb3`` (target <= 0.6) and ``iteration time / (batch / env_1core)``, the
+  whole iteration against what one core needs just to step the env for that batch with random
+  actions (target <= 1.5).
+
+Threads: ``OMP_NUM_THREADS=1`` and ``torch.set_num_threads(1)`` are set here, before torch is
+imported, for this process and the stepping workers. Ratios come from one run; absolute
+numbers depend on what else the machine runs (the load average is recorded).
+
+Usage (after ``source scripts/env.sh``)::
+
+    nice -n 5 python benchmarks/throughput.py [--quick] [--tasks delayed_idp waypoint]
+        [--hopper-demos PATH]
+
+``--quick``: batch 1000, short stepping, one repeat (a check that everything runs; its ratios
+are not the targets' numbers). Writes benchmarks/results/throughput.json and throughput.md
+(``--out-dir`` elsewhere) and prints a table.
+"""
+import argparse
+import copy
+import math
+import multiprocessing
+import os
+from pathlib import Path
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Any, Dict, List, Tuple
+
+os.environ['OMP_NUM_THREADS'] = '1'  # before torch / numpy start their thread pools
+os.environ['MKL_NUM_THREADS'] = '1'
+
+from logo_agent.core.config import ConfigError, load_config  # noqa: E402
+from logo_agent.core.fileio import write_json, write_text  # noqa: E402
+from logo_agent.core.policies import Policy, RunningMeanStd  # noqa: E402
+from logo_agent.training.rollout import make_env, VectorRollout  # noqa: E402
+from logo_agent.training.trainer import Trainer  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / 'benchmarks' / 'results'
+TASKS = {
+    'delayed_idp': ROOT / 'config' / 'experiments' / 'mujoco_idp_logo.yaml',
+    'sparse_hopper': ROOT / 'config' / 'experiments' / 'mujoco_hopper_logo.yaml',
+    'waypoint': ROOT / 'config' / 'experiments' / 'logo_waypoint.yaml',
+}
+TARGET_UPDATE_RATIO = 0.6
+TARGET_ITERATION_RATIO = 1.5
+
+
+def random_steps(env_id: str, kwargs: Dict[str, Any], steps: int, seed: int
+                 ) -> Tuple[int, float]:
+    """Step one env ``steps`` times with random actions (resetting at episode ends).
+
+    Returns (steps, seconds); env creation and the first reset are not timed.
+    """
+    torch.set_num_threads(1)
+    env = make_env(env_id, kwargs)
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        if terminated or truncated:
+            env.reset()
+    elapsed = time.perf_counter() - t0
+    env.close()
+    return steps, elapsed
+
+
+def _random_steps_job(args: Tuple[str, Dict[str, Any], int, int]) -> Tuple[int, float]:
+    return random_steps(*args)
+
+
+def env_rates(env_id: str, kwargs: Dict[str, Any], steps: int) -> Dict[str, float]:
+    """Random-action steps/s on one core, and summed over two processes stepping at once."""
+    n, t = random_steps(env_id, kwargs, steps, seed=0)
+    ctx = multiprocessing.get_context('spawn')
+    with ctx.Pool(2) as pool:
+        pool.map(_random_steps_job, [(env_id, kwargs, 10, 9), (env_id, kwargs, 10, 9)])  # start
+        t0 = time.perf_counter()
+        done = pool.map(_random_steps_job, [(env_id, kwargs, steps, 1),
+                                            (env_id, kwargs, steps, 2)])
+        wall = time.perf_counter() - t0
+    return {'env_1core': n / t, 'env_2cores': sum(s for s, _ in done) / wall}
+
+
+def rollout_rate(cfg, num_envs: int, total_steps: int, dtype: torch.dtype) -> float:
+    """Steps/s of ``VectorRollout.collect`` with a fresh policy sampling the actions."""
+    rollout = VectorRollout(cfg.env.id, cfg.env.kwargs, num_envs, seed=0)
+    try:
+        obs_dim = int(np.prod(rollout.obs.shape[1:]))
+        space = rollout.space
+        act_dim = int(space.n) if rollout.discrete else int(space.shape[0])
+        torch.manual_seed(0)
+        policy = Policy(obs_dim, act_dim, rollout.discrete, cfg.algorithm.hidden,
+                        cfg.algorithm.activation).to(dtype)
+        rms = RunningMeanStd(obs_dim)
+        gen = torch.Generator().manual_seed(0)
+        steps_per_env = max(1, total_steps // num_envs)
+        rollout.collect(policy, rms, min(steps_per_env, 20), gen)  # warm-up
+        t0 = time.perf_counter()
+        batch, _, _ = rollout.collect(policy, rms, steps_per_env, gen)
+        return batch.size / (time.perf_counter() - t0)
+    finally:
+        rollout.close()
+
+
+def make_sb3(cfg, batch: int):
+    """Return a function timing sb3-contrib ``TRPO.train()`` on one buffer (seconds)."""
+    from sb3_contrib import TRPO  # optional benchmark dependency (requirements-dev)
+    from stable_baselines3.common.logger import Logger
+
+    env_id = cfg.env.eval_id or cfg.env.id
+    kwargs = cfg.env.eval_kwargs if cfg.env.eval_id else cfg.env.kwargs
+    env = make_env(env_id, kwargs)
+    arch = [int(h) for h in cfg.algorithm.hidden]
+    model = TRPO('MlpPolicy', env, n_steps=batch, batch_size=128, seed=0, verbose=0,
+                 device='cpu', policy_kwargs={'net_arch': {'pi': arch, 'vf': arch},
+                                              'activation_fn': torch.nn.Tanh})
+    model.set_logger(Logger(None, []))  # configure(None) would make a /tmp/SB3-* dir
+    model.learn(total_timesteps=batch)  # collects one buffer and runs one train()
+
+    def run() -> float:
+        t0 = time.perf_counter()
+        model.train()
+        return time.perf_counter() - t0
+    return run, env
+
+
+def make_update(trainer: Trainer):
+    """Return a function timing one ``Learner.update`` on one collected batch (seconds)."""
+    batch, _, _ = trainer.rollout.collect(trainer.learner.policy, trainer.obs_rms,
+                                          trainer.steps_per_env, trainer.generator)
+    delta_k = trainer.cfg.guidance.delta_0 if trainer.cfg.algorithm.name == 'logo' else None
+    learner = trainer.learner
+
+    def run() -> float:
+        trial = copy.deepcopy(learner)  # every repeat starts from the same state (untimed)
+        t0 = time.perf_counter()
+        trial.update(batch, delta_k=delta_k)
+        return time.perf_counter() - t0
+    return run, batch.size
+
+
+def load_task(path: Path, overrides: List[str]):
+    base = ['train.iterations=100000', 'train.eval_every=100000', 'train.progress=false',
+            'train.plot=false', 'train.tensorboard=false']
+    return load_config(str(path), base + overrides)
+
+
+def bench_task(name: str, path: Path, args: argparse.Namespace, workdir: str
+               ) -> Dict[str, Any]:
+    overrides = list(args.set)
+    if args.quick:
+        overrides.append('train.batch_size=1000')
+    if name == 'sparse_hopper' and args.hopper_demos:
+        overrides.append(f'guidance.path={args.hopper_demos}')
+    cfg = load_task(path, overrides)
+    batch = cfg.train.batch_size
+    out: Dict[str, Any] = {'config': str(path.relative_to(ROOT)), 'env_id': cfg.env.id,
+                           'batch': batch, 'num_envs': cfg.env.num_envs,
+                           'dtype': cfg.algorithm.dtype}
+    steps = args.env_steps
+    out.update(env_rates(cfg.env.id, cfg.env.kwargs, steps))
+    out['rollout_n1'] = rollout_rate(cfg, 1, min(batch, steps), cfg.algorithm.torch_dtype)
+    out['rollout_nN'] = rollout_rate(cfg, cfg.env.num_envs, min(batch, steps),
+                                     cfg.algorithm.torch_dtype)
+    # One update vs sb3-contrib, interleaved; in the config's dtype and in float32.
+    dtypes = [cfg.algorithm.dtype] + (['float32'] if cfg.algorithm.dtype != 'float32' else [])
+    trainers = {d: Trainer(load_task(path, overrides + [f'algorithm.dtype={d}']),
+                           os.path.join(workdir, f'{name}-{d}')) for d in dtypes}
+    fns: Dict[str, Any] = {}
+    envs = []
+    try:
+        for d, trainer in trainers.items():
+            fns[f'update_{d}'], _ = make_update(trainer)
+        fns['sb3'], env = make_sb3(cfg, batch)
+        envs.append(env)
+        for fn in fns.values():  # warm-up
+            fn()
+        times: Dict[str, List[float]] = {k: [] for k in fns}
+        for _ in range(args.repeats):
+            for key, fn in fns.items():
+                times[key].append(fn())
+        for key, t in times.items():
+            out[f'{key}_median_s'] = statistics.median(t)
+            out[f'{key}_min_s'] = min(t)
+            out[f'{key}_all_s'] = t
+        for d in dtypes:
+            out[f'update_{d}_over_sb3'] = out[f'update_{d}_median_s'] / out['sb3_median_s']
+        # A whole iteration (the config's dtype), after one warm-up iteration.
+        trainer = trainers[cfg.algorithm.dtype]
+        trainer.iterate()
+        iter_times = []
+        for _ in range(args.iterations):
+            t0 = time.perf_counter()
+            row = trainer.iterate()
+            iter_times.append(time.perf_counter() - t0)
+        out['iteration_median_s'] = statistics.median(iter_times)
+        out['iteration_all_s'] = iter_times
+        out['iteration_rollout_s'] = float(row['rollout_time'])
+        out['iteration_update_s'] = float(row['update_time'])
+        out['iteration_steps_per_s'] = batch / out['iteration_median_s']
+        out['iteration_over_env_1core'] = out['iteration_median_s'] / (batch / out['env_1core'])
+    finally:
+        for trainer in trainers.values():
+            trainer.close()
+        for env in envs:
+            env.close()
+    return out
+
+
+def machine() -> Dict[str, Any]:
+    uptime = subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()
+    return {'machine': platform.machine(), 'processor': platform.processor(),
+            'cpu_count': os.cpu_count(), 'torch': torch.__version__,
+            'torch_threads': torch.get_num_threads(),
+            'omp_num_threads': os.environ['OMP_NUM_THREADS'], 'uptime': uptime,
+            'load_avg': list(os.getloadavg())}
+
+
+def table(results: Dict[str, Any]) -> str:
+    """Markdown table of the results (one row per task)."""
+    lines = ['| task | env 1 core | env 2 cores | rollout n=1 | rollout n=N (N) | update '
+             '(dtype) s | update float32 s | sb3 train() s | update / sb3 | iteration '
+             'steps/s | iteration / 1-core stepping |',
+             '|---|---|---|---|---|---|---|---|---|---|---|']
+    for name, r in results['tasks'].items():
+        if 'error' in r:
+            lines.append(f"| {name} | {r['error']} |" + ' |' * 9)
+            continue
+        d = r['dtype']
+        f32 = r.get('update_float32_median_s', math.nan)
+        ratio = r[f'update_{d}_over_sb3']
+        ratio32 = r.get('update_float32_over_sb3', ratio)
+        lines.append(
+            f"| {name} | {r['env_1core']:.0f} | {r['env_2cores']:.0f} | {r['rollout_n1']:.0f} "
+            f"| {r['rollout_nN']:.0f} ({r['num_envs']}) | {r[f'update_{d}_median_s']:.3f} "
+            f"({d}) | {f32:.3f} | {r['sb3_median_s']:.3f} | {ratio:.2f} ({d}), {ratio32:.2f} "
+            f"(float32) | {r['iteration_steps_per_s']:.0f} | "
+            f"{r['iteration_over_env_1core']:.2f} |")
+    return '\n'.join(lines)
+
+
+def report(results: Dict[str, Any]) -> str:
+    m = results['machine']
+    mode = 'quick' if results['quick'] else 'full'
+    return f'''# Training throughput ({mode} mode)
+
+Written by `benchmarks/throughput.py` (see its docstring for what each column measures).
+Steps/s unless marked s (seconds, median of {results['repeats']} interleaved repeats);
+batch = the config's `train.batch_size`. Targets: update / sb3 <= {TARGET_UPDATE_RATIO},
+iteration / 1-core stepping <= {TARGET_ITERATION_RATIO}.
+
+{table(results)}
+
+Machine: {m['cpu_count']} cores ({m['processor'] or m['machine']}), torch {m['torch']},
+OMP_NUM_THREADS={m['omp_num_threads']}, torch threads {m['torch_threads']}. The machine is
+shared (other jobs were running): `uptime` at the start: `{results['uptime_start']}`; at the
+end: `{m['uptime']}`. Ratios are from one run; absolute rates move with the load.
+'''
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--quick', action='store_true', help='short check: batch 1000, '
+                        'short stepping, one repeat')
+    parser.add_argument('--tasks', nargs='+', choices=sorted(TASKS), default=list(TASKS))
+    parser.add_argument('--repeats', type=int, default=None,
+                        help='timed updates per variant (default 5, quick 1)')
+    parser.add_argument('--iterations', type=int, default=None,
+                        help='timed Trainer iterations (default 3, quick 1)')
+    parser.add_argument('--env-steps', type=int, default=None,
+                        help='random-action steps per stepping measurement '
+                        '(default 20000, quick 2000)')
+    parser.add_argument('--hopper-demos', default=None,
+                        help="demonstrations for sparse_hopper (default: the config's "
+                        'guidance.path)')
+    parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
+                        help='config override for every task (repeatable)')
+    parser.add_argument('--out-dir', default=str(RESULTS))
+    args = parser.parse_args()
+    args.repeats = args.repeats or (1 if args.quick else 5)
+    args.iterations = args.iterations or (1 if args.quick else 3)
+    args.env_steps = args.env_steps or (2000 if args.quick else 20000)
+    torch.set_num_threads(1)
+    uptime_start = subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()
+    results: Dict[str, Any] = {'quick': args.quick, 'repeats': args.repeats,
+                               'iterations': args.iterations, 'env_steps': args.env_steps,
+                               'uptime_start': uptime_start, 'tasks': {}}
+    with tempfile.TemporaryDirectory(prefix='throughput-') as workdir:
+        for name in args.tasks:
+            try:
+                results['tasks'][name] = bench_task(name, TASKS[name], args, workdir)
+            except (ConfigError, FileNotFoundError) as exc:
+                msg = str(exc).splitlines()[0]
+                print(f'{name}: skipped: {msg} (for sparse_hopper pass --hopper-demos PATH)',
+                      file=sys.stderr)
+                results['tasks'][name] = {'error': msg}
+    results['machine'] = machine()
+    out = Path(args.out_dir)
+    write_json(out / 'throughput.json', results, indent=2)
+    write_text(out / 'throughput.md', report(results))
+    print(table(results))
+    print(f"uptime: start {uptime_start}; end {results['machine']['uptime']}")
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
