@@ -36,7 +36,6 @@ are not the targets' numbers). Writes benchmarks/results/throughput.json and thr
 """
 import argparse
 import copy
-import math
 import multiprocessing
 import os
 from pathlib import Path
@@ -52,7 +51,7 @@ os.environ['OMP_NUM_THREADS'] = '1'  # before torch / numpy start their thread p
 os.environ['MKL_NUM_THREADS'] = '1'
 
 from logo_agent.core.config import ConfigError, load_config  # noqa: E402
-from logo_agent.core.fileio import write_json, write_text  # noqa: E402
+from logo_agent.core.fileio import read_json, write_json, write_text  # noqa: E402
 from logo_agent.core.policies import Policy, RunningMeanStd  # noqa: E402
 from logo_agent.training.rollout import make_env, VectorRollout  # noqa: E402
 from logo_agent.training.trainer import Trainer  # noqa: E402
@@ -253,15 +252,26 @@ def table(results: Dict[str, Any]) -> str:
             lines.append(f"| {name} | {r['error']} |" + ' |' * 9)
             continue
         d = r['dtype']
-        f32 = r.get('update_float32_median_s', math.nan)
-        ratio = r[f'update_{d}_over_sb3']
-        ratio32 = r.get('update_float32_over_sb3', ratio)
+        ratios = f"{r[f'update_{d}_over_sb3']:.2f} ({d})"
+        if d != 'float32':
+            ratios += f", {r['update_float32_over_sb3']:.2f} (float32)"
         lines.append(
             f"| {name} | {r['env_1core']:.0f} | {r['env_2cores']:.0f} | {r['rollout_n1']:.0f} "
             f"| {r['rollout_nN']:.0f} ({r['num_envs']}) | {r[f'update_{d}_median_s']:.3f} "
-            f"({d}) | {f32:.3f} | {r['sb3_median_s']:.3f} | {ratio:.2f} ({d}), {ratio32:.2f} "
-            f"(float32) | {r['iteration_steps_per_s']:.0f} | "
-            f"{r['iteration_over_env_1core']:.2f} |")
+            f"({d}) | {r['update_float32_median_s']:.3f} | {r['sb3_median_s']:.3f} | {ratios} "
+            f"| {r['iteration_steps_per_s']:.0f} | {r['iteration_over_env_1core']:.2f} |")
+    return '\n'.join(lines)
+
+
+def breakdown(results: Dict[str, Any]) -> str:
+    """Markdown table: one iteration's seconds, its rollout and update parts (last timed)."""
+    lines = ['| task | batch | iteration s | rollout s | update s | batch / env 1 core s |',
+             '|---|---|---|---|---|---|']
+    for name, r in results['tasks'].items():
+        if 'error' not in r:
+            lines.append(f"| {name} | {r['batch']} | {r['iteration_median_s']:.2f} | "
+                         f"{r['iteration_rollout_s']:.2f} | {r['iteration_update_s']:.2f} | "
+                         f"{r['batch'] / r['env_1core']:.2f} |")
     return '\n'.join(lines)
 
 
@@ -276,6 +286,11 @@ batch = the config's `train.batch_size`. Targets: update / sb3 <= {TARGET_UPDATE
 iteration / 1-core stepping <= {TARGET_ITERATION_RATIO}.
 
 {table(results)}
+
+Where an iteration's time goes (rollout and update of the last timed iteration; the rest is
+the metrics row and the latest checkpoint):
+
+{breakdown(results)}
 
 Machine: {m['cpu_count']} cores ({m['processor'] or m['machine']}), torch {m['torch']},
 OMP_NUM_THREADS={m['omp_num_threads']}, torch threads {m['torch_threads']}. The machine is
@@ -302,7 +317,15 @@ def main() -> int:
     parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
                         help='config override for every task (repeatable)')
     parser.add_argument('--out-dir', default=str(RESULTS))
+    parser.add_argument('--report-only', action='store_true',
+                        help='rewrite throughput.md from the throughput.json in --out-dir')
     args = parser.parse_args()
+    out = Path(args.out_dir)
+    if args.report_only:
+        results = read_json(out / 'throughput.json')
+        write_text(out / 'throughput.md', report(results))
+        print(table(results))
+        return 0
     args.repeats = args.repeats or (1 if args.quick else 5)
     args.iterations = args.iterations or (1 if args.quick else 3)
     args.env_steps = args.env_steps or (2000 if args.quick else 20000)
@@ -321,7 +344,6 @@ def main() -> int:
                       file=sys.stderr)
                 results['tasks'][name] = {'error': msg}
     results['machine'] = machine()
-    out = Path(args.out_dir)
     write_json(out / 'throughput.json', results, indent=2)
     write_text(out / 'throughput.md', report(results))
     print(table(results))
