@@ -9,7 +9,8 @@ logo_waypoint.yaml). For each, in one run:
 - ``env_1core``: raw env steps/s with random actions, one process (resets included);
 - ``env_2cores``: the same in two processes at once (multiprocessing, spawn), summed;
 - ``rollout_n1`` / ``rollout_nN``: steps/s of ``VectorRollout.collect`` with the policy
-  sampling actions, with 1 env and with the config's ``env.num_envs``;
+  sampling actions, with 1 env and with the config's ``env.num_envs`` (and its
+  ``env.workers`` where the config has that key);
 - ``update``: one ``Learner.update`` (the config's algorithm, LOGO here) on one collected batch
   of the config's ``train.batch_size``, in the config's dtype and in float32, against
   sb3-contrib ``TRPO.train()`` (float32, the same 128x128 tanh policy and value networks, its
@@ -108,7 +109,10 @@ def env_rates(env_id: str, kwargs: Dict[str, Any], steps: int) -> Dict[str, floa
 
 def rollout_rate(cfg, num_envs: int, total_steps: int, dtype: torch.dtype) -> float:
     """Steps/s of ``VectorRollout.collect`` with a fresh policy sampling the actions."""
-    rollout = VectorRollout(cfg.env.id, cfg.env.kwargs, num_envs, seed=0)
+    # env.workers (rollouts in worker processes) once the config has it, as the trainer does.
+    workers = min(int(getattr(cfg.env, 'workers', 0)), num_envs)
+    extra = {'workers': workers} if workers else {}
+    rollout = VectorRollout(cfg.env.id, cfg.env.kwargs, num_envs, seed=0, **extra)
     try:
         obs_dim = int(np.prod(rollout.obs.shape[1:]))
         space = rollout.space
@@ -181,7 +185,8 @@ def bench_task(name: str, path: Path, args: argparse.Namespace, workdir: str
     batch = cfg.train.batch_size
     out: Dict[str, Any] = {'config': str(path.relative_to(ROOT)), 'env_id': cfg.env.id,
                            'batch': batch, 'num_envs': cfg.env.num_envs,
-                           'dtype': cfg.algorithm.dtype}
+                           'dtype': cfg.algorithm.dtype,
+                           'env_workers': int(getattr(cfg.env, 'workers', 0))}
     steps = args.env_steps
     out.update(env_rates(cfg.env.id, cfg.env.kwargs, steps))
     out['rollout_n1'] = rollout_rate(cfg, 1, min(batch, steps), cfg.algorithm.torch_dtype)
