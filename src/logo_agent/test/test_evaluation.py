@@ -19,7 +19,9 @@ from logo_agent.core.policies import Policy, RunningMeanStd
 from logo_agent.envs import register_all
 from logo_agent.experiments.pipeline import evaluate as pipeline_evaluate
 from logo_agent.experiments.ship import evaluate_policy
-from logo_agent.training.evaluation import evaluate, ROW_KEYS, summarize, SUMMARY_KEYS
+from logo_agent.training.evaluation import (
+    evaluate, EvaluationWorker, ROW_KEYS, summarize, SUMMARY_KEYS,
+)
 import numpy as np
 import pytest
 import torch
@@ -126,3 +128,38 @@ def test_summary_over_successful_episodes_only():
     assert out['episodes'] == 2 and out['return'] == 0.0 and out['length'] == 7.0
     assert (out['success_rate'], out['collision_rate']) == (0.5, 0.5)
     assert (out['time_to_goal'], out['path_length'], out['path_ratio']) == (2.0, 1.5, 1.5)
+
+
+def test_the_evaluation_worker_gives_the_rows_of_evaluating_here():
+    policy, rms = policy_from_checkpoint(load_checkpoint(
+        str(PRETRAINED_DIR / 'waypoint_behavior.pt')))
+    env = gymnasium.make('logo_agent/KinematicWaypoint-v0', reward='dense')
+    worker = EvaluationWorker('logo_agent/KinematicWaypoint-v0', {'reward': 'dense'})
+    try:
+        first = worker.submit(policy, rms, 4, 1000)
+        sampled = worker.submit(policy, rms, 3, 50, actions='sample')
+        with torch.no_grad():  # the worker evaluates the copy taken at submit
+            for p in policy.parameters():
+                p.mul_(-1.0)
+        changed = worker.submit(policy, rms, 4, 1000)
+        dropped = worker.submit(policy, rms, 2, 9)
+        last = worker.submit(policy, rms, 2, 9)
+        rows, seconds = worker.result(first)
+        assert seconds > 0
+        sampled_rows, _ = worker.result(sampled)
+        changed_rows, _ = worker.result(changed)
+        last_rows, _ = worker.result(last)  # the job before it is read and dropped
+        with pytest.raises(ValueError, match=f'job {dropped} is not in flight'):
+            worker.result(dropped)
+        assert changed_rows == evaluate(policy, env, 4, 1000, rms)
+        assert last_rows == evaluate(policy, env, 2, 9, rms)
+        with torch.no_grad():
+            for p in policy.parameters():
+                p.mul_(-1.0)
+        assert rows == evaluate(policy, env, 4, 1000, rms)
+        assert sampled_rows == evaluate(policy, env, 3, 50, rms, actions='sample')
+        assert rows != changed_rows
+        assert summarize(rows)['success_rate'] > 0.0
+    finally:
+        worker.close()
+        env.close()

@@ -60,18 +60,25 @@ def sequential_collect(rollout, policy, rms, steps_per_env, generator):
             finished, successes)
 
 
+@pytest.mark.parametrize('workers', [0, 2])
 @pytest.mark.parametrize('env_id, kwargs, split', [
     ('logo_agent/KinematicWaypoint-v0', {'task_overrides': SHORT}, True),
     ('logo_agent/BulletWaypoint-v0', {'task_overrides': SHORT}, True),
     ('CartPole-v1', {}, False),
     ('Pendulum-v1', {'max_episode_steps': 30}, False),
+    ('DelayedInvertedDoublePendulum-v5', {}, False),
 ])
-def test_collect_is_bit_identical_to_stepping_the_envs_in_turn(env_id, kwargs, split):
+def test_collect_is_bit_identical_to_stepping_the_envs_in_turn(env_id, kwargs, split, workers):
+    # workers=0: the envs in this process (robot envs step concurrently); workers=2: three
+    # envs over two worker processes. Either way the batch is the reference loop's.
     register_all()
-    fast = VectorRollout(env_id, kwargs, 3, seed=11)
+    fast = VectorRollout(env_id, kwargs, 3, seed=11, workers=workers)
     ref = VectorRollout(env_id, kwargs, 3, seed=11, concurrent=False)
     try:
-        assert [s is not None for s in fast.split] == [split] * 3
+        if workers:
+            assert fast.envs == [] and len(fast.vec.processes) == 2
+        else:
+            assert [s is not None for s in fast.split] == [split] * 3
         assert ref.split == [None] * 3
         obs_dim = fast.obs.shape[1]
         n_out = int(fast.space.n) if fast.discrete else int(fast.space.shape[0])
@@ -80,12 +87,17 @@ def test_collect_is_bit_identical_to_stepping_the_envs_in_turn(env_id, kwargs, s
         rms = RunningMeanStd(obs_dim)
         rms.update(np.random.default_rng(0).normal(size=(50, obs_dim)))
         gen_fast, gen_ref = torch.Generator().manual_seed(7), torch.Generator().manual_seed(7)
-        ended = 0
-        for _ in range(2):  # episodes run on across iterations
+        ended = {'terminated': 0, 'truncated': 0}
+        for it in range(3):  # episodes run on across iterations, then fresh ones
+            if it == 2:
+                fast.reseed(500)
+                ref.reseed(500)
             batch, finished, extra = fast.collect(policy, rms, 40, gen_fast)
             raw, raw_next, rewards, term, trunc, acts, logps, fin_ref, succ = \
                 sequential_collect(ref, policy, rms, 40, gen_ref)
             np.testing.assert_array_equal(batch.raw_obs, raw)
+            assert torch.equal(batch.obs, torch.as_tensor(rms.normalize(raw),
+                                                          dtype=batch.obs.dtype))
             assert torch.equal(batch.next_obs, torch.as_tensor(rms.normalize(raw_next),
                                                                dtype=batch.next_obs.dtype))
             assert torch.equal(batch.actions, acts) and torch.equal(batch.log_probs, logps)
@@ -94,11 +106,15 @@ def test_collect_is_bit_identical_to_stepping_the_envs_in_turn(env_id, kwargs, s
             assert torch.equal(batch.terminated, torch.as_tensor(term))
             assert torch.equal(batch.truncated, torch.as_tensor(trunc))
             assert finished == fin_ref
+            np.testing.assert_array_equal(fast.episode_return, ref.episode_return)
             expect = float(np.mean(succ)) if succ else math.nan
             assert extra['train_success_rate'] == pytest.approx(expect, nan_ok=True)
-            ended += len(finished)
+            ended['terminated'] += int(term[:-1].sum())
+            ended['truncated'] += int(trunc[:-1].sum())  # the env's own, not the batch cut
         np.testing.assert_array_equal(fast.obs, ref.obs)
-        assert ended > 0  # resets happened inside the compared batches
+        assert sum(ended.values()) > 0  # resets happened inside the compared batches
+        if env_id in ('logo_agent/KinematicWaypoint-v0', 'Pendulum-v1'):
+            assert ended['truncated'] > 0  # the final observation of a truncation compared
     finally:
         fast.close()
         ref.close()
@@ -144,9 +160,10 @@ train: {iterations: 5, batch_size: 64, eval_every: 2, eval_episodes: 1, checkpoi
 '''
 
 
-def _trainer(tmp_path, resume=False):
+def _trainer(tmp_path, resume=False, eval_worker=True):
     path = tmp_path / 'api.yaml'
-    path.write_text(TRPO_WAYPOINT)
+    path.write_text(TRPO_WAYPOINT.replace('plot: false', f'plot: false, eval_worker: '
+                                          f'{str(eval_worker).lower()}'))
     register_all()
     return Trainer(load_config(str(path)), str(tmp_path / 'run'), resume=resume)
 
@@ -174,7 +191,7 @@ def test_run_stops_on_request_saves_and_continues(tmp_path):
 
 
 def test_iterate_restore_and_an_interrupted_iteration(tmp_path):
-    trainer = _trainer(tmp_path)
+    trainer = _trainer(tmp_path, eval_worker=False)  # evaluates in this process
     try:
         rows = [trainer.iterate() for _ in range(2)]
         saved = {k: v.clone() for k, v in trainer.learner.policy.state_dict().items()}

@@ -125,3 +125,48 @@ def test_fresh_guidance_batch_collects_with_pi_half_and_counts_steps(tmp_path, t
     row = read_metrics(str(run))[-1]
     assert row['env_steps'] == 400  # pi_k's batch + the fresh pi_{k+1/2} batch
     assert row['guide_accepted'] in (0.0, 1.0) and row['guide_kl'] <= 0.2 * 1.0001
+
+
+TIMES = ('wall_time', 'rollout_time', 'update_time', 'eval_time')
+
+
+def _same(a, b):
+    return (a != a and b != b) or a == b  # NaN == NaN here
+
+
+def test_workers_and_the_evaluation_worker_give_the_serial_runs_rows_and_checkpoints(
+        tmp_path, tiny_config):
+    # Serial: envs in this process, evaluation between iterations. Overlapped: two env
+    # workers, and iteration k evaluated in the worker while k + 1 collects and updates.
+    runs = {}
+    for name, workers, eval_worker in (('serial', 0, 'false'), ('overlapped', 2, 'true')):
+        run = tmp_path / name
+        assert main(['train', str(tiny_config), '--run-dir', str(run), '--set',
+                     'algorithm.name=trpo', '--set', 'guidance.type=none', '--set',
+                     'train.iterations=4', '--set', 'train.snapshot_every=1', '--set',
+                     'train.tensorboard=false', '--set', 'train.plot=false', '--set',
+                     f'env.workers={workers}', '--set', f'train.eval_worker={eval_worker}']) == 0
+        runs[name] = run
+    serial, overlapped = (read_metrics(str(runs[n])) for n in ('serial', 'overlapped'))
+    assert [int(r['iteration']) for r in overlapped] == [0, 1, 2, 3]
+    assert len({r['eval_return'] for r in serial}) == 4  # the policies evaluate apart
+    for a, b in zip(serial, overlapped):
+        for key in a:
+            if key not in TIMES:
+                assert _same(a[key], b[key]), (int(a['iteration']), key, a[key], b[key])
+        assert b['eval_time'] > 0
+    walls = [r['wall_time'] for r in overlapped]
+    assert walls == sorted(walls)
+    names = sorted(os.listdir(runs['serial'] / 'checkpoints'))
+    assert names == sorted(os.listdir(runs['overlapped'] / 'checkpoints'))
+    assert 'iter_0001.pt' in names and 'best.pt' in names
+    for name in names:
+        a, b = (load_checkpoint(runs[n] / 'checkpoints' / name)
+                for n in ('serial', 'overlapped'))
+        assert a['meta']['iteration'] == b['meta']['iteration'], name
+        assert _same(a['meta']['eval_return'], b['meta']['eval_return']), name
+        for key, value in a['policy'].items():
+            assert torch.equal(value, b['policy'][key]), (name, key)
+        if 'trainer' in a:
+            assert a['trainer']['env_steps'] == b['trainer']['env_steps']
+            assert torch.equal(a['trainer']['generator'], b['trainer']['generator'])

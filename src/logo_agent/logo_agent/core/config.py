@@ -36,12 +36,20 @@ class EnvConfig:
     eval_kwargs: Dict[str, Any] = dataclasses.field(default_factory=dict)
     # Parallel copies stepped in lock-step (batched policy forward).
     num_envs: int = 8
+    # Worker processes the num_envs envs are spread over: 0 = all in the trainer's process;
+    # N (1..num_envs) = N processes, each stepping its share while the others step theirs
+    # (same batches bit for bit). Pays off when an env step costs more than a pipe round trip
+    # (benchmarks/results/rollout_workers.md); ROS envs always step in the trainer's process.
+    workers: int = 0
     # Task name written into checkpoints (robot tasks); None for MuJoCo.
     task: Optional[str] = None
 
     def __post_init__(self) -> None:
         _require(bool(self.id), 'env.id', 'must be a Gymnasium env id')
         _require(self.num_envs >= 1, 'env.num_envs', f'must be >= 1, got {self.num_envs}')
+        _require(0 <= self.workers <= self.num_envs, 'env.workers',
+                 'must be 0 (envs in the trainer process) or 1..env.num_envs '
+                 f'({self.num_envs}) worker processes, got {self.workers}')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -192,6 +200,9 @@ class TrainConfig:
     # Deterministic evaluation every N iterations (and after the last).
     eval_every: int = 1
     eval_episodes: int = 5
+    # Evaluate in a worker process while the next iteration collects and updates (the same
+    # numbers and metrics rows as evaluating in between; ROS envs always evaluate in between).
+    eval_worker: bool = True
     checkpoint_every: int = 1
     # Also keep checkpoints/iter_XXXX.pt every N iterations (0 = never); for behavior data.
     snapshot_every: int = 0

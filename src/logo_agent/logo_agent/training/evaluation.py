@@ -27,16 +27,29 @@ An episode row (:data:`ROW_KEYS`), None where the env's ``info`` does not give i
 ``straight_line``   distance from the start pose to ``info['waypoint']`` [m]
 ==================  ===========================================================================
 
+:class:`EvaluationWorker` runs :func:`evaluate` in a worker process on its own env (the
+trainer's ``train.eval_worker``: iteration k is evaluated while k+1 collects and updates). It
+evaluates a copy of the policy and normaliser taken when the job is submitted, on an env made
+from the same id and kwargs and reset with the same seeds, so its rows are those of
+:func:`evaluate` in this process (tested).
+
 The summary (:data:`SUMMARY_KEYS`): ``episodes``, ``return`` (mean) and ``return_std``,
 ``length`` (mean), ``success_rate``, ``collision_rate``, and over successful episodes only
 ``time_to_goal`` (mean), ``time_to_goal_p90``, ``path_length`` (mean) and ``path_ratio`` (mean
 of path length / straight-line distance); NaN where no episode gives the value.
 """
 import math
-from typing import Any, Dict, List, Optional, Sequence
+import pickle
+import time
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
+from logo_agent.core.config import ConfigError
 from logo_agent.core.inference import NumpyPolicy
 from logo_agent.core.policies import RunningMeanStd
+from logo_agent.envs.vector import (
+    EnvWorkerError, ignore_interrupts, make_env, one_line, receive, stop_workers,
+    worker_context,
+)
 import numpy as np
 import torch
 
@@ -146,6 +159,109 @@ def summarize(rows: Sequence[Dict[str, Any]], prefix: str = '') -> Dict[str, flo
         'path_ratio': _mean(ratios),
     }
     return {prefix + k: v for k, v in out.items()}
+
+
+def _evaluation_worker(conn: Any, env_id: str, kwargs: Optional[Dict[str, Any]]) -> None:
+    """Run an evaluation worker: make the env, then evaluate each job's policy on it."""
+    ignore_interrupts()
+    torch.set_num_threads(1)
+    env = None
+    try:
+        env = make_env(env_id, kwargs)
+        conn.send(('ok', None))
+        while True:
+            command, data = conn.recv()
+            if command != 'evaluate':
+                break
+            job, policy, rms, episodes, seed, actions = pickle.loads(data)
+            t = time.perf_counter()
+            rows = evaluate(policy, env, episodes, seed, rms, actions)
+            conn.send(('ok', (job, rows, time.perf_counter() - t)))
+    except (EOFError, BrokenPipeError, ConnectionResetError):
+        pass  # the parent is gone or closed us
+    except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
+        try:
+            conn.send(('error', exc if isinstance(exc, ConfigError) else one_line(exc)))
+        except Exception:  # noqa: BLE001 - the parent is gone
+            pass
+    finally:
+        if env is not None:
+            try:
+                env.close()
+            except Exception:  # noqa: BLE001 - exiting anyway
+                pass
+        conn.close()
+
+
+class EvaluationWorker:
+    """:func:`evaluate` in a worker process, on an env made from ``env_id`` and ``kwargs``.
+
+    ``submit(policy, rms, episodes, seed)`` sends a copy of the policy and its normaliser
+    and returns a job number at once; ``result(job)`` waits for that job's rows (jobs run
+    in the order submitted; the rows of jobs submitted before it and never asked for are
+    dropped). :meth:`discard` forgets every job in flight. A worker that dies, or whose env
+    raises, raises :class:`~logo_agent.envs.vector.EnvWorkerError` (one line naming the
+    env). ``context``: a multiprocessing context (default: the env workers' fork server).
+    """
+
+    def __init__(self, env_id: str, kwargs: Optional[Dict[str, Any]] = None,
+                 context: Any = None) -> None:
+        ctx = context or worker_context(['logo_agent.training.evaluation'])
+        self.env_id = env_id
+        self._conn, child = ctx.Pipe()
+        self.process = ctx.Process(target=_evaluation_worker, args=(child, env_id, kwargs),
+                                   name='evaluation-worker', daemon=True)
+        self.process.start()
+        child.close()  # the worker holds the only other end: its death is our EOF
+        self._jobs = 0
+        self._done = 0  # jobs whose reply was read
+        try:
+            self._receive()
+        except BaseException:
+            self.close()
+            raise
+
+    def _receive(self) -> Any:
+        return receive(self._conn, self.process,
+                       f'{self.env_id}: evaluation worker (pid {self.process.pid})')
+
+    def submit(self, policy: Any, rms: Optional[RunningMeanStd], episodes: int, seed: int,
+               actions: str = 'argmax') -> int:
+        """Queue an evaluation of (a copy of) ``policy``; return its job number."""
+        if actions not in ACTIONS:
+            raise ValueError(f"actions must be 'argmax' or 'sample', got {actions!r}")
+        self._jobs += 1
+        # Plain pickle: a copy of the tensors (multiprocessing's own pickler would share
+        # their memory with the worker, and the policy changes while the job runs).
+        data = pickle.dumps((self._jobs, policy, rms, int(episodes), int(seed), actions))
+        try:
+            self._conn.send(('evaluate', data))
+        except (OSError, ValueError):
+            self.process.join(1.0)
+            raise EnvWorkerError(f'{self.env_id}: evaluation worker (pid {self.process.pid}) '
+                                 f'died (exit code {self.process.exitcode})') from None
+        return self._jobs
+
+    def result(self, job: int) -> Tuple[List[Dict[str, Any]], float]:
+        """Wait for job ``job``; return its rows (those of :func:`evaluate`) and its seconds."""
+        if not self._done < job <= self._jobs:
+            raise ValueError(f'evaluation job {job} is not in flight')
+        while True:
+            done, rows, seconds = self._receive()
+            self._done = done
+            if done == job:
+                return rows, seconds
+
+    def discard(self) -> None:
+        """Drop every job in flight (their rows are read and thrown away)."""
+        while self._done < self._jobs:
+            self._done = self._receive()[0]
+
+    def close(self) -> None:
+        """Stop the worker (it closes its env); idempotent."""
+        if self.process is not None:
+            stop_workers([self._conn], [self.process])
+            self.process = None
 
 
 def for_json(summary: Dict[str, Any]) -> Dict[str, Any]:

@@ -16,11 +16,13 @@ Driving a trainer (what ``logo train`` and the learner node do)::
     trainer.save_checkpoint('latest')    # checkpoints/latest.pt, with the state to resume
     trainer.restore()                    # back to checkpoints/latest.pt (e.g. a robot was lost)
 """
+from copy import deepcopy
+import dataclasses
 import logging
 import math
 import os
 import time
-from typing import Any, Callable, Dict, List, Optional
+from typing import Any, Callable, Dict, List, NamedTuple, Optional
 
 from logo_agent.algo.guidance import BehaviorPolicyCost, Projection
 from logo_agent.algo.logo import ALGORITHMS, Collected, Learner
@@ -31,7 +33,8 @@ from logo_agent.core.checkpoint import (
 from logo_agent.core.config import ConfigError, ExperimentConfig, to_dict
 from logo_agent.core.demos import load_demonstrations
 from logo_agent.core.policies import RunningMeanStd
-from logo_agent.training.evaluation import evaluate, summarize
+from logo_agent.envs.vector import EnvWorkerError, uses_ros, worker_context
+from logo_agent.training.evaluation import evaluate, EvaluationWorker, summarize
 from logo_agent.training.rollout import make_env, VectorRollout
 from logo_agent.training.rundir import RunDir, TrainError
 import numpy as np
@@ -40,6 +43,30 @@ from tqdm import tqdm
 
 
 LOG = logging.getLogger(__name__)
+
+
+class _State(NamedTuple):
+    """What a checkpoint of the trainer records (live objects or copies of them)."""
+
+    policy: Any
+    obs_rms: RunningMeanStd
+    learner: Dict[str, Any]
+    generator: torch.Tensor
+    wall: Optional[float] = None
+
+
+@dataclasses.dataclass
+class _Pending:
+    """An iteration whose update is done, before its row is written."""
+
+    k: int
+    row: Dict[str, Any]
+    env_steps: int
+    job: Optional[int] = None           # the evaluation worker's job
+    state: Optional[_State] = None      # a copy of the state after it (with a job)
+    wall: Optional[float] = None        # the run's wall time when its update finished
+    summary: Optional[Dict[str, float]] = None
+    eval_time: float = math.nan
 
 
 def load_guidance(cfg: ExperimentConfig, obs_dim: int, action_space, learner_kwargs: dict
@@ -107,19 +134,40 @@ class Trainer:
                     os.unlink(os.path.join(self.ckpt_dir, name))
         tr = cfg.train
         self.steps_per_env = max(1, tr.batch_size // cfg.env.num_envs)
-        self.rollout = VectorRollout(cfg.env.id, cfg.env.kwargs, cfg.env.num_envs, tr.seed)
+        eval_id = cfg.env.eval_id or cfg.env.id
+        eval_kwargs = cfg.env.eval_kwargs if cfg.env.eval_id else cfg.env.kwargs
+        # Workers fork from one server that has the evaluation code (and torch) imported.
+        context = worker_context(['logo_agent.training.evaluation'])
+        self.rollout = VectorRollout(cfg.env.id, cfg.env.kwargs, cfg.env.num_envs, tr.seed,
+                                     workers=cfg.env.workers, context=context)
+        #: In-process evaluation env (serial evaluation), or None with an evaluation worker.
+        self.eval_env: Optional[Any] = None
+        #: The evaluation worker (``train.eval_worker``), or None.
+        self.evaluator: Optional[EvaluationWorker] = None
+        self.writer = None
         try:
-            self.eval_env = make_env(cfg.env.eval_id or cfg.env.id,
-                                     cfg.env.eval_kwargs if cfg.env.eval_id else cfg.env.kwargs)
+            if tr.eval_worker and uses_ros(eval_id, eval_kwargs):
+                LOG.info('train.eval_worker ignored for %s: a ROS robot is evaluated between '
+                         'iterations, never while the rollout drives it', eval_id)
+            elif tr.eval_worker:
+                self.evaluator = EvaluationWorker(eval_id, eval_kwargs, context)
+            if self.evaluator is None:
+                self.eval_env = make_env(eval_id, eval_kwargs)
+            self._setup(cfg, resume, latest)
+        except EnvWorkerError as exc:
+            self.close()
+            raise TrainError(str(exc)) from None
         except BaseException:
-            self.rollout.close()
+            self.close()
             raise
+
+    def _setup(self, cfg: ExperimentConfig, resume: bool, latest: str) -> None:
+        tr = cfg.train
         space = self.rollout.space
         obs_dim = int(np.prod(self.rollout.obs.shape[1:]))
         # Robot envs may expose their action table and observation names; they go into meta.
-        unwrapped = self.rollout.envs[0].unwrapped
-        self.action_spec = action_spec_from_space(space, getattr(unwrapped, 'action_table',
-                                                                 None))
+        spec = self.rollout.spec
+        self.action_spec = action_spec_from_space(space, spec.action_table)
         action_dim = int(space.n) if self.rollout.discrete else int(space.shape[0])
         kwargs: Dict[str, Any] = {}
         load_guidance(cfg, obs_dim, space, kwargs)
@@ -133,10 +181,9 @@ class Trainer:
                                    **kwargs)
         self.algorithm = ALGORITHMS[cfg.algorithm.name]
         self.generator = torch.Generator().manual_seed(tr.seed)
-        names = getattr(unwrapped, 'observation_names', None)
         self.meta = make_meta(cfg.env.id, obs_dim, self.action_spec, cfg.algorithm.hidden,
                               cfg.algorithm.activation, task=cfg.env.task,
-                              obs_names=None if names is None else [str(n) for n in names],
+                              obs_names=spec.observation_names,
                               eval_env_id=cfg.env.eval_id or cfg.env.id,
                               algorithm=cfg.algorithm.name, experiment=cfg.name)
         self.iteration = 0
@@ -147,6 +194,8 @@ class Trainer:
         #: Iterations recorded in checkpoints/latest.pt (None before the first one).
         self.checkpoint_iteration: Optional[int] = None
         self._t_start: Optional[float] = None
+        #: An iteration whose update is done and whose evaluation is in flight.
+        self._ahead: Optional[_Pending] = None
         self._running: Optional[int] = None
         self.rundir.write_config(cfg)
         if resume:
@@ -171,10 +220,19 @@ class Trainer:
     def _append_metrics(self, row: Dict[str, Any]) -> None:
         self.rundir.append_metrics(row)
 
-    def _trainer_state(self) -> Dict[str, Any]:
+    def _state(self, copy: bool) -> '_State':
+        """Return what a checkpoint records: the live objects, or (``copy``) copies of them."""
+        if not copy:
+            return _State(self.learner.policy, self.obs_rms, self.learner.state_dict(),
+                          self.generator.get_state())
+        return _State(deepcopy(self.learner.policy), deepcopy(self.obs_rms),
+                      deepcopy(self.learner.state_dict()), self.generator.get_state())
+
+    def _trainer_state(self, state: '_State') -> Dict[str, Any]:
         return {'iteration': self.iteration, 'env_steps': self.env_steps,
-                'best_eval': self.best_eval, 'wall_time': self._wall(),
-                'generator': self.generator.get_state(), 'learner': self.learner.state_dict(),
+                'best_eval': self.best_eval,
+                'wall_time': self._wall() if state.wall is None else state.wall,
+                'generator': state.generator, 'learner': state.learner,
                 'config': to_dict(self.cfg)}
 
     def _resume(self, latest: str) -> None:
@@ -228,18 +286,24 @@ class Trainer:
         """Write ``checkpoints/<name>.pt`` atomically and return its path.
 
         ``with_state`` (default: ``name == 'latest'``) adds the trainer state a resume needs;
-        ``extra_meta`` goes into the checkpoint's meta (e.g. ``eval_return``).
+        ``extra_meta`` goes into the checkpoint's meta (e.g. ``eval_return``). An iteration
+        whose evaluation is still in flight is completed first (its row is written).
         """
         if with_state is None:
             with_state = name == 'latest'
         if with_state and self._running is not None:
             raise TrainError(f'{self.run_dir}: iteration {self._running} was interrupted; '
                              'restore() the last checkpoint before saving the state')
+        self.settle()
+        return self._write_checkpoint(name, self._state(copy=False), with_state, extra_meta)
+
+    def _write_checkpoint(self, name: str, state: '_State', with_state: bool,
+                          extra_meta: Dict[str, Any]) -> str:
         path = os.path.join(self.ckpt_dir, f'{name}.pt')
         meta = dict(self.meta, iteration=self.iteration, env_steps=self.env_steps,
                     **extra_meta)
-        save_checkpoint(path, self.learner.policy, self.obs_rms, meta,
-                        self._trainer_state() if with_state else None)
+        save_checkpoint(path, state.policy, state.obs_rms, meta,
+                        self._trainer_state(state) if with_state else None)
         if name == 'latest' and with_state:
             self.checkpoint_iteration = self.iteration
         return path
@@ -250,21 +314,39 @@ class Trainer:
         Returns its path, or None when there was nothing new or the running iteration was
         interrupted (checkpoints/latest.pt stays the last complete state).
         """
-        if self._running is not None or self.checkpoint_iteration == self.iteration:
+        if self._running is not None:
+            return None
+        self.settle()
+        if self.checkpoint_iteration == self.iteration:
             return None
         meta = {'eval_return': self.last_eval.get('eval_return', math.nan)}
         meta.update(extra_meta)
         return self.save_checkpoint('latest', **meta)
 
+    def settle(self) -> Optional[Dict[str, Any]]:
+        """Complete the iteration whose evaluation is in flight, if any; return its row.
+
+        With ``train.eval_worker`` :meth:`iterate` leaves the next iteration's update done
+        and its evaluation running; this waits for it and writes its row and checkpoints.
+        """
+        pending, self._ahead = self._ahead, None
+        if pending is None:
+            return None
+        return self._guarded(lambda: self._commit(pending))
+
     def restore(self) -> None:
         """Go back to checkpoints/latest.pt: policy, normaliser, learner, RNG and counters.
 
-        Metrics rows after it are dropped and every env is reset (fresh episodes). Raises
-        whatever an env's reset raises (e.g. a robot that is still gone); call it again.
+        Metrics rows after it are dropped, an evaluation in flight is dropped, and every env
+        is reset (fresh episodes). Raises whatever an env's reset raises (e.g. a robot that
+        is still gone); call it again.
         """
         latest = os.path.join(self.ckpt_dir, 'latest.pt')
         if not os.path.isfile(latest):
             raise TrainError(f'{self.run_dir}: no checkpoints/latest.pt to restore')
+        self._ahead = None
+        if self.evaluator is not None:
+            self._guarded(self.evaluator.discard)
         self._resume(latest)
         self._running = None
 
@@ -273,11 +355,12 @@ class Trainer:
             ) -> Dict[str, float]:
         """Iterate until ``train.iterations`` are done, or ``should_stop()`` says so.
 
-        ``should_stop`` is asked before each iteration (a running one always completes); on a
-        stop, iterations done since the last checkpoint are saved to latest.pt
-        (:meth:`save_if_unsaved`, meta ``stopped: True``). ``on_iteration(row)`` sees each
-        metrics row after its checkpoints are written. Can be called again after a stop or
-        after :meth:`restore`. Returns the last evaluation.
+        ``should_stop`` is asked before each iteration (a running one always completes, and
+        so does one whose evaluation is in flight); on a stop, iterations done since the
+        last checkpoint are saved to latest.pt (:meth:`save_if_unsaved`, meta ``stopped:
+        True``). ``on_iteration(row)`` sees each metrics row after its checkpoints are
+        written. Can be called again after a stop or after :meth:`restore`. Returns the
+        last evaluation.
         """
         tr = self.cfg.train
         self.start()
@@ -286,21 +369,27 @@ class Trainer:
             bar = tqdm(initial=self.iteration, total=tr.iterations, desc=self.cfg.name,
                        unit='it', dynamic_ncols=True)
         last_plot = 0.0
+
+        def done(row: Dict[str, Any]) -> None:
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(train=f"{row['train_return']:.1f}",
+                                eval=f"{row['eval_return']:.1f}",
+                                delta_k=f"{row['delta_k']:.3g}")
+            if on_iteration is not None:
+                on_iteration(row)
+
         try:
             while not self.finished:
                 if should_stop is not None and should_stop():
+                    row = self.settle()
+                    if row is not None:
+                        done(row)
                     self.save_if_unsaved(stopped=True)
                     if tr.plot:
                         self.plot()
                     break
-                row = self.iterate()
-                if bar is not None:
-                    bar.update(1)
-                    bar.set_postfix(train=f"{row['train_return']:.1f}",
-                                    eval=f"{row['eval_return']:.1f}",
-                                    delta_k=f"{row['delta_k']:.3g}")
-                if on_iteration is not None:
-                    on_iteration(row)
+                done(self.iterate())
                 if tr.plot and (time.perf_counter() - last_plot > 20.0 or self.finished):
                     self.plot()
                     last_plot = time.perf_counter()
@@ -315,8 +404,12 @@ class Trainer:
         """Run iteration ``self.iteration`` and return its metrics row (written to metrics.csv).
 
         Collects a batch, updates (Algorithm 1), evaluates every ``eval_every`` iterations and
-        writes best/latest/snapshot checkpoints when due. An exception (e.g. a lost robot)
-        leaves :attr:`interrupted_iteration` set until :meth:`restore`.
+        writes best/latest/snapshot checkpoints when due. With ``train.eval_worker`` the
+        evaluation runs in the worker process while the next iteration collects and updates
+        (that iteration's row comes from the next call, or from :meth:`settle`); the rows,
+        checkpoints and evaluation numbers are those of evaluating in between. An exception
+        (e.g. a lost robot) leaves :attr:`interrupted_iteration` set until :meth:`restore`;
+        an iteration whose update was complete is written first.
         """
         if self._running is not None:
             raise TrainError(f'{self.run_dir}: iteration {self._running} was interrupted; '
@@ -325,13 +418,43 @@ class Trainer:
             raise TrainError(f'{self.run_dir}: all {self.cfg.train.iterations} iterations '
                              'are done')
         self.start()
+        return self._guarded(self._iterate)
+
+    def _guarded(self, fn: Callable[[], Any]) -> Any:
+        """Call ``fn``; a dead worker becomes a one-line TrainError."""
+        try:
+            return fn()
+        except EnvWorkerError as exc:
+            raise TrainError(str(exc)) from None
+
+    def _iterate(self) -> Dict[str, Any]:
         k = self.iteration
+        pending, self._ahead = self._ahead, None
+        if pending is None:
+            pending = self._advance(k, self.env_steps)
+        ahead = None
+        if pending.job is not None and k + 1 < self.cfg.train.iterations:
+            # Iteration k + 1 collects and updates while the worker evaluates iteration k's
+            # policy (a copy taken when it was submitted).
+            try:
+                ahead = self._advance(k + 1, pending.env_steps)
+            except BaseException:
+                try:  # iteration k is complete: keep it
+                    self._commit(pending)
+                finally:
+                    self._running = self.iteration
+                raise
+        row = self._commit(pending)
+        self._ahead = ahead
+        return row
+
+    def _advance(self, k: int, env_steps: int) -> '_Pending':
+        """Collect and update iteration ``k``; evaluate it (serially) or submit it."""
         self._running = k
         tr = self.cfg.train
         t0 = time.perf_counter()
         policy = self.learner.policy
         rollout_time = 0.0
-
         collects = 0
         extras: List[Dict[str, float]] = []
 
@@ -350,34 +473,61 @@ class Trainer:
             return Collected(batch, finished)
 
         result = self.algorithm.iteration(self.learner, collect)  # Algorithm 1 (or a baseline)
-        self.env_steps += sum(b.size for b in result.batches)
+        env_steps += sum(b.size for b in result.batches)
         stats = dict(result.stats, update_time=time.perf_counter() - t0 - rollout_time)
-        train_return, delta_k = result.train_return, result.delta_k
-        self.iteration = k + 1
-        row = {'iteration': k, 'env_steps': self.env_steps, 'train_return': train_return,
-               'delta_k': delta_k, 'train_episodes': result.train_episodes,
+        row = {'iteration': k, 'env_steps': env_steps, 'train_return': result.train_return,
+               'delta_k': result.delta_k, 'train_episodes': result.train_episodes,
                'rollout_time': rollout_time, **extras[0], **stats}  # extras of pi_k's batch
-        last = k + 1 == tr.iterations
-        if (k + 1) % tr.eval_every == 0 or last:
+        pending = _Pending(k, row, env_steps)
+        if (k + 1) % tr.eval_every == 0 or k + 1 == tr.iterations:
+            seed = tr.seed + 100000
+            if self.evaluator is not None:
+                pending.job = self.evaluator.submit(policy, self.obs_rms, tr.eval_episodes,
+                                                    seed)
+                pending.state = self._state(copy=True)
+                pending.wall = self._wall()
+            else:
+                t1 = time.perf_counter()
+                pending.summary = summarize(evaluate(policy, self.eval_env, tr.eval_episodes,
+                                                     seed, self.obs_rms), 'eval_')
+                pending.eval_time = time.perf_counter() - t1
+        self._running = None
+        return pending
+
+    def _commit(self, p: '_Pending') -> Dict[str, Any]:
+        """Write iteration ``p.k``: its evaluation, best, its row, then latest and snapshots."""
+        tr = self.cfg.train
+        k, row = p.k, p.row
+        self._running = k
+        if p.job is not None:
             t1 = time.perf_counter()
-            self.last_eval = summarize(evaluate(policy, self.eval_env, tr.eval_episodes,
-                                                tr.seed + 100000, self.obs_rms), 'eval_')
+            rows, p.eval_time = self.evaluator.result(p.job)
+            LOG.debug('iteration %d: waited %.2f s for its evaluation', k,
+                      time.perf_counter() - t1)
+            p.summary = summarize(rows, 'eval_')
+        state = p.state if p.state is not None else self._state(copy=False)
+        self.iteration = k + 1
+        self.env_steps = p.env_steps
+        if p.summary is not None:
+            self.last_eval = p.summary
             row.update(self.last_eval)
-            row['eval_time'] = time.perf_counter() - t1
+            row['eval_time'] = p.eval_time
             if self.last_eval['eval_return'] > self.best_eval:
                 self.best_eval = self.last_eval['eval_return']
-                self.save_checkpoint('best', eval_return=self.best_eval)
+                self._write_checkpoint('best', state, False, {'eval_return': self.best_eval})
         else:
             row['eval_return'] = math.nan
-        row['wall_time'] = self._wall()
+        row['wall_time'] = p.wall if p.wall is not None else self._wall()
+        state = state._replace(wall=row['wall_time'])
         # The row goes to metrics.csv before latest.pt records the iteration as done: a kill
         # between the two leaves a row that resuming drops and redoes, never a missing row.
         self._append_metrics(row)
         self._running = None
-        if (k + 1) % tr.checkpoint_every == 0 or last:
-            self.save_checkpoint('latest', eval_return=row['eval_return'])
+        meta = {'eval_return': row['eval_return']}
+        if (k + 1) % tr.checkpoint_every == 0 or k + 1 == tr.iterations:
+            self._write_checkpoint('latest', state, True, meta)
         if tr.snapshot_every and (k + 1) % tr.snapshot_every == 0:
-            self.save_checkpoint(f'iter_{k + 1:04d}', eval_return=row['eval_return'])
+            self._write_checkpoint(f'iter_{k + 1:04d}', state, False, meta)
         if self.writer is not None:
             for key, value in row.items():
                 if key != 'iteration' and isinstance(value, (int, float)) \
@@ -392,10 +542,20 @@ class Trainer:
         self.rundir.plot(self.cfg.name)
 
     def close(self) -> None:
-        self.rollout.close()
-        self.eval_env.close()
-        if self.writer is not None:
-            self.writer.close()
+        """Close the envs and the workers (an iteration still in flight is dropped)."""
+        if getattr(self, '_ahead', None) is not None:
+            LOG.info('iteration %d: closed before its evaluation came back; dropped',
+                     self._ahead.k)
+            self._ahead = None
+        try:
+            if self.evaluator is not None:
+                self.evaluator.close()
+            if self.eval_env is not None:
+                self.eval_env.close()
+        finally:
+            self.rollout.close()
+            if self.writer is not None:
+                self.writer.close()
 
 
 def train(cfg: ExperimentConfig, run_dir: str, resume: bool = False) -> Dict[str, float]:
