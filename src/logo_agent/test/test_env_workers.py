@@ -16,8 +16,9 @@ import time
 from logo_agent.core.config import ConfigError, load_config
 from logo_agent.core.policies import Policy, RunningMeanStd
 from logo_agent.envs.vector import EnvWorkerError
+from logo_agent.training.evaluation import EvaluationWorker
 from logo_agent.training.rollout import VectorRollout
-from logo_agent.training.rundir import TrainError
+from logo_agent.training.rundir import read_metrics, TrainError
 from logo_agent.training.trainer import Trainer
 import pytest
 import torch
@@ -196,14 +197,33 @@ def test_an_evaluation_worker_that_dies_is_a_one_line_error(tmp_path):
     trainer = Trainer(cfg, str(tmp_path / 'run'))
     try:
         trainer.iterate()  # row 0; iteration 1 is updated and its evaluation in flight
-        pid = trainer.evaluator.process.pid
+        pid = trainer.evaluator.pid
         os.kill(pid, signal.SIGKILL)
         with pytest.raises(TrainError) as err:
             trainer.iterate()
         message = str(err.value)
         assert '\n' not in message and KINEMATIC in message
         assert f'evaluation worker (pid {pid}) died' in message
-        assert trainer.interrupted_iteration == 1 and trainer.iteration == 1
+        # Iteration 1's evaluation may have come back before the kill: then it is written
+        # and iteration 2, whose evaluation could not be sent, is the interrupted one.
+        assert trainer.interrupted_iteration in (1, 2)
+        assert trainer.iteration == trainer.interrupted_iteration
+        rows = read_metrics(str(tmp_path / 'run'))
+        assert [int(r['iteration']) for r in rows] == list(range(trainer.iteration))
     finally:
         trainer.close()
+    assert _wait_gone([pid]) == []
+
+
+def test_a_bad_evaluation_env_is_reported_in_one_line():
+    with pytest.raises(ConfigError, match=r"^env.id: cannot make 'logo_agent/Nope-v0'"):
+        EvaluationWorker('logo_agent/Nope-v0')
+    worker = EvaluationWorker(KINEMATIC, {'reward': 'shaped'})  # raises in the worker
+    try:
+        with pytest.raises(EnvWorkerError, match=r'^logo_agent/KinematicWaypoint-v0: '
+                           r'evaluation worker \(pid \d+\): ValueError: reward: expected'):
+            worker.submit(Policy(3, 15, True, (8,)), RunningMeanStd(3), 1, 0)
+        pid = worker.process.pid
+    finally:
+        worker.close()
     assert _wait_gone([pid]) == []

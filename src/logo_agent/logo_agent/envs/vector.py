@@ -9,10 +9,10 @@ observation). ``infos`` holds the ``info`` of the ended episodes only (by env in
 - :class:`InProcessEnvs`: the envs live in this process. Envs that step in two halves
   (:func:`split_step_env`, the robot envs) get every command before any reply is awaited, so
   robots in other processes (ROS sim nodes, real robots) move at the same time.
-- :class:`SubprocessEnvs`: the envs are spread over ``workers`` processes (env ``i`` of
-  ``n`` in worker ``i * workers // n``'s contiguous share), each stepping its envs in turn
-  while the others step theirs. For simulators in this process (MuJoCo, PyBullet,
-  kinematic) whose step costs more than a pipe round trip.
+- :class:`SubprocessEnvs`: the envs are cut into ``workers + 1`` contiguous shares, one
+  stepped in this process and one by each of ``workers`` worker processes, all at the same
+  time. For simulators in this process (MuJoCo, PyBullet, kinematic) whose step costs more
+  than a pipe round trip.
 
 Env ``i`` is made ``i``-th with the same id and kwargs, reset with seed ``seed + i`` and
 stepped with the same actions in either kind: the steps are identical (tested bit for bit).
@@ -55,6 +55,15 @@ def make_env(env_id: str, kwargs: Optional[Dict[str, Any]] = None):
     register_all()
     try:
         return gymnasium.make(env_id, **(kwargs or {}))
+    except gymnasium.error.Error as exc:
+        raise ConfigError(f'env.id: cannot make {env_id!r}: {exc}') from None
+
+
+def check_env_id(env_id: str) -> None:
+    """Raise :class:`ConfigError` (naming ``env.id``) unless ``env_id`` is registered."""
+    register_all()
+    try:
+        gymnasium.spec(env_id)
     except gymnasium.error.Error as exc:
         raise ConfigError(f'env.id: cannot make {env_id!r}: {exc}') from None
 
@@ -291,9 +300,11 @@ def stop_workers(conns: Sequence[Connection], processes: Sequence[Any]) -> None:
 
 
 class SubprocessEnvs:
-    """``num_envs`` envs spread over ``workers`` processes (see the module docstring).
+    """``num_envs`` envs over this process and ``workers`` worker processes.
 
-    ``context``: a multiprocessing context (default :func:`worker_context`).
+    The envs are cut into ``workers + 1`` contiguous shares: the first is stepped here
+    (while the workers step theirs, instead of waiting idle), share ``w + 1`` by worker
+    ``w``. ``context``: a multiprocessing context (default :func:`worker_context`).
     """
 
     def __init__(self, env_id: str, kwargs: Optional[Dict[str, Any]], num_envs: int,
@@ -303,25 +314,28 @@ class SubprocessEnvs:
                              f'{workers}')
         ctx = context or worker_context()
         self.env_id = env_id
-        self.bounds = [w * num_envs // workers for w in range(workers + 1)]
+        self.bounds = [p * num_envs // (workers + 1) for p in range(workers + 2)]
         self.conns: List[Connection] = []
         self.processes: List[Any] = []
+        self.local: Optional[InProcessEnvs] = None
         self._broken = False
         try:
             for w in range(workers):
                 parent, child = ctx.Pipe()
-                count = self.bounds[w + 1] - self.bounds[w]
+                count = self.bounds[w + 2] - self.bounds[w + 1]
                 proc = ctx.Process(target=_env_worker, args=(child, env_id, kwargs, count),
                                    name=f'env-worker-{w}', daemon=True)
                 proc.start()
                 child.close()  # the worker holds the only other end: its death is our EOF
                 self.conns.append(parent)
                 self.processes.append(proc)
+            if self.bounds[1] > 0:  # made while the workers make theirs
+                self.local = InProcessEnvs(env_id, kwargs, self.bounds[1])
             specs = [self._receive(w) for w in range(workers)]
         except BaseException:
             self.close()
             raise
-        self.spec: EnvSpec = specs[0]
+        self.spec: EnvSpec = self.local.spec if self.local is not None else specs[0]
         self.discrete = hasattr(self.spec.action_space, 'n')
         self.pids = [p.pid for p in self.processes]
 
@@ -330,7 +344,7 @@ class SubprocessEnvs:
         return self.bounds[-1]
 
     def _what(self, w: int) -> str:
-        lo, hi = self.bounds[w], self.bounds[w + 1] - 1
+        lo, hi = self.bounds[w + 1], self.bounds[w + 2] - 1
         envs = f'env {lo}' if lo == hi else f'envs {lo}-{hi}'
         return f'{self.env_id}: env worker {w} ({envs}, pid {self.processes[w].pid})'
 
@@ -342,20 +356,26 @@ class SubprocessEnvs:
             raise
 
     def _call(self, command: str, args: Sequence[Any]) -> List[Any]:
+        """Send share ``w + 1`` of ``args`` to worker ``w``, run share 0 here; the results."""
         if self._broken:
             raise EnvWorkerError(f'{self.env_id}: the env workers were closed after an error')
         try:
             for w, conn in enumerate(self.conns):
-                conn.send((command, args[w]))
+                conn.send((command, args[w + 1]))
         except (OSError, ValueError):
             self._broken = True
             self.processes[w].join(1.0)
             raise EnvWorkerError(f'{self._what(w)} died (exit code '
                                  f'{self.processes[w].exitcode})') from None
-        return [self._receive(w) for w in range(len(self.conns))]
+        try:
+            here = [] if self.local is None else [getattr(self.local, command)(args[0])]
+        except BaseException:
+            self._broken = True  # the workers' replies are never read: out of step
+            raise
+        return here + [self._receive(w) for w in range(len(self.conns))]
 
     def _shares(self, values: Sequence[Any]) -> List[Any]:
-        return [values[self.bounds[w]:self.bounds[w + 1]] for w in range(len(self.conns))]
+        return [values[self.bounds[p]:self.bounds[p + 1]] for p in range(len(self.bounds) - 1)]
 
     def reset(self, seeds: Sequence[int]) -> np.ndarray:
         """Reset env ``i`` with ``seeds[i]`` (its action space too); return the observations."""
@@ -364,14 +384,20 @@ class SubprocessEnvs:
     def step(self, actions: Sequence[Any]) -> Step:
         """Step env ``i`` with ``actions[i]``; reset the envs whose episode ended."""
         parts: List[Step] = self._call('step', self._shares(np.asarray(actions)))
+        starts = self.bounds[:-1] if self.local is not None else self.bounds[1:-1]
         infos: Dict[int, Dict[str, Any]] = {}
-        for w, part in enumerate(parts):
-            infos.update({self.bounds[w] + i: info for i, info in part.infos.items()})
+        for start, part in zip(starts, parts):
+            infos.update({start + i: info for i, info in part.infos.items()})
         return Step(*(np.concatenate([getattr(p, f) for p in parts])
                       for f in ('obs', 'reward', 'terminated', 'truncated')),
                     infos, np.concatenate([p.next_obs for p in parts]))
 
     def close(self) -> None:
-        """Close every worker (each closes its envs); idempotent."""
-        stop_workers(self.conns, self.processes)
-        self.processes, self.conns = [], []
+        """Close every worker (each closes its envs) and the envs here; idempotent."""
+        try:
+            stop_workers(self.conns, self.processes)
+        finally:
+            self.processes, self.conns = [], []
+            if self.local is not None:
+                self.local.close()
+                self.local = None

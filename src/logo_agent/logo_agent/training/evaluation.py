@@ -40,6 +40,7 @@ of path length / straight-line distance); NaN where no episode gives the value.
 """
 import math
 import pickle
+import threading
 import time
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
@@ -47,8 +48,8 @@ from logo_agent.core.config import ConfigError
 from logo_agent.core.inference import NumpyPolicy
 from logo_agent.core.policies import RunningMeanStd
 from logo_agent.envs.vector import (
-    EnvWorkerError, ignore_interrupts, make_env, one_line, receive, stop_workers,
-    worker_context,
+    check_env_id, EnvWorkerError, ignore_interrupts, make_env, one_line, receive,
+    stop_workers, worker_context,
 )
 import numpy as np
 import torch
@@ -60,6 +61,8 @@ SUMMARY_KEYS = ('episodes', 'return', 'return_std', 'length', 'success_rate',
                 'collision_rate', 'time_to_goal', 'time_to_goal_p90', 'path_length',
                 'path_ratio')
 ACTIONS = ('argmax', 'sample')
+#: What the workers' fork server imports once (torch and this module: fast worker starts).
+PRELOAD = ('logo_agent.training.evaluation',)
 
 
 def _torch_seed(seed: int, episode: int) -> int:
@@ -206,20 +209,48 @@ class EvaluationWorker:
 
     def __init__(self, env_id: str, kwargs: Optional[Dict[str, Any]] = None,
                  context: Any = None) -> None:
-        ctx = context or worker_context(['logo_agent.training.evaluation'])
+        check_env_id(env_id)
         self.env_id = env_id
-        self._conn, child = ctx.Pipe()
-        self.process = ctx.Process(target=_evaluation_worker, args=(child, env_id, kwargs),
-                                   name='evaluation-worker', daemon=True)
-        self.process.start()
-        child.close()  # the worker holds the only other end: its death is our EOF
+        self.process: Any = None
+        self._conn: Any = None
         self._jobs = 0
         self._done = 0  # jobs whose reply was read
+        self._ready = False
+        self._failed: Optional[BaseException] = None
+        # The start (the fork server's first start imports torch) and the worker making its
+        # env overlap whatever the caller does next; the first use waits for them.
+        self._starting: Optional[threading.Thread] = threading.Thread(
+            target=self._start, args=(context or worker_context(PRELOAD), kwargs),
+            name='evaluation-worker-start', daemon=True)
+        self._starting.start()
+
+    def _start(self, ctx: Any, kwargs: Optional[Dict[str, Any]]) -> None:
         try:
-            self._receive()
-        except BaseException:
-            self.close()
-            raise
+            conn, child = ctx.Pipe()
+            process = ctx.Process(target=_evaluation_worker, args=(child, self.env_id, kwargs),
+                                  name='evaluation-worker', daemon=True)
+            process.start()
+            child.close()  # the worker holds the only other end: its death is our EOF
+            self._conn, self.process = conn, process
+        except BaseException as exc:  # noqa: BLE001 - raised by the first use
+            self._failed = exc
+
+    def _wait_started(self) -> None:
+        if self._starting is not None:
+            self._starting.join()
+            self._starting = None
+        if self._failed is not None:
+            raise EnvWorkerError(f'{self.env_id}: evaluation worker did not start: '
+                                 f'{one_line(self._failed)}')
+        if not self._ready:
+            self._ready = True
+            self._receive()  # the worker made its env (or raises what making it raised)
+
+    @property
+    def pid(self) -> int:
+        """The worker's process id (once it started)."""
+        self._wait_started()
+        return self.process.pid
 
     def _receive(self) -> Any:
         return receive(self._conn, self.process,
@@ -230,6 +261,7 @@ class EvaluationWorker:
         """Queue an evaluation of (a copy of) ``policy``; return its job number."""
         if actions not in ACTIONS:
             raise ValueError(f"actions must be 'argmax' or 'sample', got {actions!r}")
+        self._wait_started()
         self._jobs += 1
         # Plain pickle: a copy of the tensors (multiprocessing's own pickler would share
         # their memory with the worker, and the policy changes while the job runs).
@@ -246,6 +278,7 @@ class EvaluationWorker:
         """Wait for job ``job``; return its rows (those of :func:`evaluate`) and its seconds."""
         if not self._done < job <= self._jobs:
             raise ValueError(f'evaluation job {job} is not in flight')
+        self._wait_started()
         while True:
             done, rows, seconds = self._receive()
             self._done = done
@@ -254,11 +287,16 @@ class EvaluationWorker:
 
     def discard(self) -> None:
         """Drop every job in flight (their rows are read and thrown away)."""
+        if self._done < self._jobs:
+            self._wait_started()
         while self._done < self._jobs:
             self._done = self._receive()[0]
 
     def close(self) -> None:
         """Stop the worker (it closes its env); idempotent."""
+        if self._starting is not None:
+            self._starting.join()
+            self._starting = None
         if self.process is not None:
             stop_workers([self._conn], [self.process])
             self.process = None

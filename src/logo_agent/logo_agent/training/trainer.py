@@ -7,12 +7,22 @@ The rollouts are :class:`~logo_agent.training.rollout.VectorRollout`; the files 
 metrics rows after that checkpoint are dropped; the envs are re-seeded from the seed and the
 iteration, so a resumed run is not bit-identical).
 
+Evaluation (``train.eval_worker``, the default): iteration k's policy is copied to an
+evaluation worker process, and while it is evaluated iteration k + 1 collects and updates;
+then row k (with its evaluation) and k's checkpoints are written, from the copy of the state
+taken when k's update finished. metrics.csv, checkpoints and the evaluation numbers are those
+of evaluating between iterations (tested); only the time columns differ (``wall_time`` is the
+run's time when the row's update finished, ``eval_time`` the worker's). ROS envs always
+evaluate between iterations: the robot that is evaluated is one the rollout drives.
+
 Driving a trainer (what ``logo train`` and the learner node do)::
 
     trainer = Trainer(cfg, run_dir)
     trainer.run(should_stop=stop_event.is_set, on_iteration=publish)  # or, by hand:
     while not trainer.finished:
-        row = trainer.iterate()          # one iteration; its metrics.csv row
+        row = trainer.iterate()          # one iteration; its metrics.csv row (the next
+                                         # one may be updated already, its evaluation running)
+    trainer.settle()                     # complete an iteration in flight (stop early)
     trainer.save_checkpoint('latest')    # checkpoints/latest.pt, with the state to resume
     trainer.restore()                    # back to checkpoints/latest.pt (e.g. a robot was lost)
 """
@@ -34,7 +44,7 @@ from logo_agent.core.config import ConfigError, ExperimentConfig, to_dict
 from logo_agent.core.demos import load_demonstrations
 from logo_agent.core.policies import RunningMeanStd
 from logo_agent.envs.vector import EnvWorkerError, uses_ros, worker_context
-from logo_agent.training.evaluation import evaluate, EvaluationWorker, summarize
+from logo_agent.training.evaluation import evaluate, EvaluationWorker, PRELOAD, summarize
 from logo_agent.training.rollout import make_env, VectorRollout
 from logo_agent.training.rundir import RunDir, TrainError
 import numpy as np
@@ -137,9 +147,12 @@ class Trainer:
         eval_id = cfg.env.eval_id or cfg.env.id
         eval_kwargs = cfg.env.eval_kwargs if cfg.env.eval_id else cfg.env.kwargs
         # Workers fork from one server that has the evaluation code (and torch) imported.
-        context = worker_context(['logo_agent.training.evaluation'])
-        self.rollout = VectorRollout(cfg.env.id, cfg.env.kwargs, cfg.env.num_envs, tr.seed,
-                                     workers=cfg.env.workers, context=context)
+        context = worker_context(PRELOAD)
+        try:
+            self.rollout = VectorRollout(cfg.env.id, cfg.env.kwargs, cfg.env.num_envs, tr.seed,
+                                         workers=cfg.env.workers, context=context)
+        except EnvWorkerError as exc:
+            raise TrainError(str(exc)) from None
         #: In-process evaluation env (serial evaluation), or None with an evaluation worker.
         self.eval_env: Optional[Any] = None
         #: The evaluation worker (``train.eval_worker``), or None.
