@@ -4,9 +4,10 @@ For each env and ``num_envs`` in 1, 2, 4, 8: the trainer's collector (``VectorRo
 freshly initialised 128x128 policy (float64 for MuJoCo, float32 for the robot envs, as the
 experiment configs), ``--steps`` environment steps per measurement (split over the envs),
 best of ``--repeats`` (the machine is shared: the best run is the least disturbed one).
-``workers`` 0 = in-process, W = W worker processes. Worker start-up time is reported apart
-(it is paid once per run). Writes benchmarks/results/rollout_workers.json and prints a
-markdown table.
+``workers`` 0 = every env in the trainer's process; W = the envs in W + 1 shares, one
+stepped in the trainer's process and one in each of W worker processes. Worker start-up time
+is reported apart (it is paid once per run). Writes benchmarks/results/rollout_workers.json
+and prints a markdown table.
 
     python benchmarks/rollout_workers.py [--quick]
 """

@@ -145,7 +145,7 @@ def _train_config(tmp_path: Path, **train) -> Path:
         'name': 'workers',
         'env': {'id': KINEMATIC, 'num_envs': 2, 'workers': 2, 'kwargs': {'reward': 'dense'}},
         'algorithm': {'name': 'trpo', 'hidden': [16, 16], 'value_iters': 3},
-        'train': {'iterations': 10000, 'batch_size': 128, 'eval_episodes': 1,
+        'train': {'iterations': 10000, 'batch_size': 128, 'eval_episodes': 1, 'eval_worker': True,
                   'tensorboard': False, 'plot': False, 'progress': False, **train},
     }))
     return path

@@ -5,7 +5,8 @@ times, and at the moment a checkpoint's temporary file exists (i.e. inside the a
 window, observed from outside by polling the checkpoint directory; no hook in the product).
 After each kill ``checkpoints/latest.pt`` must load, the run must have lost at most the
 iteration in progress, and ``logo train RUN --resume`` must continue from it with the stored
-config. At the end ``metrics.csv`` holds every iteration exactly once.
+config. At the end ``metrics.csv`` holds every iteration exactly once. The run evaluates in
+the evaluation worker (``train.eval_worker``).
 """
 import csv
 import os
@@ -33,8 +34,11 @@ def _config(path: Path) -> Path:
                 'num_envs': 2, 'task': 'waypoint'},
         'algorithm': {'name': 'logo', 'value_iters': 5},
         'guidance': {'type': 'policy', 'checkpoint': str(PRETRAINED), 'delta_0': 0.01},
+        # The evaluation worker: iteration k's row and checkpoints are written while k + 1
+        # already runs, the path with most to lose in a kill.
         'train': {'iterations': ITERATIONS, 'batch_size': 256, 'eval_episodes': 1,
-                  'tensorboard': False, 'plot': False, 'progress': False, 'seed': 3},
+                  'tensorboard': False, 'plot': False, 'progress': False, 'seed': 3,
+                  'eval_worker': True},
     }))
     return path
 

@@ -200,9 +200,12 @@ class TrainConfig:
     # Deterministic evaluation every N iterations (and after the last).
     eval_every: int = 1
     eval_episodes: int = 5
-    # Evaluate in a worker process while the next iteration collects and updates (the same
-    # numbers and metrics rows as evaluating in between; ROS envs always evaluate in between).
-    eval_worker: bool = True
+    # true: evaluate in a worker process while the next iteration collects and updates (the
+    # same numbers and metrics rows as evaluating in between; ROS envs always evaluate in
+    # between). Off by default: on the shared 2-core machine a 40-iteration delayed-IDP run
+    # took 8% longer with it (no idle core: the worker slowed the next rollout by more
+    # than the evaluation time it hid; benchmarks/results/rollout_workers.md).
+    eval_worker: bool = False
     checkpoint_every: int = 1
     # Also keep checkpoints/iter_XXXX.pt every N iterations (0 = never); for behavior data.
     snapshot_every: int = 0

@@ -7,7 +7,7 @@ The rollouts are :class:`~logo_agent.training.rollout.VectorRollout`; the files 
 metrics rows after that checkpoint are dropped; the envs are re-seeded from the seed and the
 iteration, so a resumed run is not bit-identical).
 
-Evaluation (``train.eval_worker``, the default): iteration k's policy is copied to an
+Evaluation with ``train.eval_worker: true``: iteration k's policy is copied to an
 evaluation worker process, and while it is evaluated iteration k + 1 collects and updates;
 then row k (with its evaluation) and k's checkpoints are written, from the copy of the state
 taken when k's update finished. metrics.csv, checkpoints and the evaluation numbers are those
