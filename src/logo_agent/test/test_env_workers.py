@@ -156,7 +156,8 @@ def _start_training(tmp_path: Path):
     log = open(tmp_path / 'train.log', 'w', encoding='utf-8')
     env = dict(os.environ, OMP_NUM_THREADS='1')
     # A session of its own: SIGINT to its process group is what a terminal's Ctrl-C sends.
-    proc = subprocess.Popen([sys.executable, '-m', 'logo_agent.cli', 'train', str(cfg),
+    proc = subprocess.Popen([sys.executable, '-X', 'faulthandler', '-m', 'logo_agent.cli',
+                             'train', str(cfg),
                              '--run-dir', str(tmp_path / 'run')], stdout=log,
                             stderr=subprocess.STDOUT, env=env, start_new_session=True)
     metrics = tmp_path / 'run' / 'metrics.csv'
@@ -178,7 +179,14 @@ def test_no_worker_outlives_an_interrupted_or_killed_trainer(tmp_path, how):
     try:
         if how == 'ctrl_c':
             os.killpg(proc.pid, signal.SIGINT)
-            assert proc.wait(30) == 130, (tmp_path / 'train.log').read_text()[-2000:]
+            try:
+                code = proc.wait(120)  # a hang detector, generous for a loaded machine
+            except subprocess.TimeoutExpired:
+                os.kill(proc.pid, signal.SIGABRT)  # faulthandler: every thread's stack
+                time.sleep(3)
+                pytest.fail('no exit 120 s after Ctrl-C:\n'
+                            + (tmp_path / 'train.log').read_text()[-6000:])
+            assert code == 130, (tmp_path / 'train.log').read_text()[-2000:]
             assert 'logo: interrupted' in (tmp_path / 'train.log').read_text()
         else:
             proc.kill()

@@ -262,17 +262,18 @@ class EvaluationWorker:
         if actions not in ACTIONS:
             raise ValueError(f"actions must be 'argmax' or 'sample', got {actions!r}")
         self._wait_started()
-        self._jobs += 1
+        job = self._jobs + 1  # counted once sent: result() must never wait for a lost job
         # Plain pickle: a copy of the tensors (multiprocessing's own pickler would share
         # their memory with the worker, and the policy changes while the job runs).
-        data = pickle.dumps((self._jobs, policy, rms, int(episodes), int(seed), actions))
+        data = pickle.dumps((job, policy, rms, int(episodes), int(seed), actions))
         try:
             self._conn.send(('evaluate', data))
         except (OSError, ValueError):
             self.process.join(1.0)
             raise EnvWorkerError(f'{self.env_id}: evaluation worker (pid {self.process.pid}) '
                                  f'died (exit code {self.process.exitcode})') from None
-        return self._jobs
+        self._jobs = job
+        return job
 
     def result(self, job: int) -> Tuple[List[Dict[str, Any]], float]:
         """Wait for job ``job``; return its rows (those of :func:`evaluate`) and its seconds."""
