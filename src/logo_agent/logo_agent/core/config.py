@@ -78,8 +78,9 @@ class AlgoConfig:
     # (the authors' code: surrogate improvement > 0.1 of the linear prediction, no KL check;
     # for parity runs, with backtrack_coeff 0.5 as theirs).
     line_search: str = 'ours'
-    # Fisher-vector product: analytic (J^T M J via forward-mode AD; measured 10-15% faster)
-    # or hessian (double back-prop of the mean KL). Both equal the KL Hessian (tests).
+    # Fisher-vector product: analytic (J^T M J by hand on one kept forward pass; about half
+    # the time of hessian) or hessian (double back-prop of the mean KL). Both equal the KL
+    # Hessian (tests).
     fvp: str = 'analytic'
     # L-BFGS iterations per value fit.
     value_iters: int = 25
