@@ -9,12 +9,12 @@ import math
 import os
 from pathlib import Path
 import pickle
-import signal
 import subprocess
 import sys
 import threading
 import time
 
+from demo_recorder.recipe import stop_processes
 from logo_agent.core.inference import NumpyPolicy
 from logo_agent.tasks import load_task_config
 import numpy as np
@@ -152,15 +152,9 @@ def _start(namespace, log_path, *params):
 
 
 def _stop(proc, log):
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+    code = stop_processes([proc])[0]
     log.close()
-    return proc.returncode
+    return code
 
 
 def _wait(predicate, timeout, what, proc=None, log_path=None):

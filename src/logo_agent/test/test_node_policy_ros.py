@@ -7,12 +7,12 @@ import json
 import math
 import os
 from pathlib import Path
-import signal
 import subprocess
 import sys
 import threading
 import time
 
+from demo_recorder.recipe import stop_processes
 from logo_agent.core.inference import NumpyPolicy
 from logo_agent.tasks import load_task_config
 import numpy as np
@@ -154,14 +154,7 @@ def last_command_after(robot, t0, what):
 
 
 def stop(proc):
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    return proc.returncode
+    return stop_processes([proc])[0]
 
 
 def test_help_exits_zero():

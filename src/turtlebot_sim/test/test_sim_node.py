@@ -12,7 +12,7 @@ from pathlib import Path
 import subprocess
 import sys
 import time
-from typing import Callable, List
+from typing import Any, Callable, List
 
 from demo_recorder.reader import yaw_from_quaternion
 from geometry_msgs.msg import Twist, TwistStamped
@@ -84,7 +84,24 @@ def pose_of(odom: Odometry) -> np.ndarray:
     return np.array([odom.pose.pose.position.x, odom.pose.pose.position.y, yaw_of(odom)])
 
 
-class Robot:
+class Spinner:
+    """Spins ``self.executor`` (set by the subclass) until a condition holds or time is up."""
+
+    executor: Any
+
+    def spin_until(self, predicate: Callable[[], bool], timeout: float = 10.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.01)
+        return True
+
+    def spin_for(self, seconds: float) -> None:
+        self.spin_until(lambda: False, seconds)
+
+
+class Robot(Spinner):
     """Client side of one namespaced sim: cmd_vel out; odom, scan, collision, /clock in."""
 
     def __init__(self, node, executor, namespace: str, stamped: bool = False) -> None:
@@ -102,19 +119,6 @@ class Robot:
                                  lambda m: self.collisions.append(m.data), 10)
         self.reset_client = node.create_client(Empty, namespace + '/reset_simulation')
         self.last_stamp = -1
-
-    def spin_until(self, predicate: Callable[[], bool], timeout: float = 10.0) -> bool:
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                return False
-            self.executor.spin_once(timeout_sec=0.01)
-        return True
-
-    def spin_for(self, seconds: float) -> None:
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
 
     @property
     def odom(self) -> Odometry:
@@ -454,7 +458,7 @@ def dropin(tmp_path_factory):
             proc.stop()
 
 
-class DropinClient:
+class DropinClient(Spinner):
     """Gazebo-style client of /dropin (and the scans of the lidar-model sims)."""
 
     def __init__(self, node, executor) -> None:
@@ -479,17 +483,6 @@ class DropinClient:
     def subscribe_description(self) -> None:
         self.node.create_subscription(self.string_type, '/dropin/robot_description',
                                       lambda m: self.descriptions.append(m.data), self.latched)
-
-    def spin_until(self, predicate: Callable[[], bool], timeout: float = 10.0) -> bool:
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                return False
-            self.executor.spin_once(timeout_sec=0.01)
-        return True
-
-    def spin_for(self, seconds: float) -> None:
-        self.spin_until(lambda: False, seconds)
 
     def send(self, v: float, omega: float) -> None:
         msg = TwistStamped()

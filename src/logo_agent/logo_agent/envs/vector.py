@@ -28,7 +28,7 @@ import multiprocessing
 from multiprocessing.connection import Connection
 import signal
 import time
-from typing import Any, Dict, List, NamedTuple, Optional, Sequence
+from typing import Any, Callable, Dict, List, NamedTuple, Optional, Sequence
 
 import gymnasium
 from gymnasium import Wrapper
@@ -217,22 +217,27 @@ def ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _env_worker(conn: Connection, env_id: str, kwargs: Optional[Dict[str, Any]], count: int
-                ) -> None:
-    """Run a worker: make ``count`` envs, then serve reset / step / close messages."""
+def serve(conn: Connection, open_resource: Callable[[], Any],
+          handlers: Dict[str, Callable[[Any, Any], Any]], hello: Callable[[Any], Any]) -> None:
+    """Run a worker's command loop on ``conn`` (the one loop every worker process runs).
+
+    ``open_resource()`` makes what the worker holds (envs, an env); ``('ok', hello(it))`` is
+    sent once it exists. Each message ``(command, arg)`` whose command has a handler is
+    answered ``('ok', handler(it, arg))``; any other command ends the loop. An exception is
+    sent as ``('error', ConfigError or one line)`` for the parent to raise; a closed pipe
+    just ends the worker. The resource is closed on the way out, whatever happened.
+    """
     ignore_interrupts()
-    envs: Optional[InProcessEnvs] = None
+    resource = None
     try:
-        envs = InProcessEnvs(env_id, kwargs, count, concurrent=False)
-        conn.send(('ok', envs.spec))
+        resource = open_resource()
+        conn.send(('ok', hello(resource)))
         while True:
             command, arg = conn.recv()
-            if command == 'step':
-                conn.send(('ok', envs.step(arg)))
-            elif command == 'reset':
-                conn.send(('ok', envs.reset(arg)))
-            else:
+            handler = handlers.get(command)
+            if handler is None:
                 break
+            conn.send(('ok', handler(resource, arg)))
     except (EOFError, BrokenPipeError, ConnectionResetError):
         pass  # the parent is gone or closed us
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
@@ -241,12 +246,21 @@ def _env_worker(conn: Connection, env_id: str, kwargs: Optional[Dict[str, Any]],
         except Exception:  # noqa: BLE001 - the parent is gone
             pass
     finally:
-        if envs is not None:
+        if resource is not None:
             try:
-                envs.close()
+                resource.close()
             except Exception:  # noqa: BLE001 - exiting anyway
                 pass
         conn.close()
+
+
+def _env_worker(conn: Connection, env_id: str, kwargs: Optional[Dict[str, Any]], count: int
+                ) -> None:
+    """Run a worker: make ``count`` envs, then serve reset / step / close messages."""
+    serve(conn, lambda: InProcessEnvs(env_id, kwargs, count, concurrent=False),
+          {'step': lambda envs, actions: envs.step(actions),
+           'reset': lambda envs, seeds: envs.reset(seeds)},
+          hello=lambda envs: envs.spec)
 
 
 def one_line(exc: BaseException) -> str:

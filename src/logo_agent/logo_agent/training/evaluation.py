@@ -44,12 +44,11 @@ import threading
 import time
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
-from logo_agent.core.config import ConfigError
 from logo_agent.core.inference import NumpyPolicy
 from logo_agent.core.policies import RunningMeanStd
 from logo_agent.envs.vector import (
-    check_env_id, EnvWorkerError, ignore_interrupts, make_env, one_line, receive,
-    stop_workers, worker_context,
+    check_env_id, EnvWorkerError, make_env, one_line, receive, serve, stop_workers,
+    worker_context,
 )
 import numpy as np
 import torch
@@ -166,34 +165,16 @@ def summarize(rows: Sequence[Dict[str, Any]], prefix: str = '') -> Dict[str, flo
 
 def _evaluation_worker(conn: Any, env_id: str, kwargs: Optional[Dict[str, Any]]) -> None:
     """Run an evaluation worker: make the env, then evaluate each job's policy on it."""
-    ignore_interrupts()
     torch.set_num_threads(1)
-    env = None
-    try:
-        env = make_env(env_id, kwargs)
-        conn.send(('ok', None))
-        while True:
-            command, data = conn.recv()
-            if command != 'evaluate':
-                break
-            job, policy, rms, episodes, seed, actions = pickle.loads(data)
-            t = time.perf_counter()
-            rows = evaluate(policy, env, episodes, seed, rms, actions)
-            conn.send(('ok', (job, rows, time.perf_counter() - t)))
-    except (EOFError, BrokenPipeError, ConnectionResetError):
-        pass  # the parent is gone or closed us
-    except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
-        try:
-            conn.send(('error', exc if isinstance(exc, ConfigError) else one_line(exc)))
-        except Exception:  # noqa: BLE001 - the parent is gone
-            pass
-    finally:
-        if env is not None:
-            try:
-                env.close()
-            except Exception:  # noqa: BLE001 - exiting anyway
-                pass
-        conn.close()
+
+    def run_job(env: Any, data: bytes):
+        # Pickled by this package's own parent process (a policy copy), not a user file.
+        job, policy, rms, episodes, seed, actions = pickle.loads(data)
+        t = time.perf_counter()
+        rows = evaluate(policy, env, episodes, seed, rms, actions)
+        return job, rows, time.perf_counter() - t
+
+    serve(conn, lambda: make_env(env_id, kwargs), {'evaluate': run_job}, hello=lambda env: None)
 
 
 class EvaluationWorker:
