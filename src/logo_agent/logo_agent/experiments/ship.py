@@ -29,6 +29,7 @@ from logo_agent.core.fileio import write_text
 from logo_agent.core.inference import InferenceError, NumpyPolicy
 from logo_agent.envs.robot import register
 from logo_agent.tasks import load_task_config
+from logo_agent.tasks.controller import ACTION_SELECTIONS
 from logo_agent.training.evaluation import evaluate, for_json, summarize
 
 
@@ -79,7 +80,7 @@ def ship_policy(checkpoint: str, out_stem: str, task: str,
     action = dict(policy.meta['action'], table=cfg.action_table.tolist())
     updates: Dict[str, Any] = {'task': cfg.name, 'action': action}
     if action_selection is not None:
-        if action_selection not in ('argmax', 'sample'):
+        if action_selection not in ACTION_SELECTIONS:
             raise ValueError(f"action_selection: expected 'argmax' or 'sample', got "
                              f'{action_selection!r}')
         updates['action_selection'] = action_selection
@@ -93,8 +94,7 @@ def ship_policy(checkpoint: str, out_stem: str, task: str,
     shipped.save_npz(paths[0])
     if projection is None:
         obj = load_checkpoint(checkpoint)
-        obj['meta'] = dict(obj['meta'], **{k: v for k, v in updates.items()
-                                           if k in ('task', 'action', 'action_selection')})
+        obj['meta'] = dict(obj['meta'], **updates)  # no projection: task, action, selection
         obj.pop('trainer', None)  # the optimiser state is not part of a shipped policy
         atomic_torch_save(obj, out_stem + '.pt')
         os.chmod(out_stem + '.pt', 0o644)

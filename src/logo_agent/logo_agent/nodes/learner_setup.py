@@ -174,18 +174,19 @@ def progress_values(row: Dict[str, Any]) -> List[Tuple[str, str]]:
 
 def iteration_line(row: Dict[str, Any], iterations: int) -> str:
     """One log line for an iteration's metrics row: where the run is and how it does."""
-    def num(key: str, fmt: str = '{:.3g}') -> str:
+    def present(key: str) -> bool:
         value = row.get(key)
-        if value is None or (isinstance(value, float) and math.isnan(value)):
-            return '-'
-        return fmt.format(value)
+        return value is not None and not (isinstance(value, float) and math.isnan(value))
+
+    def num(key: str, fmt: str = '{:.3g}') -> str:
+        return fmt.format(row[key]) if present(key) else '-'
 
     parts = [f"iteration {int(row['iteration']) + 1}/{iterations}",
              f"{int(row.get('env_steps', 0))} steps", f"train return {num('train_return')}"]
-    if not math.isnan(float(row.get('train_success_rate', math.nan))):
+    if present('train_success_rate'):  # robot tasks only
         parts.append(f"train success {num('train_success_rate', '{:.0%}')}")
     parts.append(f"eval return {num('eval_return')}")
-    if not math.isnan(float(row.get('eval_success_rate', math.nan))):
+    if present('eval_success_rate'):
         parts.append(f"eval success {num('eval_success_rate', '{:.0%}')}")
     parts += [f"delta_k {num('delta_k')}", f"{num('wall_time', '{:.0f}')} s"]
     return ', '.join(parts)
