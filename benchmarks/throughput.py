@@ -58,6 +58,7 @@ from logo_agent.training.rollout import make_env, VectorRollout  # noqa: E402
 from logo_agent.training.trainer import Trainer  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
+from update_speed import sb3_train_timer  # noqa: E402 - the sibling benchmark's timer
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / 'benchmarks' / 'results'
@@ -132,25 +133,11 @@ def rollout_rate(cfg, num_envs: int, total_steps: int, dtype: torch.dtype) -> fl
 
 
 def make_sb3(cfg, batch: int):
-    """Return a function timing sb3-contrib ``TRPO.train()`` on one buffer (seconds)."""
-    from sb3_contrib import TRPO  # optional benchmark dependency (requirements-dev)
-    from stable_baselines3.common.logger import Logger
-
+    """Return a function timing sb3-contrib ``TRPO.train()`` on one buffer (seconds), and env."""
     env_id = cfg.env.eval_id or cfg.env.id
     kwargs = cfg.env.eval_kwargs if cfg.env.eval_id else cfg.env.kwargs
     env = make_env(env_id, kwargs)
-    arch = [int(h) for h in cfg.algorithm.hidden]
-    model = TRPO('MlpPolicy', env, n_steps=batch, batch_size=128, seed=0, verbose=0,
-                 device='cpu', policy_kwargs={'net_arch': {'pi': arch, 'vf': arch},
-                                              'activation_fn': torch.nn.Tanh})
-    model.set_logger(Logger(None, []))  # configure(None) would make a /tmp/SB3-* dir
-    model.learn(total_timesteps=batch)  # collects one buffer and runs one train()
-
-    def run() -> float:
-        t0 = time.perf_counter()
-        model.train()
-        return time.perf_counter() - t0
-    return run, env
+    return sb3_train_timer(env, batch, cfg.algorithm.hidden), env
 
 
 def make_update(trainer: Trainer):

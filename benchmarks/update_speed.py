@@ -95,24 +95,32 @@ def make_logo(task: str, dtype: str, fvp: str, value_iters: int = 25
     return run, learner, batch
 
 
-def make_sb3(task: str) -> Callable[[], float]:
-    """Return a function timing sb3-contrib TRPO.train() on its buffer (seconds)."""
-    import gymnasium  # optional benchmark dependencies (requirements-dev)
-    from sb3_contrib import TRPO
+def sb3_train_timer(env, batch: int, hidden=(128, 128)) -> Callable[[], float]:
+    """Return a function timing sb3-contrib ``TRPO.train()`` on one buffer of ``env`` (seconds).
+
+    The buffer holds ``batch`` steps; policy and value are tanh MLPs of ``hidden``, as LOGO's.
+    """
+    from sb3_contrib import TRPO  # optional benchmark dependencies (requirements-dev)
     from stable_baselines3.common.logger import Logger
 
-    env = gymnasium.make(TASKS[task][1])
-    model = TRPO('MlpPolicy', env, n_steps=BATCH, seed=0, verbose=0,
-                 device='cpu', policy_kwargs={'net_arch': {'pi': [128, 128], 'vf': [128, 128]},
-                                              'activation_fn': torch.nn.Tanh})
+    arch = [int(h) for h in hidden]
+    model = TRPO('MlpPolicy', env, n_steps=batch, seed=0, verbose=0, device='cpu',
+                 policy_kwargs={'net_arch': {'pi': arch, 'vf': arch},
+                                'activation_fn': torch.nn.Tanh})
     model.set_logger(Logger(None, []))  # configure(None) would make a /tmp/SB3-* dir
-    model.learn(total_timesteps=BATCH)  # collects one buffer and runs one train()
+    model.learn(total_timesteps=batch)  # collects one buffer and runs one train()
 
     def run() -> float:
         t0 = time.perf_counter()
         model.train()
         return time.perf_counter() - t0
     return run
+
+
+def make_sb3(task: str) -> Callable[[], float]:
+    """Return a function timing sb3-contrib TRPO.train() on its buffer (seconds)."""
+    import gymnasium  # optional benchmark dependency (requirements-dev)
+    return sb3_train_timer(gymnasium.make(TASKS[task][1]), BATCH)
 
 
 PROFILE_HEADER = '''# Where one LOGO update spends its time
