@@ -405,3 +405,36 @@ def test_policy_node_stops_on_an_unreachable_goal(tmp_path):
         code = _stop(proc, log)
         robot.close()
     assert code == 0, log_path.read_text()[-3000:]
+
+
+def test_graph_check_waits_for_an_endpoints_node_name(monkeypatch):
+    """DDS shows an endpoint before its node's name: the error names the node, once."""
+    from types import MethodType, SimpleNamespace
+    from logo_agent.nodes import policy_node
+
+    def endpoint(name, gid, msgtype):
+        return SimpleNamespace(node_name=name, node_namespace='_NODE_NAMESPACE_UNKNOWN_',
+                               endpoint_gid=[gid] * 16, topic_type=msgtype, qos_profile=None)
+
+    ours = endpoint('policy_node', 1, policy_node.TWIST_STAMPED_TYPE)
+    ours.node_namespace = '/'
+    bringup = endpoint('_NODE_NAME_UNKNOWN_', 2, policy_node.TWIST_TYPE)
+    node = SimpleNamespace(stamped=True, cmd_pub=SimpleNamespace(topic_name='/cmd_vel'),
+                           _inputs={}, _unnamed_since={},
+                           get_publishers_info_by_topic=lambda topic: [ours],
+                           get_subscriptions_info_by_topic=lambda topic: [bringup])
+    node._is_self = lambda info: info is ours
+    node._owner = MethodType(policy_node.PolicyNode._owner, node)
+    clock = [50.0]
+    monkeypatch.setattr(policy_node.time, 'monotonic', lambda: clock[0])
+    assert policy_node.PolicyNode.graph_problems(node) == []
+    clock[0] += 1.0
+    bringup.node_name, bringup.node_namespace = 'turtlebot3_node', '/'
+    problems = policy_node.PolicyNode.graph_problems(node)
+    assert len(problems) == 1 and '/turtlebot3_node subscribes' in problems[0]
+    bringup.node_name = '_NODE_NAME_UNKNOWN_'  # never named: reported after the grace period
+    bringup.endpoint_gid = [3] * 16
+    assert policy_node.PolicyNode.graph_problems(node) == []
+    clock[0] += policy_node.NAME_GRACE
+    problems = policy_node.PolicyNode.graph_problems(node)
+    assert len(problems) == 1 and 'node is unknown' in problems[0]

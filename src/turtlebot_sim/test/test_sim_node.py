@@ -668,3 +668,43 @@ def test_an_empty_start_pose_is_the_worlds_own(tmp_path) -> None:
         assert 'start (0, 0, 1.57)' in sim.log()
     finally:
         sim.stop()
+
+
+def test_cmd_vel_check_waits_for_a_publishers_node_name(monkeypatch) -> None:
+    """DDS shows an endpoint before its node's name: the check names the node, once.
+
+    Replays what a loaded machine produced: the first check sees the rmw's placeholder
+    name, a later one the real name. One error, with the real name, must come out.
+    """
+    from types import SimpleNamespace
+    from turtlebot_sim import sim_node
+    errors: List[str] = []
+    info = SimpleNamespace(node_name='_NODE_NAME_UNKNOWN_',
+                           node_namespace='_NODE_NAMESPACE_UNKNOWN_',
+                           endpoint_gid=[7] * 16, topic_type='geometry_msgs/msg/Twist',
+                           qos_profile=SimpleNamespace(reliability=None))
+    node = SimpleNamespace(
+        cmd_sub=SimpleNamespace(topic_name='/cmd_vel'),
+        get_publishers_info_by_topic=lambda topic: [info],
+        config=SimpleNamespace(cmd_vel_stamped=True), _cmd_type=sim_node.STAMPED_TYPE,
+        _warned_peers=set(), _unnamed_since={},
+        get_logger=lambda: SimpleNamespace(error=errors.append))
+    clock = [100.0]
+    monkeypatch.setattr(sim_node.time, 'monotonic', lambda: clock[0])
+    sim_node.SimNode.check_cmd_vel_peers(node)
+    assert errors == []
+    clock[0] += 1.0
+    info.node_name, info.node_namespace = 'twist_teleop', '/'
+    sim_node.SimNode.check_cmd_vel_peers(node)
+    sim_node.SimNode.check_cmd_vel_peers(node)
+    assert len(errors) == 1 and '/twist_teleop publishes geometry_msgs/msg/Twist' in errors[0]
+    # A publisher that never gets a name is still reported, after the grace period.
+    other = SimpleNamespace(node_name='_NODE_NAME_UNKNOWN_', node_namespace='',
+                            endpoint_gid=[9] * 16, topic_type='geometry_msgs/msg/Twist',
+                            qos_profile=SimpleNamespace(reliability=None))
+    node.get_publishers_info_by_topic = lambda topic: [info, other]
+    sim_node.SimNode.check_cmd_vel_peers(node)
+    assert len(errors) == 1
+    clock[0] += sim_node.NAME_GRACE
+    sim_node.SimNode.check_cmd_vel_peers(node)
+    assert len(errors) == 2 and 'node is unknown' in errors[1]

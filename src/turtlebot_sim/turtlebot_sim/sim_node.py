@@ -175,6 +175,22 @@ def _stamp(seconds: float) -> 'TimeMsg':
     return TimeMsg(sec=nanos // 1_000_000_000, nanosec=nanos % 1_000_000_000)
 
 
+# How long a publisher may stay without a discovered node name before it is reported as such
+# (DDS announces an endpoint before its participant's ROS node names, so a check in between
+# sees the rmw's placeholder name).
+NAME_GRACE = 5.0
+_UNKNOWN_NAMES = ('', '_NODE_NAME_UNKNOWN_')
+
+
+def _endpoint_owner(info: Any, first_seen: float, now: float) -> Optional[str]:
+    """Return 'namespace/name' of an endpoint's node, or None while it may still be learnt."""
+    if info.node_name not in _UNKNOWN_NAMES:
+        return '%s/%s' % (info.node_namespace.rstrip('/'), info.node_name)
+    if now - first_seen < NAME_GRACE:
+        return None
+    return 'a publisher whose node is unknown (not a ROS node?)'
+
+
 class SimNode(Node):
     """The simulator node; see the module docstring for topics, modes and parameters."""
 
@@ -206,7 +222,8 @@ class SimNode(Node):
         self._joints_msg = JointState(name=['wheel_left_joint', 'wheel_right_joint'])
         self._joints_msg.header.frame_id = 'base_link'
         self._clock_msg = Clock()
-        self._warned_peers: Set[Tuple[str, str, bytes, str]] = set()
+        self._warned_peers: Set[Tuple[bytes, str]] = set()
+        self._unnamed_since: Dict[bytes, float] = {}
 
         self.odom_pub = self.create_publisher(Odometry, 'odom', RELIABLE)
         self.scan_pub = (self.create_publisher(LaserScan, 'scan', RELIABLE)
@@ -272,27 +289,31 @@ class SimNode(Node):
     def check_cmd_vel_peers(self) -> None:
         """Log one error per cmd_vel publisher whose type or QoS can never reach the sim."""
         topic = self.cmd_sub.topic_name
+        now = time.monotonic()
         for info in self.get_publishers_info_by_topic(topic):
-            who = ('%s/%s' % (info.node_namespace.rstrip('/'), info.node_name)
-                   if info.node_name else 'a publisher')
-            problem = ''
+            gid = bytes(info.endpoint_gid)
+            who = _endpoint_owner(info, self._unnamed_since.setdefault(gid, now), now)
+            if who is None:  # its node's name has not been discovered yet: next check
+                continue
+            kind, problem = '', ''
             if info.topic_type != self._cmd_type:
                 fix = ('set the sim parameter cmd_vel_stamped:=%s (or make the publisher send %s)'
                        % ('false' if self.config.cmd_vel_stamped else 'true', self._cmd_type)
                        if info.topic_type in (STAMPED_TYPE, TWIST_TYPE) else
                        'publish %s (cmd_vel_stamped:=true) or %s (cmd_vel_stamped:=false)'
                        % (STAMPED_TYPE, TWIST_TYPE))
+                kind = 'type'
                 problem = ('cmd_vel type mismatch: %s publishes %s on %s but this sim '
                            'subscribes %s, so its commands never arrive: %s'
                            % (who, info.topic_type, topic, self._cmd_type, fix))
             elif info.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT:
+                kind = 'qos'
                 problem = (
                     'cmd_vel QoS mismatch: %s publishes best_effort on %s but this sim '
                     'subscribes reliable (like turtlebot3_node), so its commands never '
                     'arrive: publish cmd_vel reliable' % (who, topic))
-            key = (info.node_namespace, info.node_name, bytes(info.endpoint_gid), problem)
-            if problem and key not in self._warned_peers:
-                self._warned_peers.add(key)
+            if problem and (gid, kind) not in self._warned_peers:
+                self._warned_peers.add((gid, kind))
                 self.get_logger().error(problem)
 
     def _on_cmd_vel(self, msg: Any) -> None:

@@ -125,9 +125,20 @@ def _qos_text(qos) -> str:
     return f'{name(qos.reliability)}/{name(qos.durability)}'
 
 
-def _node_text(info) -> str:
-    ns = info.node_namespace.rstrip('/')
-    return f'{ns}/{info.node_name}' if info.node_name else '(unknown node)'
+# How long an endpoint may stay without a discovered node name before it is reported as such
+# (DDS announces an endpoint before its participant's ROS node names, so a check in between
+# sees the rmw's placeholder name).
+NAME_GRACE = 5.0
+_UNKNOWN_NAMES = ('', '_NODE_NAME_UNKNOWN_')
+
+
+def _node_text(info, first_seen: float, now: float) -> Optional[str]:
+    """Return 'namespace/name' of an endpoint's node, or None while it may still be learnt."""
+    if info.node_name not in _UNKNOWN_NAMES:
+        return f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+    if now - first_seen < NAME_GRACE:
+        return None
+    return 'an endpoint whose node is unknown (not a ROS node?)'
 
 
 class PolicyNode(Node):
@@ -197,6 +208,7 @@ class PolicyNode(Node):
         self._stop_sent = False  # the one zero command of the current stop went out
         self._warned_no_scan = False
         self._graph_problems: Set[str] = set()
+        self._unnamed_since: Dict[bytes, float] = {}
         self.graph_errors: List[str] = []
         self.load_policy(get('checkpoint').value or default_checkpoint(
             self.task.config.name))
@@ -343,6 +355,12 @@ class PolicyNode(Node):
         return (info.node_name == self.get_name()
                 and info.node_namespace.rstrip('/') == self.get_namespace().rstrip('/'))
 
+    def _owner(self, info) -> Optional[str]:
+        """Return the endpoint's node as text, or None until its name is discovered."""
+        now = time.monotonic()
+        return _node_text(info, self._unnamed_since.setdefault(bytes(info.endpoint_gid), now),
+                          now)
+
     def graph_problems(self) -> List[str]:
         """Return one line per endpoint on cmd_vel, odom or scan that cannot talk to us."""
         problems = []
@@ -359,7 +377,9 @@ class PolicyNode(Node):
         for info in self.get_subscriptions_info_by_topic(topic):
             if self._is_self(info):
                 continue
-            who = _node_text(info)
+            who = self._owner(info)
+            if who is None:  # its node's name is not discovered yet: next check
+                continue
             if info.topic_type != ours:
                 flag = str(not self.stamped).lower()
                 fix = (f"set this node's parameter cmd_vel_stamped: {flag}"
@@ -388,7 +408,9 @@ class PolicyNode(Node):
             for info in self.get_publishers_info_by_topic(topic):
                 if self._is_self(info):
                     continue
-                who = _node_text(info)
+                who = self._owner(info)
+                if who is None:
+                    continue
                 if info.topic_type != msgtype:
                     problems.append(
                         f'{topic}: this node subscribes {msgtype}, {who} publishes '
