@@ -150,3 +150,54 @@ def test_sb3_contrib_trpo_learns_on_a_robot_env():
     action, _ = model.predict(env.observation_space.sample(), deterministic=True)
     assert env.action_space.contains(int(action))
     env.close()
+
+
+def _drive(env, seed, steps=60, action=FORWARD_FAST):
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for _ in range(steps):
+        obs, _, term, trunc, _ = env.step(action)
+        out.append(obs)
+        if term or trunc:
+            break
+    return np.array(out)
+
+
+@pytest.mark.parametrize('model', ['lds01', 'lds02'])
+def test_a_driver_lidar_model_observes_the_same_obstacle(model):
+    """Scans in a real driver's conventions read as the same sectors (to a bin) as ideal ones.
+
+    Same seed, same drive: the poses are identical, and each sector minimum may only move by
+    what the driver's layout changes (LDS-02 points sit up to one degree off the ideal beams,
+    mm rounding), never by a misread 0.0 or NaN.
+    """
+    ideal = _drive(gymnasium.make('logo_agent/KinematicObstacle-v0'), seed=4)
+    driver_env = gymnasium.make('logo_agent/KinematicObstacle-v0', lidar_model=model)
+    driver = _drive(driver_env, seed=4)
+    scan = driver_env.unwrapped.backend.receive().scan
+    assert scan.angle_increment is not None  # read by its geometry, not as a bare array
+    assert np.array_equal(ideal[:, :3], driver[:, :3])
+    near = ideal[:, 3:] < 3.0
+    assert near.any()  # the drive does pass the cylinder
+    assert np.max(np.abs(ideal[:, 3:] - driver[:, 3:])) < 0.06
+
+
+def test_random_lidar_model_draws_every_driver_per_episode():
+    env = gymnasium.make('logo_agent/KinematicObstacle-v0', lidar_model='random')
+    drawn = []
+    for seed in range(12):
+        env.reset(seed=seed)
+        drawn.append(env.unwrapped.backend._lidar.name)
+    assert set(drawn) == {'ideal', 'lds01', 'lds02'}
+    again = gymnasium.make('logo_agent/KinematicObstacle-v0', lidar_model='random')
+    for seed, name in enumerate(drawn):
+        again.reset(seed=seed)
+        assert again.unwrapped.backend._lidar.name == name  # the seed decides
+
+
+def test_lidar_model_errors_name_the_problem():
+    from logo_agent.envs.robot import RobotEnv
+    with pytest.raises(ValueError, match="lidar_model: expected names"):
+        RobotEnv(task='obstacle', lidar_model='lds03')
+    with pytest.raises(ValueError, match="sim node's lidar_model parameter"):
+        RobotEnv(task='obstacle', backend='ros', lidar_model='lds02')

@@ -5,8 +5,9 @@ A backend is one robot driven by (v, omega) commands: a simulator in this proces
 (:class:`logo_agent.envs.ros.RosBackend`). It knows nothing of tasks or rewards.
 """
 import dataclasses
-from typing import Any, Optional, Protocol, Tuple
+from typing import Any, Optional, Protocol, Sequence, Tuple
 
+from logo_agent.tasks.geometry import Scan
 import numpy as np
 
 
@@ -38,19 +39,46 @@ class Backend(Protocol):
 
 
 class SimBackend:
-    """One robot of a turtlebot_sim simulator (KinematicSim or BulletSim)."""
+    """One robot of a turtlebot_sim simulator (KinematicSim or BulletSim).
 
-    def __init__(self, sim: Any) -> None:
+    ``lidar_models``: the drivers whose LaserScan the scan is read as
+    (:mod:`turtlebot_sim.lidar_models`: ``ideal``, ``lds01``, ``lds02``). Empty: the
+    simulator's ideal 360-beam array as is. One name: every scan through that driver's
+    conventions (LDS-01 zeros, LDS-02 NaN bins and varying beam counts). Several: each episode
+    draws one, from the reset's seed, so a policy is trained on what every driver publishes.
+    Collisions stay the simulator's own.
+    """
+
+    def __init__(self, sim: Any, lidar_models: Sequence[str] = ()) -> None:
         self.sim = sim
         self._command = np.zeros((1, 2))
+        self.lidar_models = tuple(lidar_models)
+        self._lidar = None
+        if self.lidar_models:
+            from turtlebot_sim.lidar_models import LIDAR_MODELS  # pure numpy
+            unknown = [name for name in self.lidar_models if name not in LIDAR_MODELS]
+            if unknown:
+                raise ValueError(f'lidar_model: expected names from {LIDAR_MODELS}, got '
+                                 f'{unknown[0]!r}')
 
-    @staticmethod
-    def _reading(state: Any) -> Reading:
+    def _reading(self, state: Any) -> Reading:
         scan = None if state.scan is None else np.asarray(state.scan[0], dtype=np.float64)
+        if scan is not None and self._lidar is not None:
+            fields = self._lidar.convert(scan)
+            scan = Scan(fields.ranges.astype(np.float64), fields.angle_min,
+                        fields.angle_increment, fields.range_min, fields.range_max)
         return Reading(pose=np.asarray(state.pose[0], dtype=np.float64), scan=scan,
                        collision=bool(state.collision[0]), time=float(state.time))
 
     def reset(self, pose: Tuple[float, float, float], seed: Optional[int]) -> Reading:
+        if self.lidar_models:
+            from turtlebot_sim.lidar_models import LidarModel
+            rng = np.random.default_rng(seed)
+            name = self.lidar_models[int(rng.integers(len(self.lidar_models)))]
+            lidar = getattr(getattr(self.sim, 'robot', None), 'lidar', None)
+            self._lidar = LidarModel(name, getattr(lidar, 'range_min', 0.12),
+                                     getattr(lidar, 'range_max', 3.5),
+                                     seed=int(rng.integers(2 ** 31 - 1)))
         return self._reading(self.sim.reset(poses=np.asarray([pose], dtype=np.float64),
                                             seed=seed))
 

@@ -31,7 +31,10 @@ backend reports after reset. Termination: reached, out of bounds, collision; tru
 ``episode_seconds`` (200 steps).
 
 Arguments: ``task`` (a name or YAML path), ``backend``, ``reward``, ``task_overrides``
-(a dict over the task config), ``backend_kwargs`` (passed to the simulator or ROS link).
+(a dict over the task config), ``backend_kwargs`` (passed to the simulator or ROS link),
+``lidar_model`` (in-process sims: read each scan as a real driver publishes it, ``lds01``,
+``lds02``, ``ideal``, a list of them or ``random``, one drawn per episode; the default None
+observes the sim's ideal array).
 """
 import math
 from typing import Any, Dict, Mapping, Optional, Tuple
@@ -56,22 +59,45 @@ ENV_IDS = {
 REWARDS = ('sparse', 'dense')
 
 
-def make_backend(name: str, task: RobotTask, backend_kwargs: Mapping[str, Any]) -> Backend:
-    """Build a backend by name for a task."""
+def lidar_model_names(lidar_model: Any) -> Tuple[str, ...]:
+    """Names behind the envs' ``lidar_model`` argument (see :class:`SimBackend`).
+
+    None or ``''``: none (the sim's ideal array); ``'random'``: every driver model; a name
+    or a list of names: those.
+    """
+    if lidar_model in (None, ''):
+        return ()
+    if lidar_model == 'random':
+        from turtlebot_sim.lidar_models import LIDAR_MODELS  # pure numpy
+        return tuple(LIDAR_MODELS)
+    names = (lidar_model,) if isinstance(lidar_model, str) else tuple(lidar_model)
+    if not names or not all(isinstance(name, str) for name in names):
+        raise ValueError(f"lidar_model: expected a model name, a list of them or 'random', "
+                         f'got {lidar_model!r}')
+    return names
+
+
+def make_backend(name: str, task: RobotTask, backend_kwargs: Mapping[str, Any],
+                 lidar_model: Any = None) -> Backend:
+    """Build a backend by name for a task (``lidar_model``: see :class:`SimBackend`)."""
     cfg = task.config
     kwargs = dict(backend_kwargs)
+    lidar_models = lidar_model_names(lidar_model)
+    if lidar_models and name == 'ros':
+        raise ValueError('lidar_model: the ros backend reads the scans the robot or sim '
+                         "publishes; set the sim node's lidar_model parameter instead")
     if name == 'kinematic':
         from turtlebot_sim.kinematic import KinematicSim  # lazy: see make_backend
         kwargs.setdefault('control_period', cfg.control_period)
         kwargs.setdefault('world', cfg.world)
         kwargs.setdefault('lidar', cfg.uses_lidar)
-        return SimBackend(KinematicSim(num_robots=1, **kwargs))
+        return SimBackend(KinematicSim(num_robots=1, **kwargs), lidar_models)
     if name == 'bullet':
         from turtlebot_sim.bullet import BulletSim  # lazy: pybullet prints a banner on import
         kwargs.setdefault('world', cfg.world)
         kwargs.setdefault('control_period', cfg.control_period)
         kwargs.setdefault('lidar', cfg.uses_lidar)
-        return SimBackend(BulletSim(**kwargs))
+        return SimBackend(BulletSim(**kwargs), lidar_models)
     if name == 'ros':
         kwargs.setdefault('control_period', cfg.control_period)
         kwargs.setdefault('need_scan', cfg.uses_lidar)
@@ -87,8 +113,8 @@ class RobotEnv(gymnasium.Env):
     def __init__(self, task: str = 'waypoint', backend: str = 'kinematic',
                  reward: str = 'sparse', task_overrides: Optional[Mapping[str, Any]] = None,
                  backend_kwargs: Optional[Mapping[str, Any]] = None,
-                 render_mode: Optional[str] = None, backend_instance: Optional[Any] = None
-                 ) -> None:
+                 render_mode: Optional[str] = None, backend_instance: Optional[Any] = None,
+                 lidar_model: Any = None) -> None:
         if reward not in REWARDS:
             raise ValueError(f'reward: expected one of {REWARDS}, got {reward!r}')
         if render_mode is not None:
@@ -106,7 +132,8 @@ class RobotEnv(gymnasium.Env):
         self.observation_space = spaces.Box(np.array(low, np.float32),
                                             np.array(high, np.float32), dtype=np.float32)
         self.backend = (backend_instance if backend_instance is not None
-                        else make_backend(backend, self.task, backend_kwargs or {}))
+                        else make_backend(backend, self.task, backend_kwargs or {},
+                                          lidar_model))
         self._start = np.asarray(cfg.start_pose, dtype=np.float64)
         self._waypoint = np.zeros(2)
         self._steps = 0
