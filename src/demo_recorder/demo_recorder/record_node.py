@@ -23,11 +23,11 @@ from typing import Dict, List, Optional, Tuple
 
 from demo_recorder.bagio import BagWriter, default_bag_path, qos_from_profile
 from demo_recorder.reader import BagError
+from demo_recorder.rosargs import node_args
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.utilities import remove_ros_args
 from std_srvs.srv import Trigger
 
 
@@ -295,7 +295,7 @@ def _node_class():
 
 
 def main(args: Optional[List[str]] = None) -> int:
-    argv = remove_ros_args(sys.argv if args is None else args)[1:]
+    argv = node_args('record', sys.argv if args is None else args)
     options = build_parser().parse_args(argv)
 
     overrides = {'output': options.output, 'storage': options.storage,

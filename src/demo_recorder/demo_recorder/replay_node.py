@@ -15,11 +15,11 @@ from typing import Dict, List, Optional, Tuple
 from demo_recorder.bagio import iter_raw_messages
 from demo_recorder.reader import _jazzy_typestore, _open_reader, BagError
 from demo_recorder.record_node import import_message_type
+from demo_recorder.rosargs import node_args
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 
 
@@ -150,7 +150,7 @@ def _clock(cls, nanoseconds: int):
 
 
 def main(args: Optional[List[str]] = None) -> int:
-    argv = remove_ros_args(sys.argv if args is None else args)[1:]
+    argv = node_args('replay', sys.argv if args is None else args)
     options = build_parser().parse_args(argv)
     if options.rate <= 0:
         sys.stderr.write(f'replay: --rate must be > 0, got {options.rate}\n')

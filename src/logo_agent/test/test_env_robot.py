@@ -197,7 +197,7 @@ def test_random_lidar_model_draws_every_driver_per_episode():
 
 def test_lidar_model_errors_name_the_problem():
     from logo_agent.envs.robot import RobotEnv
-    with pytest.raises(ValueError, match="lidar_model: expected names"):
+    with pytest.raises(ValueError, match='lidar_model: expected names'):
         RobotEnv(task='obstacle', lidar_model='lds03')
     with pytest.raises(ValueError, match="sim node's lidar_model parameter"):
         RobotEnv(task='obstacle', backend='ros', lidar_model='lds02')

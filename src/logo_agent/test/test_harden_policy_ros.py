@@ -438,3 +438,58 @@ def test_graph_check_waits_for_an_endpoints_node_name(monkeypatch):
     clock[0] += policy_node.NAME_GRACE
     problems = policy_node.PolicyNode.graph_problems(node)
     assert len(problems) == 1 and 'node is unknown' in problems[0]
+
+
+def test_integer_waypoints_drive_and_sighup_stops_the_robot(tmp_path):
+    """Integer waypoints are numbers; a closed terminal (SIGHUP) stops the robot.
+
+    `-p waypoints:=[0, 100]` is how people type them. SIGHUP must end in a zero command, as
+    SIGINT and SIGTERM do.
+    """
+    import signal
+    ns = '/hardhup'
+    robot = ScriptedRobot(ns)
+    log_path = tmp_path / 'policy.log'
+    proc, log = _start(ns, log_path, f'checkpoint:={fixed_policy(tmp_path / "f.npz", FORWARD)}',
+                       'waypoints:=[0, 100]')
+    alive = {'proc': proc, 'log_path': log_path}
+    try:
+        _wait(lambda: _driving(robot.since(time.monotonic() - 0.3)), 30, 'driving', **alive)
+        t_hup = time.monotonic()
+        proc.send_signal(signal.SIGHUP)
+        code = proc.wait(timeout=10)
+        time.sleep(0.3)
+        after = robot.since(t_hup)
+    finally:
+        stop_processes([proc])
+        log.close()
+        robot.close()
+    assert code == 0, log_path.read_text()[-3000:]
+    assert after and after[-1][1:] == (0.0, 0.0), after
+
+
+@pytest.mark.parametrize('param, message', [
+    ('waypoints:=[a, b]', 'parameter waypoints: expected a list of numbers'),
+    ('control_rate:=fast', 'parameter control_rate: expected a number'),
+    ('cmd_vel_stamped:=1', 'parameter cmd_vel_stamped: expected true or false'),
+])
+def test_a_parameter_of_the_wrong_type_is_one_line(tmp_path, param, message):
+    exe = [str(EXE)] if EXE.exists() else [sys.executable, '-m', 'logo_agent.nodes.policy_node']
+    out = subprocess.run(exe + ['--ros-args', '-p', param, '-r', '__ns:=/hardparam'],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f'policy: {message}'), out.stderr
+    assert 'Traceback' not in out.stderr + out.stdout
+
+
+def test_a_params_file_rcl_cannot_parse_is_one_line(tmp_path):
+    params = tmp_path / 'mixed.yaml'
+    params.write_text('policy:\n  ros__parameters:\n    waypoints: [1.0, 2]\n')
+    exe = [str(EXE)] if EXE.exists() else [sys.executable, '-m', 'logo_agent.nodes.policy_node']
+    out = subprocess.run(exe + ['--ros-args', '--params-file', str(params)],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('policy: ') and 'line_num 3' in lines[0]
+    assert '[1.0, 2.0]' in lines[0] and '.c:' not in lines[0], lines

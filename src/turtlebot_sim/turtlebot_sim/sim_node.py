@@ -50,6 +50,7 @@ import argparse
 import array
 import dataclasses
 import math
+import re
 import sys
 import time
 from typing import Any, Dict, List, Optional, Set, Tuple
@@ -145,7 +146,13 @@ def _run(args: Optional[List[str]]) -> int:
 
 def main(args: Optional[List[str]] = None) -> int:
     argv = sys.argv if args is None else args
-    build_parser().parse_args(remove_ros_args(argv)[1:])
+    try:
+        rest = remove_ros_args(argv)[1:]
+    except RuntimeError as error:  # rcl's own argument errors (a params file, a remap)
+        text = re.sub(r',? at /\S+:\d+', '', ' '.join(str(error).split()))
+        sys.stderr.write('sim: %s\n' % text)
+        return 2
+    build_parser().parse_args(rest)
     return _run(argv)
 
 

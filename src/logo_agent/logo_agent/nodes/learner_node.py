@@ -25,6 +25,7 @@ import time
 import traceback
 from typing import Any, Dict, List, Optional
 
+from demo_recorder.rosargs import node_args
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from logo_agent.core.config import ConfigError
 from logo_agent.core.inference import export_npz
@@ -45,7 +46,6 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
 from std_msgs.msg import String
 
 
@@ -229,7 +229,7 @@ def _raise_interrupt(signum, frame) -> None:
 
 def main(args: Optional[List[str]] = None) -> int:
     argv = sys.argv if args is None else args
-    build_parser().parse_args(remove_ros_args(argv)[1:])
+    build_parser().parse_args(node_args('learner', argv))
     limit_torch_threads()
 
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)

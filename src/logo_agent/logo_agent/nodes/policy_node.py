@@ -48,6 +48,7 @@ timeout): if this process dies without a shutdown (SIGKILL, power), nothing stop
 which is what a command multiplexer with a timeout in front of the robot is for.
 """
 import argparse
+import array
 import json
 import math
 import os
@@ -57,6 +58,7 @@ import time
 from typing import Dict, List, Optional, Set, Tuple
 
 from demo_recorder.reader import yaw_from_quaternion
+from demo_recorder.rosargs import node_args
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from logo_agent.core.inference import InferenceError, NumpyPolicy
 from logo_agent.core.paths import pretrained
@@ -65,20 +67,18 @@ from logo_agent.tasks.controller import (
     ControllerConfig, Decision, parse_waypoints, PolicyController,
 )
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, qos_check_compatible, qos_profile_sensor_data,
     QoSCompatibility, QoSProfile, ReliabilityPolicy,
 )
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -141,62 +141,89 @@ def _node_text(info, first_seen: float, now: float) -> Optional[str]:
     return 'an endpoint whose node is unknown (not a ROS node?)'
 
 
+#: The node's parameters and their defaults (None: a list of numbers, empty by default).
+PARAMETERS = {
+    'checkpoint': '', 'task': 'waypoint', 'control_rate': 10.0, 'trigger': 'timer',
+    'sensor_timeout': 0.5, 'waypoints': None, 'goal_tolerance': 0.0, 'goal_timeout': 0.0,
+    'max_linear': 0.22, 'max_angular': 2.84, 'stop_distance': 0.18, 'stop_half_angle': 30.0,
+    'odom_frame': 'odom', 'cmd_vel_stamped': True, 'cmd_vel_frame_id': '',
+    'graph_check_period': 1.0, 'checkpoint_topic': '', 'action_selection': 'auto', 'seed': 0,
+}
+
+
+def coerce_parameter(name: str, value, default):
+    """Return a ROS parameter value as its default's kind, or raise a one-line ValueError.
+
+    Integers pass as numbers (``-p control_rate:=10``); None (unset) gives the default; a
+    default of None is a list of numbers (``[]`` reads as unset).
+    """
+    if value is None:
+        return [] if default is None else default
+    if default is None:
+        items = list(value) if isinstance(value, (list, tuple, array.array)) else None
+        if items is None or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                    for v in items):
+            raise ValueError(f'parameter {name}: expected a list of numbers such as '
+                             f'[1.0, 0.5, 2.0, 0.0], got {value!r}')
+        return [float(v) for v in items]
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ValueError(f'parameter {name}: expected true or false, got {value!r}')
+        return value
+    if isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f'parameter {name}: expected a number, got {value!r}')
+        return float(value)
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f'parameter {name}: expected an integer, got {value!r}')
+        return value
+    if not isinstance(value, str):
+        raise ValueError(f'parameter {name}: expected a string, got {value!r}')
+    return value
+
+
 class PolicyNode(Node):
     """Thin plumbing around PolicyController."""
 
+    def _declare(self, name: str, default):
+        descriptor = ParameterDescriptor(dynamic_typing=True)
+        value = self.declare_parameter(name, default, descriptor).value
+        return coerce_parameter(name, value, default)
+
     def __init__(self) -> None:
         super().__init__('policy')
-        p = self.declare_parameter
-        p('checkpoint', '')
-        p('task', 'waypoint')
-        p('control_rate', 10.0)
-        p('trigger', 'timer')
-        p('sensor_timeout', 0.5)
-        p('waypoints', Parameter.Type.DOUBLE_ARRAY)
-        p('goal_tolerance', 0.0)
-        p('goal_timeout', 0.0)
-        p('max_linear', 0.22)
-        p('max_angular', 2.84)
-        p('stop_distance', 0.18)
-        p('stop_half_angle', 30.0)
-        p('odom_frame', 'odom')
-        p('cmd_vel_stamped', True)
-        p('cmd_vel_frame_id', '')
-        p('graph_check_period', 1.0)
-        p('checkpoint_topic', '')
-        p('action_selection', 'auto')
-        p('seed', 0)
-        get = self.get_parameter
-        self.task = load_task(get('task').value)
+        # Any type is accepted on the command line and coerced here, so that `-p
+        # waypoints:=[1, 2]` or `-p control_rate:=10` work and a wrong type is one clear line.
+        params = {name: self._declare(name, default) for name, default in PARAMETERS.items()}
+
+        self.task = load_task(params['task'])
         self.controller = PolicyController(self.task, ControllerConfig(
-            sensor_timeout=float(get('sensor_timeout').value),
-            max_linear=float(get('max_linear').value),
-            max_angular=float(get('max_angular').value),
-            goal_tolerance=float(get('goal_tolerance').value),
-            goal_timeout=float(get('goal_timeout').value),
-            stop_distance=float(get('stop_distance').value),
-            stop_half_angle=float(get('stop_half_angle').value),
-            action_selection=get('action_selection').value,
-            seed=int(get('seed').value)))
-        try:
-            waypoints = get('waypoints').value
-        except ParameterUninitializedException:
-            waypoints = None
+            sensor_timeout=float(params['sensor_timeout']),
+            max_linear=float(params['max_linear']),
+            max_angular=float(params['max_angular']),
+            goal_tolerance=float(params['goal_tolerance']),
+            goal_timeout=float(params['goal_timeout']),
+            stop_distance=float(params['stop_distance']),
+            stop_half_angle=float(params['stop_half_angle']),
+            action_selection=params['action_selection'],
+            seed=int(params['seed'])))
+        waypoints = params['waypoints']
         if waypoints:
             self.controller.set_goals(parse_waypoints(waypoints))
-        self.trigger = get('trigger').value
+        self.trigger = params['trigger']
         if self.trigger not in ('timer', 'odom'):
             raise ValueError(f"parameter trigger: expected 'timer' or 'odom', got "
                              f'{self.trigger!r}')
-        rate = float(get('control_rate').value)
+        rate = float(params['control_rate'])
         if not (math.isfinite(rate) and rate > 0):
             raise ValueError(f'parameter control_rate: expected a positive rate, got {rate}')
-        self.stamped = bool(get('cmd_vel_stamped').value)
-        self.frame_id = get('cmd_vel_frame_id').value
-        self.odom_frame = str(get('odom_frame').value).lstrip('/')
+        self.stamped = bool(params['cmd_vel_stamped'])
+        self.frame_id = params['cmd_vel_frame_id']
+        self.odom_frame = str(params['odom_frame']).lstrip('/')
         if not self.odom_frame:
             raise ValueError("parameter odom_frame: expected a frame name such as 'odom'")
-        graph_period = float(get('graph_check_period').value)
+        graph_period = float(params['graph_check_period'])
         if not (math.isfinite(graph_period) and graph_period > 0):
             raise ValueError(f'parameter graph_check_period: expected positive seconds, got '
                              f'{graph_period}')
@@ -210,7 +237,7 @@ class PolicyNode(Node):
         self._graph_problems: Set[str] = set()
         self._unnamed_since: Dict[bytes, float] = {}
         self.graph_errors: List[str] = []
-        self.load_policy(get('checkpoint').value or default_checkpoint(
+        self.load_policy(params['checkpoint'] or default_checkpoint(
             self.task.config.name))
         if self.controller.policy is None:
             raise ValueError(f'no policy: {self.last_error}')
@@ -235,7 +262,7 @@ class PolicyNode(Node):
             self._inputs['scan'] = (SCAN_TYPE, sub.topic_name)
         self.create_subscription(PoseStamped, 'goal_pose', self.on_goal, 10)
         self.create_service(Trigger, '~/reload', self.on_reload)
-        topic = get('checkpoint_topic').value
+        topic = params['checkpoint_topic']
         if topic:
             self.create_subscription(String, topic, self.on_checkpoint, LATCHED)
         if self.trigger == 'timer':
@@ -535,11 +562,12 @@ def _raise_interrupt(signum, frame) -> None:
 
 def main(args: Optional[List[str]] = None) -> int:
     argv = sys.argv if args is None else args
-    build_parser().parse_args(remove_ros_args(argv)[1:])
+    build_parser().parse_args(node_args('policy', argv))
 
     # Our own SIGINT/SIGTERM handling, so the context is still alive to send the final stop.
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGTERM, _raise_interrupt)
+    signal.signal(signal.SIGHUP, _raise_interrupt)  # its terminal closed: stop the robot too
     node = None
     code = 0
     try:
