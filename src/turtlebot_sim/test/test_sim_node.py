@@ -477,6 +477,9 @@ class DropinClient(Spinner):
             node.create_subscription(LaserScan, ns + '/scan', self.scans[key].append, 10)
         node.create_subscription(JointState, '/dropin/joint_states', self.joints.append,
                                  qos_profile_sensor_data)
+        from sensor_msgs.msg import Imu
+        self.imus: List = []
+        node.create_subscription(Imu, '/dropin/imu', self.imus.append, 10)
         self.latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.string_type = String
 
@@ -543,6 +546,30 @@ def test_dropin_drives_on_twist_stamped_and_holds_the_last_command(dropin) -> No
     np.testing.assert_allclose(client.joints[-1].velocity, 0.2 / 0.033, rtol=0.05)
     client.send(0.0, 0.0)
     assert client.spin_until(lambda: abs(client.odoms[-1].twist.twist.linear.x) < 0.005, 10.0)
+
+
+def test_dropin_imu_follows_the_drive(dropin) -> None:
+    """The imu is in imu_link: orientation = odom yaw, gyro = yaw rate, +g, v*omega lateral."""
+    client, _ = dropin
+    assert client.spin_until(lambda: len(client.imus) > 3 and bool(client.odoms), 20.0), \
+        'a default-QoS client got no imu'
+    rest = client.imus[-1]
+    assert rest.header.frame_id == 'imu_link'
+    assert rest.linear_acceleration.z == pytest.approx(9.80665, abs=0.1)
+    client.send(0.2, 1.0)                                   # a steady left turn
+    assert client.spin_until(lambda: client.odoms[-1].twist.twist.angular.z > 0.5, 20.0)
+    client.spin_for(0.5)                                    # (PyBullet's wheels slip: ~0.8)
+    odom = {stamp_ns(m): m for m in client.odoms[-5:]}
+    pairs = [(m, odom[stamp_ns(m)]) for m in client.imus[-5:] if stamp_ns(m) in odom]
+    assert pairs, 'imu and odom do not share stamps'
+    for imu, od in pairs:
+        q, p = imu.orientation, od.pose.pose.orientation
+        assert (q.z, q.w) == pytest.approx((p.z, p.w), abs=1e-6)
+        assert imu.angular_velocity.z == pytest.approx(od.twist.twist.angular.z, abs=0.002)
+        assert imu.linear_acceleration.y == pytest.approx(
+            od.twist.twist.linear.x * od.twist.twist.angular.z, abs=0.1)
+    client.send(0.0, 0.0)
+    assert client.spin_until(lambda: abs(client.odoms[-1].twist.twist.angular.z) < 0.01, 10.0)
 
 
 def test_dropin_latches_the_robot_description(dropin) -> None:

@@ -12,6 +12,7 @@ topic                       type                       QoS                      
 ``odom``                    nav_msgs/Odometry          reliable, volatile, depth 10 30 Hz
 ``scan``                    sensor_msgs/LaserScan      reliable, volatile, depth 10 5 Hz
 ``joint_states``            sensor_msgs/JointState     reliable, volatile, depth 10 30 Hz
+``imu``                     sensor_msgs/Imu            reliable, volatile, depth 10 30 Hz
 ``robot_description``       std_msgs/String            reliable, transient local,   once
                                                        depth 1
 ``/clock``                  rosgraph_msgs/Clock        reliable, depth 10           per step
@@ -23,7 +24,9 @@ topic                       type                       QoS                      
 A reliable publisher reaches both reliable and best-effort subscribers. odom is ``odom`` ->
 ``base_footprint``; scan is in ``base_scan`` (its conventions set by ``lidar_model``: see
 :mod:`turtlebot_sim.lidar_models`); joint_states carries ``wheel_left_joint`` and
-``wheel_right_joint`` positions [rad] and velocities [rad/s] of the simulated wheels; /tf and
+``wheel_right_joint`` positions [rad] and velocities [rad/s] of the simulated wheels; imu is in
+``imu_link`` (yaw orientation, yaw rate, forward/lateral acceleration and +g, with the
+Burger's Gazebo noise; Gazebo samples it at 200 Hz, this sim once per step); /tf and
 /tf_static need tf2_msgs, which has no PyPI wheel: without it one log line says TF is off.
 ``collision`` says whether the robot touched an obstacle during the step whose odom follows.
 Service ``reset_simulation`` (std_srvs/Empty) puts the robot back at its start pose.
@@ -66,7 +69,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState, LaserScan
+from sensor_msgs.msg import Imu, JointState, LaserScan
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Empty
 from turtlebot_sim.bullet import BulletSim
@@ -163,6 +166,10 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
 #: volatile, keep last 10.
 RELIABLE = QoSProfile(depth=10)
 STAMPED_TYPE = 'geometry_msgs/msg/TwistStamped'
+#: The Burger's simulated IMU noise (turtlebot3_gazebo model.sdf) and standard gravity.
+IMU_GYRO_STD = 2e-4
+IMU_ACCEL_STD = 1.7e-2
+GRAVITY = 9.80665
 TWIST_TYPE = 'geometry_msgs/msg/Twist'
 
 
@@ -229,6 +236,9 @@ class SimNode(Node):
         self._joints_msg = JointState(name=['wheel_left_joint', 'wheel_right_joint'])
         self._joints_msg.header.frame_id = 'base_link'
         self._clock_msg = Clock()
+        self._imu_msg = self._make_imu_msg()
+        self._imu_rng = np.random.default_rng(None if cfg.seed is None else cfg.seed + 1)
+        self._last_v: Optional[float] = None
         self._warned_peers: Set[Tuple[bytes, str]] = set()
         self._unnamed_since: Dict[bytes, float] = {}
 
@@ -236,6 +246,7 @@ class SimNode(Node):
         self.scan_pub = (self.create_publisher(LaserScan, 'scan', RELIABLE)
                          if cfg.lidar else None)
         self.joints_pub = self.create_publisher(JointState, 'joint_states', RELIABLE)
+        self.imu_pub = self.create_publisher(Imu, 'imu', RELIABLE)
         self.collision_pub = self.create_publisher(Bool, 'collision', 10)
         self.clock_pub = (self.create_publisher(Clock, '/clock', QoSProfile(depth=10))
                           if cfg.publish_clock else None)
@@ -402,6 +413,7 @@ class SimNode(Node):
         joints.position = [float(v) for v in positions]
         joints.velocity = [float(v) for v in velocities]
         self.joints_pub.publish(joints)
+        self._publish_imu(state, stamp, fresh)
         if scan and self.scan_pub is not None and state.scan is not None:
             msg = self._scan_msg
             if fresh or not msg.ranges:
@@ -429,6 +441,39 @@ class SimNode(Node):
             rotation.x, rotation.y, rotation.z, rotation.w = t.rotation
             out.append(msg)
         return self._tf_type(transforms=out)
+
+    def _publish_imu(self, state: SimState, stamp: 'TimeMsg', fresh: bool) -> None:
+        """Publish imu as Gazebo's TurtleBot3 IMU sensor does, once per step.
+
+        Orientation: the base's yaw in the odom frame (the start frame). Angular velocity:
+        the measured yaw rate. Linear acceleration in imu_link: forward dv/dt, lateral v
+        omega, and +g up (an accelerometer at rest reads the ground's push). Gaussian noise
+        as the Burger's model.sdf (gyro 2e-4 rad/s, accelerometer 1.7e-2 m/s^2).
+        """
+        msg = self._imu_msg
+        msg.header.stamp = stamp
+        yaw = float(state.pose[0, 2])
+        v, omega = float(state.twist[0, 0]), float(state.twist[0, 1])
+        if fresh or self._last_v is None:
+            accel = 0.0 if self._last_v is None else (v - self._last_v) / self.period
+            self._last_v = v
+            gyro = self._imu_rng.normal(0.0, IMU_GYRO_STD, 3)
+            acc = self._imu_rng.normal(0.0, IMU_ACCEL_STD, 3)
+            msg.orientation.z, msg.orientation.w = math.sin(yaw / 2.0), math.cos(yaw / 2.0)
+            msg.angular_velocity.x, msg.angular_velocity.y = float(gyro[0]), float(gyro[1])
+            msg.angular_velocity.z = omega + float(gyro[2])
+            msg.linear_acceleration.x = accel + float(acc[0])
+            msg.linear_acceleration.y = v * omega + float(acc[1])
+            msg.linear_acceleration.z = GRAVITY + float(acc[2])
+        self.imu_pub.publish(msg)
+
+    def _make_imu_msg(self) -> 'Imu':
+        msg = Imu()
+        msg.header.frame_id = 'imu_link'
+        msg.orientation_covariance = np.diag([1e-6, 1e-6, 1e-6]).ravel()
+        msg.angular_velocity_covariance = (IMU_GYRO_STD ** 2 * np.eye(3)).ravel()
+        msg.linear_acceleration_covariance = (IMU_ACCEL_STD ** 2 * np.eye(3)).ravel()
+        return msg
 
     def _make_odom_msg(self) -> 'Odometry':
         msg = Odometry()
