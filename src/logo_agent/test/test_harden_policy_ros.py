@@ -493,3 +493,31 @@ def test_a_params_file_rcl_cannot_parse_is_one_line(tmp_path):
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith('policy: ') and 'line_num 3' in lines[0]
     assert '[1.0, 2.0]' in lines[0] and '.c:' not in lines[0], lines
+
+
+def test_blocked_straight_ahead_sends_one_zero_not_a_stream(tmp_path):
+    """A robot that holds its last command, an obstacle ahead, a policy that wants straight on.
+
+    The node must stop the robot with one zero and then stay silent (a teleop can take over),
+    and drive again once the way is clear.
+    """
+    ns = '/hardblock'
+    robot = ScriptedRobot(ns)
+    log_path = tmp_path / 'policy.log'
+    proc, log = _start(ns, log_path, f'checkpoint:={fixed_policy(tmp_path / "f.npz", FORWARD)}',
+                       'waypoints:=[0.0, 100.0]')
+    alive = {'proc': proc, 'log_path': log_path}
+    try:
+        _wait(lambda: _driving(robot.since(time.monotonic() - 0.3)), 30, 'driving', **alive)
+        t_block = time.monotonic()
+        robot.scan_ranges = [0.15 if (i < 10 or i > 350) else 1.5 for i in range(360)]
+        since, last = _stop_settles(robot, t_block)
+        assert _stopped_once(since), since[-5:]
+        assert last == [], f'a stream while blocked: {last[:5]}'
+        assert robot.last_status().get('reason') == 'obstacle ahead'
+        robot.scan_ranges = [1.5] * 360
+        _wait(lambda: _driving(robot.since(time.monotonic() - 0.3)), 5, 'driving again', **alive)
+    finally:
+        code = _stop(proc, log)
+        robot.close()
+    assert code == 0, log_path.read_text()[-3000:]

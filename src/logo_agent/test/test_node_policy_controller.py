@@ -160,6 +160,9 @@ def test_forward_motion_is_refused_near_an_obstacle_ahead(task):
     ctl.on_scan(lds01(0.0, 0.17), 0.4)
     policy.cmd = (-0.1, 0.5)  # reversing away stays allowed
     assert ctl.decide(0.4).command == (-0.1, 0.5)
+    policy.cmd = (0.22, 0.0)  # straight on: nothing is left of it, so it is a stop
+    d = ctl.decide(0.45)
+    assert not d.driving and d.reason == 'obstacle ahead' and d.command == (0.0, 0.0)
     off, _ = make(task, stop_distance=0.0)
     off.set_goals([(0.0, 1.0)])
     off.on_odom(START, 0.0)

@@ -20,7 +20,8 @@ command, clamped to the robot's limits) or stops with a reason:
 Front stop (both tasks, for robots that hold their last command): while a scan return within
 ``stop_half_angle`` degrees of straight ahead is closer than ``stop_distance`` [m, from the
 lidar], forward motion is refused (v > 0 becomes 0, rotation and reversing stay allowed) and
-the reason is ``obstacle ahead``. ``stop_distance`` 0 turns it off.
+the reason is ``obstacle ahead``; a command left with no rotation is a stop (one zero, not a
+stream that would fight teleop). ``stop_distance`` 0 turns it off.
 
 Waypoints are odom-frame positions and may be reached from any start pose and heading (a
 real robot's odom starts at (0, 0, 0) facing +x; the tasks were trained facing +y).
@@ -261,5 +262,7 @@ class PolicyController:
         v = float(np.clip(command[0], -self.config.max_linear, self.config.max_linear))
         w = float(np.clip(command[1], -self.config.max_angular, self.config.max_angular))
         if v > 0 and ahead < self.config.stop_distance:
+            if w == 0.0:  # nothing left of the command: a stop (one zero, no stream)
+                return self._stop('obstacle ahead')
             return Decision((0.0, w), True, 'obstacle ahead', self.goal_index, goal)
         return Decision((v, w), True, 'tracking', self.goal_index, goal)
