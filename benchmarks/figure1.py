@@ -1,0 +1,210 @@
+#!/usr/bin/env python3
+"""The paper's Figure 1 on MuJoCo: sparse-reward LOGO against its baselines, at the paper's batch.
+
+Tasks (``config/experiments/mujoco_<task>_<method>.yaml``): ``idp`` (DelayedInvertedDouble-
+Pendulum-v5, batch 5000), ``hopper``, ``halfcheetah``, ``walker2d`` (Sparse*-v5, batch 20000).
+Methods: ``logo``, ``logo_censored`` (Setting 2: the discriminator sees o(s) only), ``trpo``
+(sparse), ``expert_trpo`` (dense: the reference), ``bc_trpo``, ``gail``, ``pofd``, ``dapg``,
+and the ablation ``logo_norm_obs`` (``logo`` with ``algorithm.normalize_obs=true``). Every
+run is evaluated on the dense ``-v5`` env (deterministic actions, ``train.eval_episodes``).
+
+The budget is what fits: ``run`` takes ``--iterations N`` (default: the config's) and resumes
+an unfinished run directory, so a longer budget later continues the same runs::
+
+    OMP_NUM_THREADS=1 nice -n 10 python benchmarks/figure1.py run hopper logo 0 1 2 \
+        --iterations 50 --runs-dir /work/runs/figure1
+    python benchmarks/figure1.py summary --runs-dir /work/runs/figure1
+
+``summary`` writes, per task with runs, ``figure1_<task>.png`` (eval return against env
+steps: mean over seeds, min-max band) and ``figure1_<task>_curves.csv``, and one table
+``figure1.md`` / ``figure1.csv``: each method's mean eval return at the largest step count
+every one of its seeds reached for every method of the task (the "equal steps" column), as a
+percentage of the dense expert's at the same steps and of the behavior data's return.
+
+Behavior data: IDP uses our own (``benchmarks/results/idp_behavior_demos.npz``, return about
+340, as the paper's); Hopper, HalfCheetah and Walker2d use the LOGO authors' published
+arrays, whose returns the paper states (table "Demonstration data details"), passed with
+``--demos-dir`` (default: the configs' own paths).
+"""
+import argparse
+import csv
+import io
+import math
+import os
+import sys
+from typing import Dict, List, Tuple
+
+from logo_agent.core.config import load_config
+from logo_agent.core.fileio import write_text
+from logo_agent.training.rundir import read_metrics
+from logo_agent.training.trainer import train
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+TASKS = ('idp', 'hopper', 'halfcheetah', 'walker2d')
+METHODS = {
+    'logo': ('logo', []),
+    'logo_censored': ('logo_censored', []),
+    'trpo': ('trpo', []),
+    'expert_trpo': ('expert_trpo', []),
+    'bc_trpo': ('bc_trpo', []),
+    'gail': ('gail', []),
+    'pofd': ('pofd', []),
+    'dapg': ('dapg', []),
+    'logo_norm_obs': ('logo', ['algorithm.normalize_obs=true']),
+}
+#: Return of the behavior data each task's demonstrations come from.
+BEHAVIOR_RETURN = {'idp': 340.0, 'hopper': 1369.81, 'halfcheetah': 2658.34,
+                   'walker2d': 2449.21}
+DEMO_FILES = {'hopper': 'Hopper.npz', 'halfcheetah': 'HalfCheetah.npz',
+              'walker2d': 'Walker2d.npz'}
+
+
+def run(task: str, method: str, seed: int, runs_dir: str, iterations: int = 0,
+        demos_dir: str = '') -> str:
+    """Train (or continue) one run; return its directory."""
+    suffix, extra = METHODS[method]
+    path = os.path.join(ROOT, 'config', 'experiments', f'mujoco_{task}_{suffix}.yaml')
+    overrides = [f'train.seed={seed}', 'train.progress=false', *extra]
+    if iterations:
+        overrides.append(f'train.iterations={iterations}')
+    if demos_dir and task in DEMO_FILES:
+        cfg = load_config(path, overrides)
+        if cfg.guidance.type == 'demonstrations' or cfg.algorithm.name in ('bc_trpo', 'dapg'):
+            overrides.append(f'guidance.path={os.path.join(demos_dir, DEMO_FILES[task])}')
+    cfg = load_config(path, overrides)
+    run_dir = os.path.join(runs_dir, task, f'{method}_s{seed}')
+    if len(read_metrics(run_dir)) >= cfg.train.iterations:
+        return run_dir
+    resume = os.path.isfile(os.path.join(run_dir, 'checkpoints', 'latest.pt'))
+    train(cfg, run_dir, resume=resume)
+    return run_dir
+
+
+def load_runs(runs_dir: str, task: str) -> Dict[str, Dict[int, List[Tuple[int, float]]]]:
+    """Return {method: {seed: [(env_steps, eval_return), ...]}} of the task's runs on disk."""
+    out: Dict[str, Dict[int, List[Tuple[int, float]]]] = {}
+    base = os.path.join(runs_dir, task)
+    for entry in sorted(os.listdir(base)) if os.path.isdir(base) else []:
+        method, _, seed = entry.rpartition('_s')
+        if method not in METHODS or not seed.isdigit():
+            continue
+        points = [(int(r['env_steps']), float(r['eval_return']))
+                  for r in read_metrics(os.path.join(base, entry))
+                  if math.isfinite(r.get('eval_return', math.nan))]
+        if points:
+            out.setdefault(method, {})[int(seed)] = points
+    return out
+
+
+def value_at(points: List[Tuple[int, float]], steps: int) -> float:
+    """Return the last evaluation at or before ``steps`` (nan if none)."""
+    before = [v for s, v in points if s <= steps]
+    return before[-1] if before else math.nan
+
+
+def summary(runs_dir: str, out_dir: str) -> int:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    table: List[Dict[str, object]] = []
+    for task in TASKS:
+        runs = load_runs(runs_dir, task)
+        if not runs:
+            continue
+        equal = min(points[-1][0] for seeds in runs.values() for points in seeds.values())
+        expert = runs.get('expert_trpo', {})
+        expert_at = (float(np.mean([value_at(p, equal) for p in expert.values()]))
+                     if expert else math.nan)
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        curves_rows: Dict[int, Dict[str, float]] = {}
+        for method in METHODS:
+            seeds = runs.get(method)
+            if not seeds:
+                continue
+            grid = sorted({s for p in seeds.values() for s, _ in p})
+            values = np.array([[value_at(p, s) for s in grid] for p in seeds.values()])
+            ok = np.isfinite(values).all(0)
+            x = np.array(grid)[ok]
+            ax.plot(x, values[:, ok].mean(0), label=f'{method} (n={len(seeds)})')
+            ax.fill_between(x, values[:, ok].min(0), values[:, ok].max(0), alpha=0.15)
+            for s, column in zip(grid, values.T):
+                row = curves_rows.setdefault(s, {})
+                for seed, v in zip(seeds, column):
+                    row[f'{method}_s{seed}'] = v
+            at = [value_at(p, equal) for p in seeds.values()]
+            mean = float(np.mean(at))
+            table.append({
+                'task': task, 'method': method, 'seeds': len(seeds),
+                'max_steps': min(p[-1][0] for p in seeds.values()), 'equal_steps': equal,
+                'return_at_equal_steps': mean, 'std': float(np.std(at)),
+                'pct_expert': 100.0 * mean / expert_at if expert_at else math.nan,
+                'pct_behavior': 100.0 * mean / BEHAVIOR_RETURN[task],
+                'final_mean': float(np.mean([p[-1][1] for p in seeds.values()])),
+                'best_mean': float(np.mean([max(v for _, v in p) for p in seeds.values()]))})
+        ax.axhline(BEHAVIOR_RETURN[task], color='k', ls='--', lw=1, label='behavior data')
+        ax.set_xlabel('environment steps')
+        ax.set_ylabel('eval return (dense env, deterministic)')
+        ax.set_title(f'{task}: mean over seeds, min-max band')
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc='upper center', bbox_to_anchor=(0.5, -0.15), ncol=3)
+        fig.tight_layout()
+        fig.savefig(os.path.join(out_dir, f'figure1_{task}.png'), dpi=110)
+        plt.close(fig)
+        keys = sorted({k for r in curves_rows.values() for k in r})
+        buf = io.StringIO()
+        w = csv.writer(buf)
+        w.writerow(['env_steps'] + keys)
+        for s in sorted(curves_rows):
+            w.writerow([s] + [f'{curves_rows[s].get(k, math.nan):.2f}' for k in keys])
+        write_text(os.path.join(out_dir, f'figure1_{task}_curves.csv'), buf.getvalue())
+    if not table:
+        print('no runs found under', runs_dir, file=sys.stderr)
+        return 1
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, list(table[0]))
+    w.writeheader()
+    w.writerows(table)
+    write_text(os.path.join(out_dir, 'figure1.csv'), buf.getvalue())
+    lines = ['| task | method | seeds | steps (equal / own max) | return at equal steps | '
+             '% dense expert | % behavior data | final | best |',
+             '|---|---|---|---|---|---|---|---|---|']
+    for r in table:
+        lines.append(
+            f"| {r['task']} | {r['method']} | {r['seeds']} | {r['equal_steps']:,} / "
+            f"{r['max_steps']:,} | {r['return_at_equal_steps']:.0f} ± {r['std']:.0f} | "
+            f"{r['pct_expert']:.0f}% | {r['pct_behavior']:.0f}% | {r['final_mean']:.0f} | "
+            f"{r['best_mean']:.0f} |")
+    text = '\n'.join(lines) + '\n'
+    print(text)
+    write_text(os.path.join(out_dir, 'figure1_table.md'), text)
+    return 0
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument('--runs-dir', default='/tmp/figure1')
+    common.add_argument('--out', default=os.path.join(ROOT, 'benchmarks', 'results'))
+    sub = parser.add_subparsers(dest='cmd', required=True)
+    p_run = sub.add_parser('run', help='train (or continue) runs', parents=[common])
+    p_run.add_argument('task', choices=TASKS)
+    p_run.add_argument('method', choices=list(METHODS))
+    p_run.add_argument('seeds', type=int, nargs='+')
+    p_run.add_argument('--iterations', type=int, default=0,
+                       help="budget in iterations (default: the config's)")
+    p_run.add_argument('--demos-dir', default='',
+                       help='folder of Hopper.npz, HalfCheetah.npz, Walker2d.npz')
+    sub.add_parser('summary', help='figures and the table from the runs on disk',
+                   parents=[common])
+    args = parser.parse_args()
+    if args.cmd == 'run':
+        for seed in args.seeds:
+            print(run(args.task, args.method, seed, args.runs_dir, args.iterations,
+                      args.demos_dir), flush=True)
+        return 0
+    return summary(args.runs_dir, args.out)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
