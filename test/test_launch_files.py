@@ -54,8 +54,9 @@ EXTERNAL_EXECUTABLES: Dict[Tuple[str, str], Optional[Set[str]]] = {
 }
 # Programs ExecuteProcess may run (the ros2 CLI of an apt ROS install).
 EXTERNAL_COMMANDS = {'ros2'}
-# The sources that declare each of our executables' parameters (declare_parameter calls and
-# the fields of the dataclass configs the node declares from).
+# The sources that declare each of our executables' parameters (declare_parameter calls, the
+# keys of a module-level PARAMETERS dict, and the fields of the dataclass configs the node
+# declares from).
 PARAMETER_SOURCES = {
     ('logo_agent', 'policy'): ['src/logo_agent/logo_agent/nodes/policy_node.py'],
     ('logo_agent', 'learner'): ['src/logo_agent/logo_agent/nodes/learner_node.py'],
@@ -241,6 +242,9 @@ def declared_parameters(package: str, executable: str) -> Set[str]:
             if isinstance(node, ast.Call) and _call_name(node.func).split('.')[-1] in aliases \
                     and node.args and isinstance(node.args[0], ast.Constant):
                 names.add(node.args[0].value)
+            if isinstance(node, ast.Assign) and isinstance(node.value, ast.Dict) and any(
+                    isinstance(t, ast.Name) and t.id == 'PARAMETERS' for t in node.targets):
+                names.update(k.value for k in node.value.keys if isinstance(k, ast.Constant))
             if isinstance(node, ast.ClassDef) and any(
                     'dataclass' in ast.dump(d) for d in node.decorator_list):
                 names.update(s.target.id for s in node.body

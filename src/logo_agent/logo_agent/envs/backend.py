@@ -9,6 +9,7 @@ from typing import Any, Optional, Protocol, Sequence, Tuple
 
 from logo_agent.tasks.geometry import Scan
 import numpy as np
+from turtlebot_sim.lidar_models import LIDAR_MODELS, LidarModel
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,7 +56,6 @@ class SimBackend:
         self.lidar_models = tuple(lidar_models)
         self._lidar = None
         if self.lidar_models:
-            from turtlebot_sim.lidar_models import LIDAR_MODELS  # pure numpy
             unknown = [name for name in self.lidar_models if name not in LIDAR_MODELS]
             if unknown:
                 raise ValueError(f'lidar_model: expected names from {LIDAR_MODELS}, got '
@@ -72,7 +72,6 @@ class SimBackend:
 
     def reset(self, pose: Tuple[float, float, float], seed: Optional[int]) -> Reading:
         if self.lidar_models:
-            from turtlebot_sim.lidar_models import LidarModel
             rng = np.random.default_rng(seed)
             name = self.lidar_models[int(rng.integers(len(self.lidar_models)))]
             lidar = getattr(getattr(self.sim, 'robot', None), 'lidar', None)

@@ -46,6 +46,7 @@ from logo_agent.envs.ros import RosBackend  # lazy: rclpy only for the ros backe
 from logo_agent.tasks import load_task, RobotTask
 from logo_agent.tasks.geometry import waypoint_in_start_frame
 import numpy as np
+from turtlebot_sim.lidar_models import LIDAR_MODELS
 
 
 ENV_IDS = {
@@ -68,7 +69,6 @@ def lidar_model_names(lidar_model: Any) -> Tuple[str, ...]:
     if lidar_model in (None, ''):
         return ()
     if lidar_model == 'random':
-        from turtlebot_sim.lidar_models import LIDAR_MODELS  # pure numpy
         return tuple(LIDAR_MODELS)
     names = (lidar_model,) if isinstance(lidar_model, str) else tuple(lidar_model)
     if not names or not all(isinstance(name, str) for name in names):
