@@ -338,8 +338,15 @@ def test_bad_commands_rejected_with_reason(graph) -> None:
 
 def test_realtime_stops_after_command_timeout(graph) -> None:
     robot = graph[0]['rt']
-    start = pose_of(robot.reset())
-    stamp0, wall0 = robot.last_stamp, time.monotonic()
+    # The pacing check below compares sim time with the wall clock from wall0, so its first
+    # stamp must come from an odom the sim made after wall0: wall0 is read before the reset,
+    # and after it the newest odom of 0.2 s of spinning is one the sim made after the reset
+    # (an odom received first may have been made before wall0 and waited in a queue: on a
+    # loaded machine for 0.1 s and more).
+    wall0 = time.monotonic()
+    robot.reset()
+    robot.spin_for(0.2)
+    start, stamp0 = pose_of(robot.odom), stamp_ns(robot.odom)
     count, scans = len(robot.odoms), len(robot.scans)
     t_end = time.monotonic() + 1.5
     while time.monotonic() < t_end:
