@@ -45,6 +45,10 @@ CONDITIONS = {
     'logo_official_ls_raw_obs': ('mujoco_idp_logo.yaml', ['algorithm.normalize_obs=false',
                                                           'algorithm.line_search=official',
                                                           'algorithm.backtrack_coeff=0.5']),
+    'logo_norm_obs_damping_0.1': ('mujoco_idp_logo.yaml', ['algorithm.normalize_obs=true',
+                                                           'algorithm.damping=0.1']),
+    'logo_raw_obs_damping_0.1': ('mujoco_idp_logo.yaml', ['algorithm.normalize_obs=false',
+                                                          'algorithm.damping=0.1']),
     'dapg': ('mujoco_idp_dapg.yaml', ['algorithm.normalize_obs=false']),
     'trpo': ('mujoco_idp_trpo.yaml', ['algorithm.normalize_obs=false']),
 }
