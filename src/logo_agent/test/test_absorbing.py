@@ -8,7 +8,8 @@ from logo_agent.core.config import (
     AlgoConfig, ConfigError, EnvConfig, ExperimentConfig, GuidanceConfig, TrainConfig,
 )
 from logo_agent.core.demos import (
-    _goal_episode_terminals, episode_ends, load_demonstration_set, TERMINAL_SUCCESS,
+    _drop_episodes_starting_at_goal, _goal_episode_terminals, _reached_episodes,
+    DemonstrationError, episode_ends, load_demonstration_set, TERMINAL_SUCCESS,
 )
 from logo_agent.core.policies import RunningMeanStd
 from logo_agent.tasks import load_task
@@ -165,3 +166,54 @@ def test_a_goal_bag_episode_ends_at_its_goal_only_if_its_last_command_was_near_i
     np.testing.assert_array_equal(_goal_episode_terminals(data, task, None), [0, 1, 0, 0, 0, 0])
     # Censored so that the offsets are not observed: nothing is known.
     np.testing.assert_array_equal(_goal_episode_terminals(data, task, [2]), [0] * 6)
+
+
+def _goal_dataset(task):
+    g = task.config.boundary
+    obs = np.array([[0.5, -0.5, 0.1], [0.02 / g, 0.04 / g, 0.0],     # episode 0: reached
+                    [0.4, -0.4, 0.2], [0.3 / g, 0.0, 0.0],           # episode 1: stopped short
+                    [0.01 / g, 0.0, 0.0],                            # episode 2: a stop goal
+                    [0.6, 0.2, 0.0], [0.0, 0.01 / g, 0.0]])          # episode 3: reached
+    return Dataset(observations=obs, actions=np.arange(7, dtype=np.int64),
+                   episode_ids=np.array([0, 0, 1, 1, 2, 3, 3]), commands=np.zeros((7, 2)),
+                   times=np.arange(7.0))
+
+
+def test_goal_episodes_that_start_at_their_goal_demonstrate_nothing_and_are_dropped():
+    task = load_task('waypoint')
+    data = _goal_dataset(task)
+    codes = _goal_episode_terminals(data, task, None)
+    np.testing.assert_array_equal(codes, [0, 1, 0, 0, 1, 0, 1])   # the stop goal "succeeds"
+    kept, kept_codes = _drop_episodes_starting_at_goal(data, codes, task, None, 'bag')
+    np.testing.assert_array_equal(kept.episode_ids, [0, 0, 1, 1, 3, 3])
+    np.testing.assert_array_equal(kept.actions, [0, 1, 2, 3, 5, 6])
+    np.testing.assert_array_equal(kept_codes, [0, 1, 0, 0, 0, 1])
+
+
+def test_demo_episodes_reached_keeps_only_the_episodes_that_reached_their_goal():
+    task = load_task('waypoint')
+    data = _goal_dataset(task)
+    codes = _goal_episode_terminals(data, task, None)
+    kept, kept_codes = _reached_episodes(data, codes, 'bag')
+    np.testing.assert_array_equal(kept.episode_ids, [0, 0, 2, 3, 3])
+    np.testing.assert_array_equal(kept.actions, [0, 1, 4, 5, 6])
+    np.testing.assert_array_equal(kept_codes, [0, 1, 1, 0, 1])
+    none = np.zeros_like(codes)
+    with pytest.raises(DemonstrationError, match='no goal episode reached its goal'):
+        _reached_episodes(data, none, 'bag')
+
+
+def test_demo_episodes_is_checked_and_needs_a_bag(tmp_path):
+    with pytest.raises(ConfigError, match="guidance.demo_episodes: must be 'all' or 'reached'"):
+        GuidanceConfig(type='demonstrations', path='x.npz', demo_episodes='best')
+    path = tmp_path / 'demos.npz'
+    np.savez(path, observations=np.zeros((4, 3)), actions=np.zeros(4, dtype=np.int64),
+             terminals=np.array([0, 1, 0, 1]))
+    cfg = ExperimentConfig(
+        env=EnvConfig(id='logo_agent/KinematicWaypoint-v0', task='waypoint'),
+        algorithm=AlgoConfig(name='logo'),
+        guidance=GuidanceConfig(type='demonstrations', path=str(path),
+                                demo_episodes='reached'),
+        train=TrainConfig(iterations=1, progress=False, tensorboard=False, plot=False))
+    with pytest.raises(ConfigError, match='needs episode outcomes, which only bags carry'):
+        Trainer(cfg, str(tmp_path / 'run'))

@@ -168,6 +168,10 @@ class GuidanceConfig:
     # positive C no longer pays for ending early, nor a negative one for lasting. Needs the
     # demonstrations' episode ends (bags: every episode; .npz: a `terminals` array).
     absorbing: bool = True
+    # Demonstration episodes of bags with goals to learn from: all, or only those that
+    # reached their goal (reached: a behavior that waits in front of an obstacle until it
+    # times out demonstrates waiting, not the task). Hindsight segments all reach theirs.
+    demo_episodes: str = 'all'
     # Keep only the first max_demos demonstration samples.
     max_demos: Optional[int] = None
     # Keep the first N observation columns of the file (official -v2 IDP arrays: 11 -> 9).
@@ -191,6 +195,8 @@ class GuidanceConfig:
                  f'must be log_one_minus_b, neg_log_b or logit, got {self.discriminator_cost!r}')
         _require(self.batch in ('reuse', 'fresh'), 'guidance.batch',
                  "must be 'reuse' or 'fresh'")
+        _require(self.demo_episodes in ('all', 'reached'), 'guidance.demo_episodes',
+                 f"must be 'all' or 'reached', got {self.demo_episodes!r}")
         if self.projection is not None:
             _require(len(self.projection) > 0, 'guidance.projection',
                      'must list at least one observation index (or be null)')

@@ -37,6 +37,8 @@ class DemonstrationError(ValueError):
 
 #: ``terminals`` codes: the episode goes on, it terminated at its goal, it terminated otherwise.
 TERMINAL_NONE, TERMINAL_SUCCESS, TERMINAL_OTHER = 0, 1, 2
+#: Which demonstration episodes of goal bags to keep (guidance.demo_episodes).
+DEMO_EPISODES = ('all', 'reached')
 
 
 class Demonstrations(NamedTuple):
@@ -133,7 +135,7 @@ def load_demonstration_set(path: str, obs_columns: Optional[int] = None,
 
 def _load_bags(path: str, task: Optional[str] = None, skip_stops: bool = True,
                alignment: Optional[str] = None, hindsight_rules: Optional[dict] = None,
-               **kwargs) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+               episodes: str = 'all', **kwargs) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Demonstration bags -> (observations, action indices, episode ends) through a task.
 
     ``task`` (a name or task YAML, e.g. the experiment's ``env.task``) supplies the
@@ -143,8 +145,13 @@ def _load_bags(path: str, task: Optional[str] = None, skip_stops: bool = True,
     the commands are TwistStamped (exact pairing with the odom each command answered), else
     ``'receive'``. Bags without goals: hindsight segments with
     ``HindsightRules.for_task(task, **hindsight_rules)``; each bag's segments and drops
-    are logged.
+    are logged. ``episodes`` ``'reached'`` keeps only the goal episodes that ended at their
+    goal (a timeout in front of an obstacle demonstrates waiting, not the task; hindsight
+    segments all end at their goal); ``'all'`` keeps every one.
     """
+    if episodes not in DEMO_EPISODES:
+        raise DemonstrationError(f"demo_episodes: expected 'all' or 'reached', got "
+                                 f'{episodes!r}')
     if not reader.is_bag_path(path):
         raise DemonstrationError(f'{path}: not a rosbag2 bag (no metadata.yaml, .mcap or .db3)')
     if not task:
@@ -161,8 +168,12 @@ def _load_bags(path: str, task: Optional[str] = None, skip_stops: bool = True,
         parts = []
         if goal_bags:
             data = _load_goal_bags(goal_bags, robot_task, skip_stops, alignment, **kwargs)
-            parts.append((data, _goal_episode_terminals(data, robot_task,
-                                                        kwargs.get('projection'))))
+            codes = _goal_episode_terminals(data, robot_task, kwargs.get('projection'))
+            data, codes = _drop_episodes_starting_at_goal(data, codes, robot_task,
+                                                          kwargs.get('projection'), path)
+            if episodes == 'reached':
+                data, codes = _reached_episodes(data, codes, path)
+            parts.append((data, codes))
         if drive_bags:
             data = _load_drive_bags(drive_bags, robot_task, hindsight_rules or {},
                                     kwargs.get('projection'), kwargs['topics'])
@@ -196,13 +207,67 @@ def _goal_episode_terminals(data: 'reader.Dataset', robot_task: RobotTask,
                     '%s): no episode end is known, the absorbing states learn from the '
                     "policy's samples only", list(projection))
         return codes
-    cfg = robot_task.config
-    reach = cfg.goal_tolerance + float(np.max(np.abs(robot_task.config.action_table[:, 0]))
-                                       ) * cfg.control_period
-    offset = np.abs(np.asarray(data.observations[:, :2], dtype=np.float64)) * cfg.boundary
-    at_goal = ends & np.all(offset <= reach, axis=1)
+    offset = np.abs(np.asarray(data.observations[:, :2], dtype=np.float64)) * \
+        robot_task.config.boundary
+    at_goal = ends & np.all(offset <= _goal_reach(robot_task), axis=1)
     codes[at_goal] = TERMINAL_SUCCESS
     return codes
+
+
+def _goal_reach(robot_task: RobotTask) -> float:
+    """How near a goal a command counts as sent at it [m] (per axis)."""
+    cfg = robot_task.config
+    return cfg.goal_tolerance + float(np.max(np.abs(cfg.action_table[:, 0]))) * \
+        cfg.control_period
+
+
+def _keep(data: 'reader.Dataset', codes: np.ndarray, keep: np.ndarray
+          ) -> Tuple['reader.Dataset', np.ndarray]:
+    return dataclasses.replace(
+        data, observations=data.observations[keep], actions=data.actions[keep],
+        episode_ids=data.episode_ids[keep], commands=data.commands[keep],
+        times=data.times[keep]), codes[keep]
+
+
+def _drop_episodes_starting_at_goal(data: 'reader.Dataset', codes: np.ndarray,
+                                    robot_task: RobotTask, projection: Optional[List[int]],
+                                    path: str) -> Tuple['reader.Dataset', np.ndarray]:
+    """Drop goal episodes already at their goal at their first sample.
+
+    They demonstrate nothing: a goal at the robot's own position is how a recording stops
+    the robot between episodes (the pipeline's episode cycler does so before each reset).
+    """
+    if projection is not None and list(projection[:2]) != [0, 1]:
+        return data, codes
+    ids = np.asarray(data.episode_ids)
+    if not len(ids):
+        return data, codes
+    first = np.ones(len(ids), dtype=bool)
+    first[1:] = ids[1:] != ids[:-1]
+    offset = np.abs(np.asarray(data.observations[:, :2], dtype=np.float64)) * \
+        robot_task.config.boundary
+    at_goal = first & np.all(offset <= _goal_reach(robot_task), axis=1)
+    if not at_goal.any():
+        return data, codes
+    keep = ~np.isin(ids, ids[at_goal])
+    LOG.info('%s: dropping %d goal episode(s) that start at their goal (%d samples)', path,
+             int(at_goal.sum()), int((~keep).sum()))
+    return _keep(data, codes, keep)
+
+
+def _reached_episodes(data: 'reader.Dataset', codes: np.ndarray, path: str
+                      ) -> Tuple['reader.Dataset', np.ndarray]:
+    """Keep the samples of the goal episodes whose end is TERMINAL_SUCCESS."""
+    ids = np.asarray(data.episode_ids)
+    reached = np.unique(ids[codes == TERMINAL_SUCCESS])
+    keep = np.isin(ids, reached)
+    LOG.info('%s: %d of %d goal episodes reached their goal; keeping their %d of %d samples '
+             '(demo_episodes: reached)', path, len(reached), len(np.unique(ids)),
+             int(keep.sum()), len(ids))
+    if not keep.any():
+        raise DemonstrationError(f'{path}: no goal episode reached its goal, so '
+                                 'demo_episodes: reached leaves nothing; use all')
+    return _keep(data, codes, keep)
 
 
 def _split_by_goals(path: str, topics: 'reader.TopicNames') -> Tuple[List[str], List[str]]:
