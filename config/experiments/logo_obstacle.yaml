@@ -25,6 +25,12 @@ guidance:
   # steps per iteration: with one, B stays at 0.5 for the first 10 iterations.
   discriminator_cost: neg_log_b
   discriminator_updates: 50
+  # Learn only from the recorded episodes that reached their goal: the behavior policy,
+  # driven through the policy node, waits at its front stop in front of the cylinder until
+  # most episodes time out, and those turns on the spot are not demonstrations of the task
+  # (LOGO from bags, seed 0, 80 iterations: 75% argmax success, 0% collisions with
+  # `reached`; 15% and 0% with all episodes).
+  demo_episodes: reached
 train:
   iterations: 80
   batch_size: 2048

@@ -329,9 +329,12 @@ def demonstration_summary(preset, bags: Dict[str, Path], out_dir: Path
         for r in recorded.get('results', []):
             outcomes[r.get('outcome', '?')] = outcomes.get(r.get('outcome', '?'), 0) + 1
         entry['recorded'] = {'episodes': recorded.get('episodes'), 'outcomes': outcomes}
+        kept = base.guidance.demo_episodes
+        entry['demo_episodes'] = kept
         try:
-            demos = load_demonstration_set(str(bag), task=base.env.task,
-                                           projection=projection)
+            demos = load_demonstration_set(
+                str(bag), task=base.env.task, projection=projection,
+                **({} if kept == 'all' else {'episodes': kept}))
         except DemonstrationError as exc:
             entry['error'] = str(exc)
             out[task.name] = entry
@@ -356,7 +359,9 @@ def _demonstration_lines(demos: Dict[str, Dict[str, Any]]) -> List[str]:
              'bag the same way. "at their goal": episodes whose last command was sent within '
              "the goal tolerance (plus one period's travel) of it, the absorbing state s_a+ "
              'of the discriminator; the rest ended otherwise (the bag does not tell a timeout '
-             'from a collision) and are left unlabelled.', '',
+             'from a collision) and are left unlabelled. "samples read" counts what training '
+             'reads: with demo_episodes reached, the samples of the episodes at their goal '
+             'only.', '',
              '| task | bag | recorded episodes (outcomes) | samples read | observation '
              'columns | episodes at their goal | most frequent actions (index: samples) | '
              'methods |', '|---|---|---|---:|---:|---:|---|---|']
@@ -369,9 +374,10 @@ def _demonstration_lines(demos: Dict[str, Dict[str, Any]]) -> List[str]:
             continue
         top = ', '.join(f'{i}: {n}' for i, n in d['top_actions'])
         methods = ', '.join(LABELS.get(m, m) for m in d['methods'])
+        kept = '' if d.get('demo_episodes', 'all') == 'all' else f" ({d['demo_episodes']})"
         lines.append(f"| {task} | `{d['bag']}` | {rec.get('episodes', '-')} ({outcomes}) | "
-                     f"{d['samples']} | {d['observation_columns']} | {d['at_goal']} | {top} | "
-                     f'{methods} |')
+                     f"{d['samples']}{kept} | {d['observation_columns']} | {d['at_goal']} | "
+                     f'{top} | {methods} |')
     return lines + ['']
 
 
