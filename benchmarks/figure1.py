@@ -203,6 +203,7 @@ def main() -> int:
             print(run(args.task, args.method, seed, args.runs_dir, args.iterations,
                       args.demos_dir), flush=True)
         return 0
+    os.makedirs(args.out, exist_ok=True)
     return summary(args.runs_dir, args.out)
 
 
