@@ -28,8 +28,8 @@ guidance:
   # Learn only from the recorded episodes that reached their goal: the behavior policy,
   # driven through the policy node, waits at its front stop in front of the cylinder until
   # most episodes time out, and those turns on the spot are not demonstrations of the task
-  # (LOGO from bags, seed 0, 80 iterations: 75% argmax success, 0% collisions with
-  # `reached`; 15% and 0% with all episodes).
+  # (LOGO from bags, seeds 0-2, 80 iterations: 63% argmax success, 3% collisions with
+  # `reached`; 12% and 0% with all episodes).
   demo_episodes: reached
 train:
   iterations: 80
