@@ -60,10 +60,12 @@ class AlgoConfig:
     name: str = 'logo'
     # false (default): raw observations, clipped to +-10, as the authors' code (delayed IDP,
     # 3 seeds: LOGO best 100% of the dense expert in all raw, 2 of 3 seeds stalled at 3-4%
-    # normalised; benchmarks/results/idp_ablations.md). true: running statistics warmed up
-    # on one batch of pi_0 (not counted in env_steps), then updated once per iteration
-    # before the trust-region steps with every net re-expressed (no policy changes but the
-    # steps'); BC-initialised policies keep the demonstrations' statistics.
+    # normalised; benchmarks/results/idp_ablations.md; sparse Hopper, 1M steps, 3 seeds:
+    # 1131 +- 885 raw vs 1629 +- 800 normalised, within the spread; hopper_normalizer.md).
+    # true: running statistics warmed up on one batch of pi_0 (not counted in env_steps),
+    # then updated once per iteration before the trust-region steps with every net
+    # re-expressed (no policy changes but the steps'); BC-initialised policies keep the
+    # demonstrations' statistics.
     normalize_obs: bool = False
     gamma: float = 0.99
     gae_lambda: float = 0.95
