@@ -103,6 +103,18 @@ def value_at(points: List[Tuple[int, float]], steps: int) -> float:
     return before[-1] if before else math.nan
 
 
+def _median_steps(runs, target: float) -> float:
+    """Median over seeds of the first env step whose evaluation reached ``target``.
+
+    A seed that never reached it counts as infinite, so the median is finite only when most
+    seeds got there.
+    """
+    if not math.isfinite(target):
+        return math.nan
+    firsts = [next((s for s, v in p if v >= target), math.inf) for p in runs]
+    return float(np.median(firsts))
+
+
 def summary(runs_dir: str, out_dir: str) -> int:
     import matplotlib
     matplotlib.use('Agg')
@@ -116,6 +128,7 @@ def summary(runs_dir: str, out_dir: str) -> int:
         expert = runs.get('expert_trpo', {})
         expert_at = (float(np.mean([value_at(p, equal) for p in expert.values()]))
                      if expert else math.nan)
+        target = 0.8 * expert_at  # "reaches 80% of the dense expert" (its return at `equal`)
         fig, ax = plt.subplots(figsize=(7, 4.5))
         curves_rows: Dict[int, Dict[str, float]] = {}
         for method in METHODS:
@@ -140,8 +153,13 @@ def summary(runs_dir: str, out_dir: str) -> int:
                 'return_at_equal_steps': mean, 'std': float(np.std(at)),
                 'pct_expert': 100.0 * mean / expert_at if expert_at else math.nan,
                 'pct_behavior': 100.0 * mean / BEHAVIOR_RETURN[task],
+                'last5_mean': float(np.mean([np.mean([v for _, v in p[-5:]])
+                                             for p in seeds.values()])),
                 'final_mean': float(np.mean([p[-1][1] for p in seeds.values()])),
-                'best_mean': float(np.mean([max(v for _, v in p) for p in seeds.values()]))})
+                'best_mean': float(np.mean([max(v for _, v in p) for p in seeds.values()])),
+                'seeds_reaching_80pct': sum(
+                    1 for p in seeds.values() if any(v >= target for _, v in p)),
+                'median_steps_to_80pct': _median_steps(seeds.values(), target)})
         ax.axhline(BEHAVIOR_RETURN[task], color='k', ls='--', lw=1, label='behavior data')
         ax.set_xlabel('environment steps')
         ax.set_ylabel('eval return (dense env, deterministic)')
@@ -167,14 +185,17 @@ def summary(runs_dir: str, out_dir: str) -> int:
     w.writerows(table)
     write_text(os.path.join(out_dir, 'figure1.csv'), buf.getvalue())
     lines = ['| task | method | seeds | steps (equal / own max) | return at equal steps | '
-             '% dense expert | % behavior data | final | best |',
-             '|---|---|---|---|---|---|---|---|---|']
+             '% dense expert | % behavior data | mean of last 5 evals | best | seeds reaching '
+             '80% of the expert | median steps to 80% |',
+             '|---|---|---|---|---|---|---|---|---|---|---|']
     for r in table:
+        steps = r['median_steps_to_80pct']
         lines.append(
             f"| {r['task']} | {r['method']} | {r['seeds']} | {r['equal_steps']:,} / "
             f"{r['max_steps']:,} | {r['return_at_equal_steps']:.0f} ± {r['std']:.0f} | "
-            f"{r['pct_expert']:.0f}% | {r['pct_behavior']:.0f}% | {r['final_mean']:.0f} | "
-            f"{r['best_mean']:.0f} |")
+            f"{r['pct_expert']:.0f}% | {r['pct_behavior']:.0f}% | {r['last5_mean']:.0f} | "
+            f"{r['best_mean']:.0f} | {r['seeds_reaching_80pct']} | "
+            f"{f'{steps:,.0f}' if math.isfinite(steps) else '-'} |")
     text = '\n'.join(lines) + '\n'
     print(text)
     write_text(os.path.join(out_dir, 'figure1_table.md'), text)
