@@ -78,7 +78,8 @@ def load_demonstrations(path: str, obs_columns: Optional[int] = None,
 
 
 def load_demonstration_set(path: str, obs_columns: Optional[int] = None,
-                           max_samples: Optional[int] = None, **kwargs) -> Demonstrations:
+                           max_samples: Optional[int] = None, episodes: str = 'all',
+                           **kwargs) -> Demonstrations:
     """Load observations (N, d), actions and episode terminations from ``path``.
 
     ``.npz``: keys ``observations`` and ``actions``, optionally ``terminals``. A rosbag2
@@ -87,12 +88,21 @@ def load_demonstration_set(path: str, obs_columns: Optional[int] = None,
     at its goal when its last command was sent within the goal tolerance plus one control
     period's full-speed travel of it, and is left unlabelled otherwise (a bag does not tell
     a timeout from a collision). ``obs_columns`` keeps the first columns only (e.g. 9 of
-    the 11 of the official -v2 InvertedDoublePendulum arrays).
+    the 11 of the official -v2 InvertedDoublePendulum arrays). ``episodes`` ``'reached'``
+    keeps only the goal episodes of bags that ended at their goal (a timeout in front of an
+    obstacle demonstrates waiting, not the task; hindsight segments all end at their goal);
+    an ``.npz`` carries no outcomes and is refused with it.
     """
     terminals = None
     path = os.fspath(path)
+    if episodes not in DEMO_EPISODES:
+        raise DemonstrationError(f"demo_episodes: expected 'all' or 'reached', got "
+                                 f'{episodes!r}')
     if not os.path.exists(path):
         raise DemonstrationError(f'{path}: no such demonstration file or bag')
+    if path.endswith('.npz') and episodes != 'all':
+        raise DemonstrationError(f'{path}: demo_episodes {episodes} needs episode outcomes, '
+                                 'which only bags carry (an .npz has none); use all')
     if path.endswith('.npz'):
         try:
             with np.load(path, allow_pickle=False) as data:
@@ -109,7 +119,7 @@ def load_demonstration_set(path: str, obs_columns: Optional[int] = None,
         except Exception as exc:  # noqa: B902 - any unreadable archive
             raise DemonstrationError(f'{path}: not a readable .npz ({exc})') from None
     elif os.path.isdir(path) or path.endswith(('.mcap', '.db3')):
-        obs, actions, terminals = _load_bags(path, **kwargs)
+        obs, actions, terminals = _load_bags(path, episodes=episodes, **kwargs)
     else:
         raise DemonstrationError(f'{path}: unknown demonstration format (use .npz or a bag)')
     if obs.ndim != 2 or obs.shape[0] == 0:
@@ -145,13 +155,8 @@ def _load_bags(path: str, task: Optional[str] = None, skip_stops: bool = True,
     the commands are TwistStamped (exact pairing with the odom each command answered), else
     ``'receive'``. Bags without goals: hindsight segments with
     ``HindsightRules.for_task(task, **hindsight_rules)``; each bag's segments and drops
-    are logged. ``episodes`` ``'reached'`` keeps only the goal episodes that ended at their
-    goal (a timeout in front of an obstacle demonstrates waiting, not the task; hindsight
-    segments all end at their goal); ``'all'`` keeps every one.
+    are logged. ``episodes``: see :func:`load_demonstration_set`.
     """
-    if episodes not in DEMO_EPISODES:
-        raise DemonstrationError(f"demo_episodes: expected 'all' or 'reached', got "
-                                 f'{episodes!r}')
     if not reader.is_bag_path(path):
         raise DemonstrationError(f'{path}: not a rosbag2 bag (no metadata.yaml, .mcap or .db3)')
     if not task:
@@ -207,18 +212,22 @@ def _goal_episode_terminals(data: 'reader.Dataset', robot_task: RobotTask,
                     '%s): no episode end is known, the absorbing states learn from the '
                     "policy's samples only", list(projection))
         return codes
-    offset = np.abs(np.asarray(data.observations[:, :2], dtype=np.float64)) * \
-        robot_task.config.boundary
-    at_goal = ends & np.all(offset <= _goal_reach(robot_task), axis=1)
-    codes[at_goal] = TERMINAL_SUCCESS
+    codes[ends & _near_goal(data, robot_task)] = TERMINAL_SUCCESS
     return codes
 
 
-def _goal_reach(robot_task: RobotTask) -> float:
-    """How near a goal a command counts as sent at it [m] (per axis)."""
+def _near_goal(data: 'reader.Dataset', robot_task: RobotTask) -> np.ndarray:
+    """(N,) bool: the sample's command was sent at its goal.
+
+    At: within the goal tolerance (per axis) plus one control period's travel at the fastest
+    action, read from the relative-position columns the tasks put first (observation columns
+    0 and 1, scaled by the boundary).
+    """
     cfg = robot_task.config
-    return cfg.goal_tolerance + float(np.max(np.abs(cfg.action_table[:, 0]))) * \
+    reach = cfg.goal_tolerance + float(np.max(np.abs(cfg.action_table[:, 0]))) * \
         cfg.control_period
+    offset = np.abs(np.asarray(data.observations[:, :2], dtype=np.float64)) * cfg.boundary
+    return np.all(offset <= reach, axis=1)
 
 
 def _keep(data: 'reader.Dataset', codes: np.ndarray, keep: np.ndarray
@@ -244,9 +253,7 @@ def _drop_episodes_starting_at_goal(data: 'reader.Dataset', codes: np.ndarray,
         return data, codes
     first = np.ones(len(ids), dtype=bool)
     first[1:] = ids[1:] != ids[:-1]
-    offset = np.abs(np.asarray(data.observations[:, :2], dtype=np.float64)) * \
-        robot_task.config.boundary
-    at_goal = first & np.all(offset <= _goal_reach(robot_task), axis=1)
+    at_goal = first & _near_goal(data, robot_task)
     if not at_goal.any():
         return data, codes
     keep = ~np.isin(ids, ids[at_goal])

@@ -332,9 +332,8 @@ def demonstration_summary(preset, bags: Dict[str, Path], out_dir: Path
         kept = base.guidance.demo_episodes
         entry['demo_episodes'] = kept
         try:
-            demos = load_demonstration_set(
-                str(bag), task=base.env.task, projection=projection,
-                **({} if kept == 'all' else {'episodes': kept}))
+            demos = load_demonstration_set(str(bag), task=base.env.task,
+                                           projection=projection, episodes=kept)
         except DemonstrationError as exc:
             entry['error'] = str(exc)
             out[task.name] = entry

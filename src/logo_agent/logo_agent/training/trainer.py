@@ -97,13 +97,9 @@ def load_guidance(cfg: ExperimentConfig, obs_dim: int, action_space, learner_kwa
         learner_kwargs['behavior'] = BehaviorPolicyCost(behavior, brms, proj)
     elif g.type == 'demonstrations':
         try:
-            if g.demo_episodes != 'all' and g.path.endswith('.npz'):
-                raise ConfigError(f'guidance.demo_episodes: {g.demo_episodes} needs episode '
-                                  f'outcomes, which only bags carry ({g.path} is an .npz)')
-            extra = {} if g.demo_episodes == 'all' else {'episodes': g.demo_episodes}
             obs, actions, terminals = load_demonstration_set(
                 g.path, obs_columns=g.demo_obs_columns, max_samples=g.max_demos,
-                task=cfg.env.task, **extra)
+                episodes=g.demo_episodes, task=cfg.env.task)
         except ValueError as exc:
             raise ConfigError(f'guidance.path: {exc}') from None
         if obs.shape[1] == obs_dim and proj.dim != obs_dim:
