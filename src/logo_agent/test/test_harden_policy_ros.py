@@ -143,10 +143,14 @@ class ScriptedRobot:
         self.rclpy.try_shutdown(context=self.ctx)
 
 
+def _exe():
+    """Return the installed executable (what ``ros2 run`` starts), else the module."""
+    return [str(EXE)] if EXE.exists() else [sys.executable, '-m', 'logo_agent.nodes.policy_node']
+
+
 def _start(namespace, log_path, *params):
-    exe = [str(EXE)] if EXE.exists() else [sys.executable, '-m', 'logo_agent.nodes.policy_node']
-    args = exe + ['--ros-args'] + [a for kv in ('use_sim_time:=false', *params)
-                                   for a in ('-p', kv)] + ['-r', f'__ns:={namespace}']
+    args = _exe() + ['--ros-args'] + [a for kv in ('use_sim_time:=false', *params)
+                                      for a in ('-p', kv)] + ['-r', f'__ns:={namespace}']
     log = open(log_path, 'w')
     return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ)), log
 
@@ -474,8 +478,7 @@ def test_integer_waypoints_drive_and_sighup_stops_the_robot(tmp_path):
     ('cmd_vel_stamped:=1', 'parameter cmd_vel_stamped: expected true or false'),
 ])
 def test_a_parameter_of_the_wrong_type_is_one_line(tmp_path, param, message):
-    exe = [str(EXE)] if EXE.exists() else [sys.executable, '-m', 'logo_agent.nodes.policy_node']
-    out = subprocess.run(exe + ['--ros-args', '-p', param, '-r', '__ns:=/hardparam'],
+    out = subprocess.run(_exe() + ['--ros-args', '-p', param, '-r', '__ns:=/hardparam'],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
@@ -486,8 +489,7 @@ def test_a_parameter_of_the_wrong_type_is_one_line(tmp_path, param, message):
 def test_a_params_file_rcl_cannot_parse_is_one_line(tmp_path):
     params = tmp_path / 'mixed.yaml'
     params.write_text('policy:\n  ros__parameters:\n    waypoints: [1.0, 2]\n')
-    exe = [str(EXE)] if EXE.exists() else [sys.executable, '-m', 'logo_agent.nodes.policy_node']
-    out = subprocess.run(exe + ['--ros-args', '--params-file', str(params)],
+    out = subprocess.run(_exe() + ['--ros-args', '--params-file', str(params)],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()

@@ -166,11 +166,11 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
 #: volatile, keep last 10.
 RELIABLE = QoSProfile(depth=10)
 STAMPED_TYPE = 'geometry_msgs/msg/TwistStamped'
+TWIST_TYPE = 'geometry_msgs/msg/Twist'
 #: The Burger's simulated IMU noise (turtlebot3_gazebo model.sdf) and standard gravity.
 IMU_GYRO_STD = 2e-4
 IMU_ACCEL_STD = 1.7e-2
 GRAVITY = 9.80665
-TWIST_TYPE = 'geometry_msgs/msg/Twist'
 
 
 def tf_message_type() -> Tuple[Any, str]:
@@ -196,11 +196,15 @@ NAME_GRACE = 5.0
 _UNKNOWN_NAMES = ('', '_NODE_NAME_UNKNOWN_')
 
 
-def _endpoint_owner(info: Any, first_seen: float, now: float) -> Optional[str]:
-    """Return 'namespace/name' of an endpoint's node, or None while it may still be learnt."""
+def _endpoint_owner(info: Any, unnamed_since: Dict[bytes, float], now: float
+                    ) -> Optional[str]:
+    """Return 'namespace/name' of an endpoint's node, or None while it may still be learnt.
+
+    ``unnamed_since``: when each endpoint (by GID) was first seen without a name.
+    """
     if info.node_name not in _UNKNOWN_NAMES:
         return '%s/%s' % (info.node_namespace.rstrip('/'), info.node_name)
-    if now - first_seen < NAME_GRACE:
+    if now - unnamed_since.setdefault(bytes(info.endpoint_gid), now) < NAME_GRACE:
         return None
     return 'a publisher whose node is unknown (not a ROS node?)'
 
@@ -310,7 +314,7 @@ class SimNode(Node):
         now = time.monotonic()
         for info in self.get_publishers_info_by_topic(topic):
             gid = bytes(info.endpoint_gid)
-            who = _endpoint_owner(info, self._unnamed_since.setdefault(gid, now), now)
+            who = _endpoint_owner(info, self._unnamed_since, now)
             if who is None:  # its node's name has not been discovered yet: next check
                 continue
             kind, problem = '', ''

@@ -74,9 +74,8 @@ class SimBackend:
         if self.lidar_models:
             rng = np.random.default_rng(seed)
             name = self.lidar_models[int(rng.integers(len(self.lidar_models)))]
-            lidar = getattr(getattr(self.sim, 'robot', None), 'lidar', None)
-            self._lidar = LidarModel(name, getattr(lidar, 'range_min', 0.12),
-                                     getattr(lidar, 'range_max', 3.5),
+            lidar = self.sim.robot.lidar
+            self._lidar = LidarModel(name, lidar.range_min, lidar.range_max,
                                      seed=int(rng.integers(2 ** 31 - 1)))
         return self._reading(self.sim.reset(poses=np.asarray([pose], dtype=np.float64),
                                             seed=seed))

@@ -132,11 +132,14 @@ NAME_GRACE = 5.0
 _UNKNOWN_NAMES = ('', '_NODE_NAME_UNKNOWN_')
 
 
-def _node_text(info, first_seen: float, now: float) -> Optional[str]:
-    """Return 'namespace/name' of an endpoint's node, or None while it may still be learnt."""
+def _node_text(info, unnamed_since: Dict[bytes, float], now: float) -> Optional[str]:
+    """Return 'namespace/name' of an endpoint's node, or None while it may still be learnt.
+
+    ``unnamed_since``: when each endpoint (by GID) was first seen without a name.
+    """
     if info.node_name not in _UNKNOWN_NAMES:
         return f'{info.node_namespace.rstrip("/")}/{info.node_name}'
-    if now - first_seen < NAME_GRACE:
+    if now - unnamed_since.setdefault(bytes(info.endpoint_gid), now) < NAME_GRACE:
         return None
     return 'an endpoint whose node is unknown (not a ROS node?)'
 
@@ -199,15 +202,11 @@ class PolicyNode(Node):
 
         self.task = load_task(params['task'])
         self.controller = PolicyController(self.task, ControllerConfig(
-            sensor_timeout=float(params['sensor_timeout']),
-            max_linear=float(params['max_linear']),
-            max_angular=float(params['max_angular']),
-            goal_tolerance=float(params['goal_tolerance']),
-            goal_timeout=float(params['goal_timeout']),
-            stop_distance=float(params['stop_distance']),
-            stop_half_angle=float(params['stop_half_angle']),
-            action_selection=params['action_selection'],
-            seed=int(params['seed'])))
+            sensor_timeout=params['sensor_timeout'], max_linear=params['max_linear'],
+            max_angular=params['max_angular'], goal_tolerance=params['goal_tolerance'],
+            goal_timeout=params['goal_timeout'], stop_distance=params['stop_distance'],
+            stop_half_angle=params['stop_half_angle'],
+            action_selection=params['action_selection'], seed=params['seed']))
         waypoints = params['waypoints']
         if waypoints:
             self.controller.set_goals(parse_waypoints(waypoints))
@@ -215,15 +214,15 @@ class PolicyNode(Node):
         if self.trigger not in ('timer', 'odom'):
             raise ValueError(f"parameter trigger: expected 'timer' or 'odom', got "
                              f'{self.trigger!r}')
-        rate = float(params['control_rate'])
+        rate = params['control_rate']
         if not (math.isfinite(rate) and rate > 0):
             raise ValueError(f'parameter control_rate: expected a positive rate, got {rate}')
-        self.stamped = bool(params['cmd_vel_stamped'])
+        self.stamped = params['cmd_vel_stamped']
         self.frame_id = params['cmd_vel_frame_id']
-        self.odom_frame = str(params['odom_frame']).lstrip('/')
+        self.odom_frame = params['odom_frame'].lstrip('/')
         if not self.odom_frame:
             raise ValueError("parameter odom_frame: expected a frame name such as 'odom'")
-        graph_period = float(params['graph_check_period'])
+        graph_period = params['graph_check_period']
         if not (math.isfinite(graph_period) and graph_period > 0):
             raise ValueError(f'parameter graph_check_period: expected positive seconds, got '
                              f'{graph_period}')
@@ -384,9 +383,7 @@ class PolicyNode(Node):
 
     def _owner(self, info) -> Optional[str]:
         """Return the endpoint's node as text, or None until its name is discovered."""
-        now = time.monotonic()
-        return _node_text(info, self._unnamed_since.setdefault(bytes(info.endpoint_gid), now),
-                          now)
+        return _node_text(info, self._unnamed_since, time.monotonic())
 
     def graph_problems(self) -> List[str]:
         """Return one line per endpoint on cmd_vel, odom or scan that cannot talk to us."""
