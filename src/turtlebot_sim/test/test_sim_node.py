@@ -23,7 +23,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import LaserScan
+from sensor_msgs.msg import Imu, LaserScan
 from std_msgs.msg import Bool
 from std_srvs.srv import Empty
 from turtlebot_sim.kinematic import KinematicSim
@@ -117,6 +117,8 @@ class Robot(Spinner):
                                  qos_profile_sensor_data)
         node.create_subscription(Bool, namespace + '/collision',
                                  lambda m: self.collisions.append(m.data), 10)
+        self.imus: List[Imu] = []
+        node.create_subscription(Imu, namespace + '/imu', self.imus.append, 10)
         self.reset_client = node.create_client(Empty, namespace + '/reset_simulation')
         self.last_stamp = -1
 
@@ -276,6 +278,11 @@ def test_reset_restores_start_pose(graph) -> None:
     np.testing.assert_allclose(pose_of(odom), [0.0, 0.0, 0.0], atol=1e-4)
     assert odom.twist.twist.linear.x == 0.0 and odom.twist.twist.angular.z == 0.0
     assert odom.header.frame_id == 'odom' and odom.child_frame_id == 'base_footprint'
+    # The reset is a teleport, not a braking: the imu at the reset stamp reads no
+    # deceleration from the 0.2 m/s before it (that would be -2 m/s^2 at 10 Hz).
+    assert robot.spin_until(lambda: any(stamp_ns(m) == stamp_ns(odom) for m in robot.imus))
+    imu = next(m for m in robot.imus if stamp_ns(m) == stamp_ns(odom))
+    assert abs(imu.linear_acceleration.x) < 0.1
 
 
 def test_obstacle_bearing_and_range(graph) -> None:
@@ -484,7 +491,6 @@ class DropinClient(Spinner):
             node.create_subscription(LaserScan, ns + '/scan', self.scans[key].append, 10)
         node.create_subscription(JointState, '/dropin/joint_states', self.joints.append,
                                  qos_profile_sensor_data)
-        from sensor_msgs.msg import Imu
         self.imus: List = []
         node.create_subscription(Imu, '/dropin/imu', self.imus.append, 10)
         self.latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -377,6 +377,7 @@ class SimNode(Node):
         cfg = self.config
         pose = draw_start_pose(self.sim.start_pose, cfg.start_randomization,
                                self._rng if cfg.randomize_start else None)
+        self._last_v = None       # a reset teleports: no dv/dt across it on the imu
         return self.sim.reset(poses=pose[None])
 
     def _advance(self, scan: bool) -> None:
