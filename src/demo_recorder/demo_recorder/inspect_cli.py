@@ -9,12 +9,16 @@ and per-topic type, count and offered QoS, then the demonstration: aligned sampl
 without goals, the hindsight segments (start, goal in the start frame, length in
 samples, seconds and metres, why each ends), the action histogram over the task's
 table, the share of commands far from every action, and the dropped samples per reason
-(see :mod:`demo_recorder.hindsight`). No ROS graph is needed. Exit status 1 with a
+(see :mod:`demo_recorder.hindsight`); for a bag with goals, each goal episode (goal,
+samples, distance from the goal at its first and last sample) and what training does with
+it: kept by ``demo_episodes: all``, by ``reached`` too, or dropped as a stop goal (see
+:mod:`demo_recorder.goal_episodes`). No ROS graph is needed. Exit status 1 with a
 one-line error on stderr when the bag is unreadable or holds no usable demonstration
 (the bag info is still printed).
 """
 import argparse
 import collections
+import dataclasses
 import datetime
 import json
 from pathlib import Path
@@ -22,6 +26,9 @@ import sys
 from typing import Any, Dict, List, Optional
 
 from demo_recorder.bagio import repair_bag
+from demo_recorder.goal_episodes import (
+    goal_episodes, GoalEpisode, NOT_REACHED, REACHED, STARTS_AT_GOAL,
+)
 from demo_recorder.hindsight import (
     hindsight_segments, HindsightReport, HindsightRules, load_task_parameters, TaskFileError,
 )
@@ -173,6 +180,37 @@ def format_hindsight(summary: Dict[str, Any], task: str) -> List[str]:
     return lines
 
 
+def goal_episode_summary(episodes: List[GoalEpisode]) -> Dict[str, Any]:
+    """JSON-ready goal episodes and what each ``demo_episodes`` choice keeps of them."""
+    def total(outcomes):
+        chosen = [e for e in episodes if e.outcome in outcomes]
+        return {'episodes': len(chosen), 'samples': sum(e.samples for e in chosen)}
+
+    return {'episodes': [dataclasses.asdict(e) for e in episodes],
+            'all': total((REACHED, NOT_REACHED)), 'reached': total((REACHED,)),
+            'dropped_stop_goals': total((STARTS_AT_GOAL,))}
+
+
+def format_goal_episodes(summary: Dict[str, Any], task: str) -> List[str]:
+    lines = ['', f'Training extract (task {task}, goal episodes):',
+             f'  {"episode":<9}{"goal x, y [m]":<18}{"samples":>7}{"start [m]":>11}'
+             f'{"end [m]":>9}  outcome']
+    for e in summary['episodes']:
+        goal = f'{e["goal"][0]:+6.3f}, {e["goal"][1]:+6.3f}'
+        outcome = ('dropped (a stop goal)' if e['outcome'] == STARTS_AT_GOAL
+                   else e['outcome'])
+        lines.append(f'  {e["index"]:<9d}{goal:<18}{e["samples"]:>7d}'
+                     f'{e["start_distance"]:>11.3f}{e["end_distance"]:>9.3f}  {outcome}')
+    every, reached, stops = summary['all'], summary['reached'], summary['dropped_stop_goals']
+    lines += [f'  demo_episodes all:     {every["episodes"]} episodes, {every["samples"]} '
+              'samples',
+              f'  demo_episodes reached: {reached["episodes"]} episodes, '
+              f'{reached["samples"]} samples',
+              f'  dropped:               {stops["episodes"]} episodes that start at their '
+              f'goal ({stops["samples"]} samples)']
+    return lines
+
+
 def _has_goals(info: BagInfo, topics: TopicNames) -> bool:
     goal = topics.resolve('goal')
     return any(t.name == goal and t.count > 0 for t in info.topics)
@@ -254,6 +292,7 @@ def main(args: Optional[List[str]] = None) -> int:
         topics = TopicNames(namespace=namespace)
         hindsight: Optional[Dict[str, Any]] = None
         summary: Optional[Dict[str, Any]] = None
+        episodes: Optional[Dict[str, Any]] = None
         problem = None
         try:
             if params is not None and not _has_goals(info, topics):
@@ -265,6 +304,11 @@ def main(args: Optional[List[str]] = None) -> int:
                                f'({report.summary()}); drive at least a metre between pauses')
             else:
                 summary = demo_summary(options.bag, topics, table)
+                if params is not None:
+                    episodes = goal_episode_summary(goal_episodes(options.bag, params, topics))
+                    if not episodes['all']['episodes']:
+                        problem = (f'{options.bag}: no goal episode to learn from (every one '
+                                   'starts at its goal)')
         except BagError as exc:
             problem = str(exc)
     except (BagError, TaskFileError) as exc:
@@ -279,13 +323,16 @@ def main(args: Optional[List[str]] = None) -> int:
             'message_count': info.message_count,
             'topics': [{'name': t.name, 'type': t.msgtype, 'count': t.count,
                         'offered_qos': list(t.offered_qos)} for t in info.topics]},
-            'demonstration': summary, 'hindsight': hindsight, 'problem': problem}))
+            'demonstration': summary, 'hindsight': hindsight, 'goal_episodes': episodes,
+            'problem': problem}))
     else:
         lines = format_info(info)
         if hindsight is not None:
             lines += format_hindsight(hindsight, options.task)
         elif summary is not None:
             lines += format_summary(summary)
+            if episodes is not None:
+                lines += format_goal_episodes(episodes, options.task)
         else:
             lines += ['', f'Demonstration: none ({problem})']
         print('\n'.join(lines))

@@ -461,3 +461,36 @@ def test_namespaced_bags_are_detected_by_reader_and_inspect(tmp_path, helpers, c
     # An explicit namespace still wins: the root namespace has no odom here.
     assert inspect_main([str(bag), '--namespace', '']) == 1
     assert 'no topic /odom' in capsys.readouterr().err
+
+
+def test_inspect_shows_what_training_keeps_of_each_goal_episode(tmp_path, helpers):
+    """A reached episode, a stop goal (a goal at the robot's own position), a miss."""
+    bag = helpers.write_bag(tmp_path / 'goals', [
+        (0.00, '/odom', _odom(0.0, 0.0, 0.0)),
+        (0.01, '/goal_pose', _goal(0.5, 1.0)),
+        (0.05, '/cmd_vel', _twist(0.2, 0.5)),
+        (0.10, '/odom', _odom(0.25, 0.5, 1.0)),
+        (0.15, '/cmd_vel', _twist(0.2, 0.0)),
+        (0.20, '/odom', _odom(0.48, 0.97, 1.1)),        # 2 and 3 cm off: within 5 + 2.2 cm
+        (0.25, '/cmd_vel', _twist(0.1, 0.0)),
+        (0.30, '/goal_pose', _goal(0.48, 0.97)),        # the stop goal
+        (0.35, '/cmd_vel', _twist(0.0, 0.0)),           # zero commands: skipped
+        (0.36, '/cmd_vel', _twist(0.05, 0.0)),
+        (0.40, '/odom', _odom(0.0, 0.0, 0.0)),          # the reset
+        (0.41, '/goal_pose', _goal(-0.5, 1.0)),
+        (0.45, '/cmd_vel', _twist(0.2, -0.5)),
+        (0.50, '/odom', _odom(-0.2, 0.4, 2.0)),
+        (0.55, '/cmd_vel', _twist(0.2, 0.0)),
+    ])
+    result = helpers.run_cli('demo_recorder.inspect_cli', str(bag), '--task', 'waypoint',
+                             '--json')
+    assert result.returncode == 0, result.stderr
+    extract = json.loads(result.stdout)['goal_episodes']
+    assert [(e['outcome'], e['samples']) for e in extract['episodes']] == [
+        ('reached', 3), ('starts at its goal', 1), ('not reached', 2)]
+    assert extract['episodes'][0]['end_distance'] == pytest.approx(math.hypot(0.02, 0.03))
+    assert extract['all'] == {'episodes': 2, 'samples': 5}
+    assert extract['reached'] == {'episodes': 1, 'samples': 3}
+    assert extract['dropped_stop_goals'] == {'episodes': 1, 'samples': 1}
+    text = helpers.run_cli('demo_recorder.inspect_cli', str(bag), '--task', 'waypoint').stdout
+    assert 'dropped (a stop goal)' in text and 'demo_episodes reached: 1 episodes, 3' in text

@@ -22,7 +22,7 @@ import math
 import os
 from typing import List, NamedTuple, Optional, Tuple
 
-from demo_recorder import hindsight, reader
+from demo_recorder import goal_episodes, hindsight, reader
 from logo_agent.core.fileio import atomic_open
 from logo_agent.tasks import load_task, RobotTask, wrap_angle
 import numpy as np
@@ -217,17 +217,13 @@ def _goal_episode_terminals(data: 'reader.Dataset', robot_task: RobotTask,
 
 
 def _near_goal(data: 'reader.Dataset', robot_task: RobotTask) -> np.ndarray:
-    """(N,) bool: the sample's command was sent at its goal.
+    """(N,) bool: the sample's command was sent at its goal (``goal_episodes.at_goal``).
 
-    At: within the goal tolerance (per axis) plus one control period's travel at the fastest
-    action, read from the relative-position columns the tasks put first (observation columns
-    0 and 1, scaled by the boundary).
+    Read from the relative-position columns the tasks put first (observation columns 0 and
+    1, scaled by the boundary).
     """
-    cfg = robot_task.config
-    reach = cfg.goal_tolerance + float(np.max(np.abs(cfg.action_table[:, 0]))) * \
-        cfg.control_period
-    offset = np.abs(np.asarray(data.observations[:, :2], dtype=np.float64)) * cfg.boundary
-    return np.all(offset <= reach, axis=1)
+    offsets = np.asarray(data.observations[:, :2], dtype=np.float64) * robot_task.config.boundary
+    return goal_episodes.at_goal(offsets, task_parameters(robot_task))
 
 
 def _keep(data: 'reader.Dataset', codes: np.ndarray, keep: np.ndarray
@@ -249,16 +245,12 @@ def _drop_episodes_starting_at_goal(data: 'reader.Dataset', codes: np.ndarray,
     if projection is not None and list(projection[:2]) != [0, 1]:
         return data, codes
     ids = np.asarray(data.episode_ids)
-    if not len(ids):
+    _, _, starts = goal_episodes.episode_outcomes(ids, _near_goal(data, robot_task))
+    if not starts.any():
         return data, codes
-    first = np.ones(len(ids), dtype=bool)
-    first[1:] = ids[1:] != ids[:-1]
-    at_goal = first & _near_goal(data, robot_task)
-    if not at_goal.any():
-        return data, codes
-    keep = ~np.isin(ids, ids[at_goal])
+    keep = ~starts
     LOG.info('%s: dropping %d goal episode(s) that start at their goal (%d samples)', path,
-             int(at_goal.sum()), int((~keep).sum()))
+             len(np.unique(ids[starts])), int(starts.sum()))
     return _keep(data, codes, keep)
 
 
@@ -296,8 +288,7 @@ def _load_goal_bags(bags: List[str], robot_task: RobotTask, skip_stops: bool,
         return robot_task.observation_from_sample(sample)
 
     if alignment is None:
-        alignment = 'header' if all(_stamped_commands(reader, b) and _one_clock(
-            b, kwargs['topics']) for b in bags) else 'receive'
+        alignment = goal_episodes.default_alignment(bags, kwargs['topics'])
     return reader.load_dataset(
         bags, observation, robot_task.config.action_table, alignment=alignment,
         require=('odom', 'cmd_vel', 'goal') + (
@@ -356,29 +347,6 @@ def _load_drive_bags(bags: List[str], robot_task: RobotTask, overrides: dict,
                         '(more than %g grid steps): the nearest action misrepresents them',
                         bag, 100 * report.far_share, reader.FAR_ACTION_STEPS)
     return dataset
-
-
-def _one_clock(bag: str, topics: 'reader.TopicNames') -> bool:
-    """Whether the bag's command stamps lie within its odom stamps (one clock, 1 s slack).
-
-    A policy node stamps its TwistStamped with the odom it answered; a teleop stamps with
-    its own clock (turtlebot3's: wall time), and header alignment would mispair those.
-    """
-    commands = reader.header_stamp_span(bag, topics.resolve('cmd_vel'))
-    odom = reader.header_stamp_span(bag, topics.resolve('odom'))
-    one = bool(commands and odom and odom[0] - 1.0 <= commands[0]
-               and commands[1] <= odom[1] + 1.0)
-    if not one:
-        LOG.info('%s: cmd_vel and odom header stamps are on different clocks: pairing by '
-                 'receive time', bag)
-    return one
-
-
-def _stamped_commands(reader, path: str) -> bool:
-    """Whether every bag under ``path`` records cmd_vel as TwistStamped."""
-    infos = [reader.bag_info(p) for p in reader.expand_bag_paths(path)]
-    types = [t.msgtype for info in infos for t in info.topics if t.name.endswith('cmd_vel')]
-    return bool(types) and all(t.endswith('TwistStamped') for t in types)
 
 
 def save_demonstrations(path: str, observations: np.ndarray, actions: np.ndarray,

@@ -45,11 +45,15 @@ class RecordError(RuntimeError):
 def record_demos(out: str, task: str = 'waypoint', episodes: int = 20, seed: int = 0,
                  policy: Optional[str] = None, storage: str = 'mcap',
                  timeout: float = 600.0, waypoints: Optional[List[List[float]]] = None,
-                 mode: str = 'lockstep') -> Dict[str, Any]:
+                 mode: str = 'lockstep', front_stop: bool = True) -> Dict[str, Any]:
     """Record ``episodes`` episodes into the bag ``out``; return the cycler's summary.
 
     ``waypoints`` fixes the goals (odom frame) instead of drawing them from ``seed``;
     ``mode`` 'realtime' runs the sim node in real time (the policy then runs on a timer).
+    ``front_stop`` False sets the policy node's ``stop_distance`` to 0, so the bag holds the
+    policy's own commands (a behavior that drives into an obstacle then collides, and the
+    episode ends) instead of the node's safety edits of them (waiting and turning on the
+    spot in front of the obstacle).
     """
     cfg = load_task_config(task)
     if os.path.exists(out):
@@ -68,7 +72,7 @@ def record_demos(out: str, task: str = 'waypoint', episodes: int = 20, seed: int
                                                               'control_rate': 10.0}
     pol = node_command('logo_agent.nodes.policy_node', namespace, {
         'task': task, 'checkpoint': os.path.abspath(policy), 'cmd_vel_stamped': True,
-        'sensor_timeout': 1.0, **trigger})
+        'sensor_timeout': 1.0, **trigger, **({} if front_stop else {'stop_distance': 0.0})})
     plan = tempfile.NamedTemporaryFile('w', suffix='.json', delete=False)
     json.dump({'task': task, 'episodes': episodes, 'seed': seed, 'waypoints': waypoints},
               plan)
@@ -143,6 +147,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--seed', type=int, default=0, help='seed of the waypoint draw')
     parser.add_argument('--storage', default='mcap', choices=('mcap', 'sqlite3'))
     parser.add_argument('--timeout', type=float, default=600.0, help='overall limit [s]')
+    parser.add_argument('--no-front-stop', dest='front_stop', action='store_false',
+                        help="record the policy's own commands: the policy node's front stop "
+                        'off (stop_distance 0)')
 
 
 def run_cli(args: argparse.Namespace) -> Dict[str, Any]:
@@ -150,7 +157,7 @@ def run_cli(args: argparse.Namespace) -> Dict[str, Any]:
     if args.episodes < 1:
         raise RecordError(f'--episodes must be >= 1, got {args.episodes}')
     return record_demos(args.out, args.task, args.episodes, args.seed, args.policy,
-                        args.storage, args.timeout)
+                        args.storage, args.timeout, front_stop=args.front_stop)
 
 
 if __name__ == '__main__':
