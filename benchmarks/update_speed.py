@@ -8,7 +8,11 @@ Batch: 5000 samples of DelayedInvertedDoublePendulum-v5 (LOGO) / InvertedDoubleP
 + the V_C and V_R fits (L-BFGS), i.e. ``Learner.update``. sb3-contrib's ``train()`` is its TRPO
 step + 10 critic epochs of 128-sample minibatches (its defaults). Both are timed on the same
 collected buffer, interleaved repeats; min and median reported (min = the least disturbed by
-other load on a shared machine). One thread (``OMP_NUM_THREADS=1``, ``torch.set_num_threads``).
+other load on a shared machine). One torch thread (``OMP_NUM_THREADS=1``,
+``torch.set_num_threads``); LOGO's two value fits run on their own Python threads beside its
+trust-region steps (``algorithm.overlap_value_fits``, the default; "serial fits" without),
+so it uses a second core, and sb3-contrib is also timed with two torch threads, its own way
+of using a second core.
 
 ``--profile``: instead, cProfile one update per dtype (after a warm-up) and write the stages
 and the top functions to benchmarks/results/update_profile.md (``--profile-out``).
@@ -68,7 +72,7 @@ def demonstrations(task: str, obs_dim: int, act_dim: int) -> Tuple[np.ndarray, n
     return rng.normal(size=(BATCH, obs_dim)), rng.uniform(-1, 1, size=(BATCH, act_dim))
 
 
-def make_logo(task: str, dtype: str, fvp: str, value_iters: int = 25
+def make_logo(task: str, dtype: str, fvp: str, value_iters: int = 25, overlap: bool = True
               ) -> Tuple[Callable[[], float], Learner, object]:
     """Return (a function timing one LOGO update on a fixed batch (s), the learner, the batch)."""
     env_id, _, num_envs = TASKS[task]
@@ -79,7 +83,8 @@ def make_logo(task: str, dtype: str, fvp: str, value_iters: int = 25
     demos = demonstrations(task, obs_dim, act_dim)
     torch.manual_seed(0)
     learner = Learner(obs_dim, act_dim, False,
-                      AlgoConfig(dtype=dtype, fvp=fvp, value_iters=value_iters),
+                      AlgoConfig(dtype=dtype, fvp=fvp, value_iters=value_iters,
+                                 overlap_value_fits=overlap),
                       GuidanceConfig(type='demonstrations', path='unused'), rms,
                       demonstrations=demos)
     batch, _, _ = rollout.collect(learner.policy, rms, BATCH // num_envs, torch.Generator())
@@ -117,10 +122,21 @@ def sb3_train_timer(env, batch: int, hidden=(128, 128)) -> Callable[[], float]:
     return run
 
 
-def make_sb3(task: str) -> Callable[[], float]:
-    """Return a function timing sb3-contrib TRPO.train() on its buffer (seconds)."""
+def make_sb3(task: str, threads: int = 1) -> Callable[[], float]:
+    """Return a function timing sb3-contrib TRPO.train() on its buffer (seconds).
+
+    ``threads``: torch's intra-op threads while it trains (1 elsewhere in this benchmark).
+    """
     import gymnasium  # optional benchmark dependency (requirements-dev)
-    return sb3_train_timer(gymnasium.make(TASKS[task][1]), BATCH)
+    timer = sb3_train_timer(gymnasium.make(TASKS[task][1]), BATCH)
+
+    def run() -> float:
+        torch.set_num_threads(threads)
+        try:
+            return timer()
+        finally:
+            torch.set_num_threads(1)
+    return run
 
 
 PROFILE_HEADER = '''# Where one LOGO update spends its time
@@ -186,10 +202,14 @@ def main() -> int:
                    + '\n'.join(parts))
         print(f'wrote {args.profile_out}')
         return 0
-    fns: Dict[str, Callable[[], float]] = {'sb3-contrib TRPO train() float32': make_sb3(args.task)}
+    base_name = 'sb3-contrib TRPO train() float32'
+    fns: Dict[str, Callable[[], float]] = {
+        base_name: make_sb3(args.task),
+        f'{base_name}, 2 torch threads': make_sb3(args.task, threads=2)}
     for dtype in ('float64', 'float32'):
-        for fvp in ('hessian', 'analytic'):
-            fns[f'LOGO update {dtype} fvp={fvp}'] = make_logo(args.task, dtype, fvp)[0]
+        fns[f'LOGO update {dtype} serial fits'] = make_logo(
+            args.task, dtype, 'analytic', overlap=False)[0]
+        fns[f'LOGO update {dtype}'] = make_logo(args.task, dtype, 'analytic')[0]
     for iters in args.value_iters:
         if iters != 25:
             fns[f'LOGO update float32 value_iters={iters}'] = make_logo(
@@ -200,7 +220,6 @@ def main() -> int:
     for _ in range(args.repeats):  # interleaved, so load changes hit every variant alike
         for name, fn in fns.items():
             times[name].append(fn())
-    base_name = 'sb3-contrib TRPO train() float32'
     base_min, base_med = min(times[base_name]), statistics.median(times[base_name])
     results = {'task': args.task, 'batch': BATCH, 'repeats': args.repeats,
                'torch': torch.__version__, 'machine': platform.machine(),
@@ -212,9 +231,14 @@ def main() -> int:
         results['variants'][name] = {'min_s': mn, 'median_s': md, 'all_s': t,
                                      'ratio_min': mn / base_min, 'ratio_median': md / base_med}
         print(f'{name:<42} {mn:>7.3f} {md:>9.3f} {mn / base_min:>11.2f} {md / base_med:>11.2f}')
-    default = results['variants']['LOGO update float32 fvp=analytic']
+    default = results['variants']['LOGO update float32']
     results['ratio_default_min'] = default['ratio_min']
     results['ratio_default_median'] = default['ratio_median']
+    # Against sb3 at its best on this machine (one or two torch threads).
+    best_sb3 = min(min(times[base_name]), min(times[f'{base_name}, 2 torch threads']))
+    results['ratio_default_vs_best_sb3_min'] = default['min_s'] / best_sb3
+    print('LOGO float32 (fits on their own threads) / sb3 at its best: '
+          f"{results['ratio_default_vs_best_sb3_min']:.2f} (min)")
     out = args.out or os.path.join(
         RESULTS, 'update_speed.json' if args.task == 'idp' else f'update_speed_{args.task}.json')
     write_json(out, results, indent=2)

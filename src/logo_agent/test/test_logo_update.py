@@ -1,5 +1,6 @@
 """LOGO's and the baselines' updates: what enters each step, signs, the normaliser, delta_k."""
 import copy
+import dataclasses
 import os
 
 import gymnasium
@@ -278,3 +279,38 @@ def test_fresh_guidance_step_runs_on_the_second_batch_of_pi_half(monkeypatch):
     assert torch.equal(theta_half, seen['policy']) and not torch.equal(theta_half, theta_k)
     assert torch.equal(obs_1, first.flat(first.obs)) and torch.equal(obs_2, fresh.flat(fresh.obs))
     assert torch.equal(weights_2, fresh.flat(fresh.log_probs))
+
+
+@pytest.mark.parametrize('algo', ['logo', 'gail'])
+def test_value_fits_on_their_own_threads_change_no_number(algo):
+    torch.manual_seed(3)
+    serial = demo_learner(algo=algo, overlap_value_fits=False)
+    batch = random_batch(serial)
+    batch = batch._replace(rewards=torch.randn_like(batch.rewards))
+    overlapped = copy.deepcopy(serial)
+    overlapped.algo = dataclasses.replace(serial.algo, overlap_value_fits=True)
+    iteration = logo_iteration if algo == 'logo' else logo_module.gail_iteration
+    results = [iteration(learner, lambda: Collected(batch, [1.0]), delta_k=0.05)
+               for learner in (serial, overlapped)]
+    for net in ('policy', 'value_reward', 'value_cost'):
+        for p, q in zip(getattr(serial, net).parameters(),
+                        getattr(overlapped, net).parameters()):
+            assert torch.equal(p, q), net
+    keys = {'value_loss', 'cost_value_loss'} if algo == 'logo' else {'value_loss'}
+    for key in keys:
+        assert results[0].stats[key] == results[1].stats[key]
+    assert not torch.equal(flat_params(serial.value_reward),
+                           flat_params(demo_learner(algo=algo).value_reward))
+
+
+def test_an_error_in_a_value_fit_thread_reaches_the_caller(monkeypatch):
+    from logo_agent.algo import trpo
+
+    def broken(*args, **kwargs):
+        raise FloatingPointError('planted')
+
+    monkeypatch.setattr(trpo, 'fit_value', broken)
+    learner = demo_learner(overlap_value_fits=True)
+    batch = random_batch(learner)
+    with pytest.raises(FloatingPointError, match='planted'):
+        logo_iteration(learner, lambda: Collected(batch, [1.0]), delta_k=0.05)

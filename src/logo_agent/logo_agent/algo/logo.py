@@ -36,7 +36,7 @@ import time
 from typing import Callable, Dict, List, NamedTuple, Optional, Tuple
 
 from logo_agent.algo.guidance import BehaviorPolicyCost, DeltaSchedule, Discriminator, Projection
-from logo_agent.algo.trpo import fit_value, gae, trust_region_step
+from logo_agent.algo.trpo import gae, trust_region_step, ValueFits
 from logo_agent.core.config import AlgoConfig, GuidanceConfig
 from logo_agent.core.demos import TERMINAL_OTHER, TERMINAL_SUCCESS
 from logo_agent.core.policies import OBS_EPS, Policy, RunningMeanStd, ValueNet
@@ -403,7 +403,8 @@ def logo_iteration(learner: Learner, collect: Collect, delta_k: Optional[float] 
           D_{pi_{k+1/2}} (``fresh``, Algorithm 1 as written); L_k at theta_{k+1/2}
     14    theta_{k+1} = theta_{k+1/2} - sqrt(2 delta_k / h^T L^-1 h) L^-1 h: the trust-region
           step (radius delta_k around pi_{k+1/2}) maximising the surrogate of -A_C
-    --    V_R and V_C fitted to the returns (after their advantages are taken)
+    --    V_R and V_C fitted to the returns, each from when its advantage is taken, on its
+          own thread beside the steps (``algorithm.overlap_value_fits``; the same numbers)
     ====  ==========================================================================
 
     C depends on neither theta_{k+1/2} nor the improvement step (pi_k's log-probabilities and
@@ -416,24 +417,24 @@ def logo_iteration(learner: Learner, collect: Collect, delta_k: Optional[float] 
     if learner.discriminator is not None:                                # line 7
         stats.update(_discriminator_stats(learner, batch))
     adv_r, ret_r = learner._advantages(batch, batch.rewards, learner.value_reward)  # line 10
-    stats.update(_step_stats('improve', learner._step(batch, adv_r, cfg.max_kl,
-                                                      batch.log_probs)))  # line 11
-    if delta_k is None:                                                  # line 12
-        delta_k = learner.schedule.step(_mean_return(data.episode_returns))
-    if delta_k > 0.0:
-        guide = batch
-        if learner.guidance.batch == 'fresh':                            # D_{pi_{k+1/2}}
-            guide = collect().batch
-            batches.append(guide)
-        cost = learner.cost(guide)                                       # lines 5 / 8
-        adv_c, ret_c = learner._advantages(guide, cost, learner.value_cost)  # line 13
-        stats.update(_step_stats('guide', learner._step(guide, -adv_c, delta_k,
-                                                        guide.log_probs)))  # line 14
-        stats['cost_mean'] = float(cost.mean())
-        stats['cost_value_loss'] = fit_value(learner.value_cost, guide.flat(guide.obs), ret_c,
-                                             cfg.value_iters, cfg.value_l2)
-    stats['value_loss'] = fit_value(learner.value_reward, batch.flat(batch.obs), ret_r,
-                                    cfg.value_iters, cfg.value_l2)
+    with _value_fits(learner) as fits:
+        fits.start('value_loss', learner.value_reward, batch.flat(batch.obs), ret_r)
+        stats.update(_step_stats('improve', learner._step(batch, adv_r, cfg.max_kl,
+                                                          batch.log_probs)))  # line 11
+        if delta_k is None:                                              # line 12
+            delta_k = learner.schedule.step(_mean_return(data.episode_returns))
+        if delta_k > 0.0:
+            guide = batch
+            if learner.guidance.batch == 'fresh':                        # D_{pi_{k+1/2}}
+                guide = collect().batch
+                batches.append(guide)
+            cost = learner.cost(guide)                                   # lines 5 / 8
+            adv_c, ret_c = learner._advantages(guide, cost, learner.value_cost)  # line 13
+            fits.start('cost_value_loss', learner.value_cost, guide.flat(guide.obs), ret_c)
+            stats.update(_step_stats('guide', learner._step(guide, -adv_c, delta_k,
+                                                            guide.log_probs)))  # line 14
+            stats['cost_mean'] = float(cost.mean())
+    stats.update(fits.losses)
     return _result(batches, data, delta_k, stats, t0)
 
 
@@ -443,11 +444,17 @@ def _improve_on(learner: Learner, batch: Batch, rewards: torch.Tensor,
     """Take the policy-improvement step on ``rewards`` and fit V_R (shared by the baselines)."""
     cfg = learner.algo
     adv, ret = learner._advantages(batch, rewards, learner.value_reward)
-    stats = _step_stats('improve', learner._step(batch, adv, cfg.max_kl, batch.log_probs,
-                                                 rule, demonstrations))
-    stats['value_loss'] = fit_value(learner.value_reward, batch.flat(batch.obs), ret,
-                                    cfg.value_iters, cfg.value_l2)
+    with _value_fits(learner) as fits:
+        fits.start('value_loss', learner.value_reward, batch.flat(batch.obs), ret)
+        stats = _step_stats('improve', learner._step(batch, adv, cfg.max_kl, batch.log_probs,
+                                                     rule, demonstrations))
+    stats.update(fits.losses)
     return stats
+
+
+def _value_fits(learner: Learner) -> ValueFits:
+    cfg = learner.algo
+    return ValueFits(cfg.overlap_value_fits, cfg.value_iters, cfg.value_l2)
 
 
 def trpo_iteration(learner: Learner, collect: Collect, delta_k: Optional[float] = None

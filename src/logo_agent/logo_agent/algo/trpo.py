@@ -17,10 +17,12 @@ on Fisher-vector products and a backtracking line search on the step. Pure torch
   KL check, so a step of any size along the natural gradient may be taken) or ``none`` (the
   full step, always: the normalised natural policy gradient of NPG / DAPG). A rejected step
   restores the old parameters exactly.
-* ``fit_value``: L-BFGS regression of V(s) on returns with L2 regularisation.
+* ``fit_value``: L-BFGS regression of V(s) on returns with L2 regularisation;
+  ``ValueFits`` runs the fits of one iteration on their own threads.
 """
 import math
-from typing import Callable, Dict, NamedTuple, Optional
+import threading
+from typing import Any, Callable, Dict, List, NamedTuple, Optional, Tuple
 
 from logo_agent.core.policies import (detach_distribution, kl_divergence, mlp_jvp, mlp_linears,
                                       mlp_trace, mlp_vjp, Policy, ValueNet)
@@ -308,3 +310,55 @@ def fit_value(value_net: ValueNet, obs: torch.Tensor, returns: torch.Tensor,
     opt.step(closure)
     with torch.no_grad():
         return (value_net(obs) - returns).pow(2).mean().item()
+
+
+class ValueFits:
+    """The value fits of one update, each started as soon as its returns are known.
+
+    ``with ValueFits(overlap, iters, l2) as fits: fits.start('value_loss', net, obs, ret)``
+    runs :func:`fit_value` on its own thread when ``overlap`` (else at once, in the caller's
+    thread) and :attr:`losses` holds each fit's final MSE after the block. The block's own
+    work (the trust-region steps) must not read the value nets being fitted; it may read
+    ``obs`` and the returns, which the fits only read. Each fit is the same sequence of
+    torch operations on either thread, so the nets end bit-identical; torch releases the
+    GIL inside its kernels, so on two cores a fit and a trust-region step run side by side.
+    Leaving the block waits for every fit, also on an error; a fit's own error is raised
+    then (the block's error, if any, wins).
+    """
+
+    def __init__(self, overlap: bool, iters: int = 25, l2_reg: float = 1e-3) -> None:
+        self.overlap, self.iters, self.l2_reg = overlap, iters, l2_reg
+        self.losses: Dict[str, float] = {}
+        self._threads: List[Tuple[str, threading.Thread, Dict[str, Any]]] = []
+
+    def start(self, key: str, value_net: ValueNet, obs: torch.Tensor,
+              returns: torch.Tensor) -> None:
+        if not self.overlap:
+            self.losses[key] = fit_value(value_net, obs, returns, self.iters, self.l2_reg)
+            return
+        out: Dict[str, Any] = {}
+
+        def run() -> None:
+            try:
+                out['loss'] = fit_value(value_net, obs, returns, self.iters, self.l2_reg)
+            except BaseException as exc:  # noqa: B902 - re-raised in the caller's thread
+                out['error'] = exc
+
+        thread = threading.Thread(target=run, name=f'fit {key}', daemon=True)
+        thread.start()
+        self._threads.append((key, thread, out))
+
+    def __enter__(self) -> 'ValueFits':
+        return self
+
+    def __exit__(self, kind: Any, error: Any, trace: Any) -> None:
+        failure = None
+        for key, thread, out in self._threads:
+            thread.join()
+            if 'error' in out and failure is None:
+                failure = out['error']
+            elif 'loss' in out:
+                self.losses[key] = out['loss']
+        self._threads = []
+        if failure is not None and kind is None:
+            raise failure

@@ -87,6 +87,10 @@ class AlgoConfig:
     # L-BFGS iterations per value fit.
     value_iters: int = 25
     value_l2: float = 1e-3
+    # Fit V_R and V_C on their own threads as soon as their returns are known, beside the
+    # trust-region steps, which read neither (a second core does the fits; the numbers are
+    # bit-identical to fitting them one after the other).
+    overlap_value_fits: bool = True
     normalize_advantages: bool = True
     hidden: Tuple[int, ...] = (128, 128)
     activation: str = 'tanh'
