@@ -3,6 +3,7 @@
 Angles follow REP-103: radians, counter-clockwise positive, yaw 0 along +x.
 """
 import dataclasses
+import functools
 import math
 from typing import Any, Optional, Tuple
 
@@ -140,9 +141,25 @@ def sector_minima(scan: Any, num_sectors: int, range_max: float,
     """
     data = as_scan(scan)
     _check_geometry(data)
+    order, starts = _sector_layout(len(data.ranges), float(data.angle_min), data.increment,
+                                   num_sectors, float(first_sector_center_deg))
+    distances = data.distances(range_max)
+    return np.minimum(np.minimum.reduceat(distances[order], starts), float(range_max))
+
+
+@functools.lru_cache(maxsize=64)
+def _sector_layout(beams: int, angle_min: float, increment: float, num_sectors: int,
+                   first_sector_center_deg: float) -> Tuple[np.ndarray, np.ndarray]:
+    """(beam order by sector, first position of each sector in it) for one scan geometry.
+
+    A lidar keeps its geometry from scan to scan (LDS-02 varies its beam count a little), so
+    the binning is worked out once per geometry. Raises ScanError for a sector with fewer
+    than MIN_BEAMS_PER_SECTOR beams (each time: errors are not cached).
+    """
+    angles = wrap_angle(angle_min + np.arange(beams) * increment)
     width = 2.0 * math.pi / num_sectors
     offset = math.radians(first_sector_center_deg) - width / 2.0
-    position = np.mod(data.angles() - offset, 2.0 * math.pi) / width
+    position = np.mod(angles - offset, 2.0 * math.pi) / width
     # A beam on a boundary belongs to the sector it opens (half-open intervals); the
     # tolerance absorbs the rounding of i * increment.
     sector = np.floor(position + 1e-9).astype(np.int64) % num_sectors
@@ -152,12 +169,13 @@ def sector_minima(scan: Any, num_sectors: int, range_max: float,
         centre = first_sector_center_deg + k * 360.0 / num_sectors
         raise ScanError(
             f'scan unusable: sector {k} (centred {centre:g} deg) holds {counts[k]} beam(s), '
-            f'fewer than '
-            f'{MIN_BEAMS_PER_SECTOR} ({len(data.ranges)} beams, angle_min '
-            f'{data.angle_min:.4f}, angle_increment {data.increment:.5f} rad)')
-    out = np.full(num_sectors, float(range_max))
-    np.minimum.at(out, sector, data.distances(range_max))
-    return out
+            f'fewer than {MIN_BEAMS_PER_SECTOR} ({beams} beams, angle_min {angle_min:.4f}, '
+            f'angle_increment {increment:.5f} rad)')
+    order = np.argsort(sector, kind='stable')
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    order.setflags(write=False)
+    starts.setflags(write=False)
+    return order, starts
 
 
 def nearest_ahead(scan: Any, half_angle: float) -> float:
