@@ -420,10 +420,11 @@ def write_report(preset, out_dir: Path, runs, evals, paths, behavior, bags, ship
              f"simulator; config fingerprint {behavior['fingerprint']}). Evaluation: "
              f'{preset.eval_episodes} episodes per policy, waypoint seeds {preset.eval_seed}..'
              f'{preset.eval_seed + preset.eval_episodes - 1} (the same waypoints for every '
-             'policy) in PyBullet, twice: with deterministic (argmax) actions, what the '
-             "policy node does by default, and with actions sampled from the policy's "
-             'distribution, the policy the algorithms optimise (the policy node with '
-             '`action_selection: sample`). The targets are judged on argmax.',
+             'policy) in PyBullet, twice: with deterministic (argmax) actions, and with '
+             "actions sampled from the policy's distribution, the policy the algorithms "
+             'optimise. A shipped policy is stamped with the one it does best with, which '
+             'the policy node uses by default (`action_selection: auto`). The targets are '
+             'judged on argmax.',
              '']
     for task in preset.tasks:
         methods = tasks[task.name]

@@ -8,7 +8,7 @@ eval``, ``python -m logo_agent.experiments.ship`` and the pipeline's evaluation 
 Episode ``i`` resets with seed ``seed + i``. Actions (``actions``):
 
 - ``'argmax'``: the deterministic action (argmax index, or the mean of a Gaussian), what the
-  policy node does by default;
+  policy node does for a policy stamped ``argmax`` (or without a stamp);
 - ``'sample'``: drawn from the policy's distribution, as during training. Episode ``i`` draws
   from its own generator seeded with ``(seed, i)``: its draws do not depend on how long the
   episodes before it were.
