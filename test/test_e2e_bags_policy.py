@@ -81,3 +81,19 @@ def test_deployment_run_in_realtime(tmp_path):
     x, y = result['path'][-1]
     assert abs(x - 0.3) < 0.1 and abs(y - 1.0) < 0.1
     assert (tmp_path / 'deploy' / 'deployment.json').is_file()
+
+
+def test_without_the_front_stop_the_bag_holds_the_behaviors_own_drive(tmp_path):
+    """A goal behind the cylinder: held by the front stop, or driven into without it.
+
+    The front stop holds the robot until the episode times out (the bag records the node's
+    edits); without it the behavior drives on and collides.
+    """
+    from logo_agent.experiments.record_demos import record_demos
+
+    outcomes = {}
+    for front_stop in (True, False):
+        summary = record_demos(str(tmp_path / f'front_stop_{front_stop}'), 'obstacle', 1,
+                               waypoints=[[0.0, 1.0]], front_stop=front_stop, timeout=120)
+        outcomes[front_stop] = summary['results'][0]['outcome']
+    assert outcomes == {True: 'timeout', False: 'collision'}
