@@ -1,10 +1,10 @@
 # `logo pipeline --preset paper`: every method of the paper's TurtleBot experiments, 3 seeds,
-# the experiment configs' full budgets (waypoint 21 runs x 60 iterations, obstacle 15 runs x 80
-# iterations), 30 demonstration episodes per task, 100 evaluation episodes. Measured: 89 min
-# wall, 121 min CPU with 2 workers on the 2-core machine shared with other jobs (load 3-5);
-# about 61 min on idle cores. Resumable: re-running continues. Results: results/paper/.
+# the experiment configs' full budgets (waypoint 24 runs x 60 iterations, obstacle 15 runs x 80
+# iterations), 30 demonstration episodes per task, 100 evaluation episodes. Measured: 66.9 min
+# wall, 125.4 min CPU with 2 workers on the nearly idle 2-core machine. Resumable: re-running
+# continues. Results: results/paper/.
 name: paper
-expected_minutes: 90
+expected_minutes: 70
 workers: 2
 seeds: [0, 1, 2]
 behavior_config: experiments/behavior_waypoint.yaml
