@@ -404,7 +404,7 @@ def logo_iteration(learner: Learner, collect: Collect, delta_k: Optional[float] 
     14    theta_{k+1} = theta_{k+1/2} - sqrt(2 delta_k / h^T L^-1 h) L^-1 h: the trust-region
           step (radius delta_k around pi_{k+1/2}) maximising the surrogate of -A_C
     --    V_R and V_C fitted to the returns, each from when its advantage is taken, on its
-          own thread beside the steps (``algorithm.overlap_value_fits``; the same numbers)
+          own thread beside the steps with ``algorithm.overlap_value_fits`` (the same numbers)
     ====  ==========================================================================
 
     C depends on neither theta_{k+1/2} nor the improvement step (pi_k's log-probabilities and
