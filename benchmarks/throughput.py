@@ -156,8 +156,8 @@ def make_update(trainer: Trainer):
 
 
 def load_task(path: Path, overrides: List[str]):
-    # The value fits beside the trust-region steps, as measured in results/throughput.md
-    # (off by default in the configs; --set algorithm.overlap_value_fits=false to compare).
+    # The value fits beside the trust-region steps (the default; --set
+    # algorithm.overlap_value_fits=false to compare).
     base = ['train.iterations=100000', 'train.eval_every=100000', 'train.progress=false',
             'train.plot=false', 'train.tensorboard=false', 'algorithm.overlap_value_fits=true']
     return load_config(str(path), base + overrides)

@@ -10,7 +10,7 @@ step + 10 critic epochs of 128-sample minibatches (its defaults). Both are timed
 collected buffer, interleaved repeats; min and median reported (min = the least disturbed by
 other load on a shared machine). One torch thread (``OMP_NUM_THREADS=1``,
 ``torch.set_num_threads``); LOGO's two value fits run on their own Python threads beside its
-trust-region steps (``algorithm.overlap_value_fits: true``; "serial fits" without),
+trust-region steps (``algorithm.overlap_value_fits``, the default; "serial fits" without),
 so it uses a second core, and sb3-contrib is also timed with two torch threads, its own way
 of using a second core.
 

@@ -89,10 +89,8 @@ class AlgoConfig:
     value_l2: float = 1e-3
     # Fit V_R and V_C on their own threads as soon as their returns are known, beside the
     # trust-region steps, which read neither (a second core does the fits; the numbers are
-    # bit-identical to fitting them one after the other). Off by default for now: in one test
-    # run under load a Ctrl-C of a training with it on went unanswered, and the cause is not
-    # yet known.
-    overlap_value_fits: bool = False
+    # bit-identical to fitting them one after the other).
+    overlap_value_fits: bool = True
     normalize_advantages: bool = True
     hidden: Tuple[int, ...] = (128, 128)
     activation: str = 'tanh'
