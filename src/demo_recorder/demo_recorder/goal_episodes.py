@@ -49,6 +49,14 @@ def at_goal(offsets: np.ndarray, params: TaskParameters) -> np.ndarray:
     return np.all(offsets <= goal_reach(params), axis=1)
 
 
+def episode_ends(episode_ids: np.ndarray) -> np.ndarray:
+    """(N,) bool: True at the last sample of each episode (ids in recording order)."""
+    ids = np.asarray(episode_ids).reshape(-1)
+    ends = np.ones(ids.shape, dtype=bool)
+    ends[:-1] = ids[1:] != ids[:-1]
+    return ends
+
+
 def episode_outcomes(episode_ids: np.ndarray, near: np.ndarray) -> Tuple[np.ndarray, ...]:
     """Outcome flags of each sample's episode, from per-sample ``near`` (:func:`at_goal`).
 
@@ -56,13 +64,10 @@ def episode_outcomes(episode_ids: np.ndarray, near: np.ndarray) -> Tuple[np.ndar
     last sample; ``reached`` is True on every sample of an episode whose last sample is near
     its goal; ``starts_at_goal`` on every sample of an episode whose first sample is.
     """
-    ids = np.asarray(episode_ids)
+    ids = np.asarray(episode_ids).reshape(-1)
     near = np.asarray(near, dtype=bool)
-    ends = np.ones(len(ids), dtype=bool)
-    first = np.ones(len(ids), dtype=bool)
-    if len(ids):
-        ends[:-1] = ids[1:] != ids[:-1]
-        first[1:] = ids[1:] != ids[:-1]
+    ends = episode_ends(ids)
+    first = np.roll(ends, 1)  # an episode starts after the previous one's end
     reached = np.isin(ids, ids[ends & near])
     starts = np.isin(ids, ids[first & near])
     return ends, reached, starts

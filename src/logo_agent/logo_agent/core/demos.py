@@ -23,6 +23,7 @@ import os
 from typing import List, NamedTuple, Optional, Tuple
 
 from demo_recorder import goal_episodes, hindsight, reader
+from demo_recorder.goal_episodes import episode_ends
 from logo_agent.core.fileio import atomic_open
 from logo_agent.tasks import load_task, RobotTask, wrap_angle
 import numpy as np
@@ -47,14 +48,6 @@ class Demonstrations(NamedTuple):
     observations: np.ndarray          # (N, d) float64
     actions: np.ndarray               # (N,) int or (N, k) float
     terminals: Optional[np.ndarray]   # (N,) int8 TERMINAL_* codes, or None (unknown)
-
-
-def episode_ends(episode_ids: np.ndarray) -> np.ndarray:
-    """(N,) bool: True at the last sample of each episode (ids in recording order)."""
-    ids = np.asarray(episode_ids).reshape(-1)
-    ends = np.ones(ids.shape, dtype=bool)
-    ends[:-1] = ids[1:] != ids[:-1]
-    return ends
 
 
 def _terminal_codes(values: np.ndarray, where: str) -> np.ndarray:
