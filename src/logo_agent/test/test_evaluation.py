@@ -60,14 +60,37 @@ def test_the_trainers_numbers_on_a_continuous_policy_without_task_info():
     rms.update(np.random.default_rng(0).normal(size=(50, dim)))
     try:
         out = summarize(evaluate(policy, env, 5, 7, rms))
+        expected = _trainer_returns(policy, rms, env, 5, 7)
     finally:
         env.close()
-    # trainer.evaluate(policy, rms, env, 5, 7) at f9c5295:
-    assert out['return'] == pytest.approx(95.11899439247402, rel=1e-9)
-    assert out['return_std'] == pytest.approx(20.993641459253393, rel=1e-9)
+    # MuJoCo amplifies the last bit of a CPU's float arithmetic over an episode (f9c5295's
+    # 95.11899439247402 / 20.993641459253393 are 95.1189943... / 20.9936415... on another
+    # CPU), so the trainer's loop runs here, on this machine, for the comparison.
+    assert out['return'] == pytest.approx(np.mean(expected), rel=1e-12)
+    assert out['return_std'] == pytest.approx(np.std(expected), rel=1e-12)
+    assert out['return'] == pytest.approx(95.11899439247402, rel=1e-6)
     # MuJoCo's info has no success, collision, pose: those figures are undefined.
     for key in ('success_rate', 'collision_rate', 'time_to_goal', 'path_ratio'):
         assert math.isnan(out[key])
+
+
+def _trainer_returns(policy, rms, env, episodes, seed):
+    """Run the trainer's evaluation loop as it was at f9c5295 (mean action, clipped)."""
+    dtype = next(policy.parameters()).dtype
+    low, high = env.action_space.low, env.action_space.high
+    returns = []
+    for ep in range(episodes):
+        obs, _ = env.reset(seed=seed + ep)
+        total, done = 0.0, False
+        while not done:
+            with torch.no_grad():
+                a = policy.mean_action(torch.as_tensor(rms.normalize(obs), dtype=dtype)
+                                       .unsqueeze(0))[0].numpy()
+            obs, r, terminated, truncated, _ = env.step(np.clip(a, low, high))
+            total += float(r)
+            done = terminated or truncated
+        returns.append(total)
+    return returns
 
 
 def test_the_ship_clis_numbers():
