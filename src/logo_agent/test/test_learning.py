@@ -153,6 +153,11 @@ def test_discriminator_cost_sign_where_termination_is_success(tmp_path, form, le
     Both without the absorbing state (see the pit test for it). The negative form pays a bonus
     for every step the episode lasts, so the guidance steers the policy away from the
     terminating goal (the reason the robot configs use ``neg_log_b``).
+
+    Read off the training episodes, the stochastic policy LOGO optimises: with the bonus
+    they all run to the 60-step limit and none reaches the goal (seeds 0-5 alike), while
+    the argmax of that untrained policy may stumble onto it (40% of seed 3's final
+    evaluation episodes on one CPU, 0% on another).
     """
     demos = tmp_path / 'demos.npz'
     behavior_demonstrations(demos)
@@ -160,10 +165,13 @@ def test_discriminator_cost_sign_where_termination_is_success(tmp_path, form, le
         type='demonstrations', path=str(demos), delta_0=0.05, alpha=0.9, k_delta=5,
         discriminator_updates=20, discriminator_cost=form, absorbing=False))
     result = train(cfg, str(tmp_path / form))
+    last = read_metrics(str(tmp_path / form))[-3:]
+    reached = np.mean([r['train_return'] for r in last])  # sparse: the success rate
     if learns:
-        assert result['eval_success_rate'] >= 0.9
+        assert result['eval_success_rate'] >= 0.9 and reached >= 0.7, (result, last)
     else:
-        assert result['eval_success_rate'] <= 0.2
+        timeouts = cfg.train.batch_size // 60
+        assert reached <= 0.05 and all(r['train_episodes'] == timeouts for r in last), last
 
 
 PIT_ID = 'TestPitCorridor-v0'
@@ -190,15 +198,18 @@ def pit_corridor():
     yield
 
 
-@pytest.mark.parametrize('absorbing', [False, True])
+@pytest.mark.parametrize('absorbing, seeds', [(False, (0, 1, 2)), (True, (0, 1, 2, 3, 4, 5))])
 def test_the_absorbing_state_removes_the_early_termination_bias(tmp_path, pit_corridor,
-                                                                absorbing):
-    """GAIL on the reward log B (C = -log B >= 0) alone.
+                                                                absorbing, seeds):
+    """GAIL on the reward log B (C = -log B >= 0) alone, over several seeds.
 
     Without the absorbing states it learns to jump into the pit: its last batch holds ~360
-    episodes of ~3 steps (seeds 0-3 alike). With them (a terminated episode moves to s_a+ at
-    the goal or s_a- elsewhere, whose costs B learns from how often each side ends there) it
-    stays out of the pit as the demonstrations do and walks to the goal.
+    episodes of ~3 steps, and it never reaches the goal. With them (a terminated episode
+    moves to s_a+ at the goal or s_a- elsewhere, whose costs B learns from how often each
+    side ends there) no seed keeps jumping, and it walks to the goal as the demonstrations
+    do: in 0.10-0.91 of its last batch's episodes per seed, 0.52 on average (seeds 0-5, 12
+    iterations). A CPU's last-bit arithmetic moves single seeds (seed 3 reached the goal in
+    a final evaluation on one machine, not on another), so the test holds the seeds' mean.
     """
     demos = tmp_path / 'demos.npz'
     behavior_demonstrations(demos)
@@ -206,9 +217,16 @@ def test_the_absorbing_state_removes_the_early_termination_bias(tmp_path, pit_co
         type='demonstrations', path=str(demos), discriminator_updates=20,
         discriminator_cost='neg_log_b', absorbing=absorbing))
     cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, id=PIT_ID))
-    result = train(cfg, str(tmp_path / 'gail'))
-    last = read_metrics(str(tmp_path / 'gail'))[-1]
+    lasts, evals = [], []
+    for seed in seeds:
+        run = dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, seed=seed))
+        result = train(run, str(tmp_path / f'gail{seed}'))
+        lasts.append(read_metrics(str(tmp_path / f'gail{seed}'))[-1])
+        evals.append(result['eval_success_rate'])
+    episodes = [last['train_episodes'] for last in lasts]
+    reached = np.mean([last['train_return'] for last in lasts])
     if absorbing:
-        assert last['train_episodes'] <= 30 and result['eval_success_rate'] >= 0.5, last
+        assert max(episodes) <= 30 and reached >= 0.25, (episodes, reached, evals)
     else:
-        assert last['train_episodes'] >= 240 and result['eval_success_rate'] == 0.0, last
+        assert min(episodes) >= 240 and reached <= 0.02 and max(evals) == 0.0, (
+            episodes, reached, evals)
