@@ -2,8 +2,8 @@
 import math
 
 from demo_recorder.reader import Dataset
-from logo_agent.algo.guidance import Discriminator
-from logo_agent.algo.logo import Batch, Learner
+from logo_agent.algo.guidance import Discriminator, policy_absorbing_scale
+from logo_agent.algo.logo import _episode_outcomes, Batch, Learner
 from logo_agent.core.config import (
     AlgoConfig, ConfigError, EnvConfig, ExperimentConfig, GuidanceConfig, TrainConfig,
 )
@@ -53,7 +53,7 @@ def test_b_learns_each_absorbing_state_from_how_often_each_side_ends_there():
     ends = np.zeros(64, dtype=np.int8)
     ends[7::8] = TERMINAL_SUCCESS
     ln = learner(ends)
-    assert ln.demo_absorbing == (8, 0) and ln.discriminator.absorbing
+    assert ln.demo_absorbing == (8, 0, 8) and ln.discriminator.absorbing
     terminated = np.zeros((16, 4), dtype=bool)
     terminated[0] = terminated[8] = True
     for _ in range(3):
@@ -61,15 +61,61 @@ def test_b_learns_each_absorbing_state_from_how_often_each_side_ends_there():
     success, other = ln.discriminator.absorbing_costs('neg_log_b')
     # s_a+ is pure demonstration: B -> 1, C = -log B -> 0; s_a- pure policy: C large.
     assert success < 0.05 and other > 3.0
-    # Mixed: one of the demonstrations' 65 samples ends elsewhere, 8 of the policy's 72: the
-    # BCE optimum is B*(s_a-) = p_d / (p_d + p_p), each side's share of its samples.
+    # Mixed: one of the demonstrations' 8 episodes (64 samples) ends elsewhere, all 8 of
+    # the policy's (64 samples, the same pace): the BCE optimum is B*(s_a-) = p_d / (p_d +
+    # p_p), each side's share of its samples, absorbing ones included.
     ln = learner(ends, seed=2)
-    ln.demo_absorbing = (0, 1)
+    ln.demo_absorbing = (0, 1, 8)
     for _ in range(3):
         ln.train_discriminator(batch_with(ln, terminated, np.zeros_like(terminated)))
     p_d, p_p = 1 / 65, 8 / 72
     expected = -math.log(p_d / (p_d + p_p))
     assert abs(ln.discriminator.absorbing_costs('neg_log_b')[1] - expected) < 0.1
+
+
+def test_a_policy_that_reaches_the_goal_sooner_does_not_make_the_goal_policy_like():
+    # Both sides end every episode at the goal, the demonstrators after 20 samples, the
+    # policy after 4. One absorbing sample per episode would make s_a+ policy-like (B* =
+    # 1/21 / (1/21 + 1/5) = 0.19, C = 1.65 for ever after the goal, more than the ~0.69 of
+    # an undecided B), so reaching the goal early would cost. Counted at the
+    # demonstrators' pace, both sides end all their episodes there: C(s_a+) = log 2.
+    ends = np.zeros(200, dtype=np.int8)
+    ends[19::20] = TERMINAL_SUCCESS
+    ln = learner(ends, seed=3)
+    terminated = np.zeros((16, 4), dtype=bool)
+    terminated[3::4] = True
+    for _ in range(3):
+        ln.train_discriminator(batch_with(ln, terminated, terminated.copy()))
+    success, _ = ln.discriminator.absorbing_costs('neg_log_b')
+    assert abs(success - math.log(2.0)) < 0.1
+
+
+def test_a_slower_policy_still_learns_that_the_demonstrators_end_sooner():
+    # Every demonstration reaches its goal after 20 samples; in 320 samples the policy
+    # reaches it once and times out 3 times (truncated, not terminated): 4 episodes of 80.
+    # Slower than the demonstrators, its absorbing sample keeps weight 1: B*(s_a+) =
+    # p_d / (p_d + p_p) with p_d = 10 / 210, p_p = 1 / 321.
+    ends = np.zeros(200, dtype=np.int8)
+    ends[19::20] = TERMINAL_SUCCESS
+    ln = learner(ends, seed=4)
+    terminated = np.zeros((80, 4), dtype=bool)
+    terminated[79, 0] = True
+    truncated = np.zeros((80, 4), dtype=bool)
+    truncated[70, 1:] = True  # the time limit, before the batch's cut
+    batch = batch_with(ln, terminated, terminated.copy())
+    batch = batch._replace(truncated=torch.as_tensor(truncated))
+    assert _episode_outcomes(batch) == (1, 0, 4)
+    # The rollout's cut marks the running episodes truncated at the last step: not an end.
+    cut = truncated.copy()
+    cut[-1] = True
+    assert _episode_outcomes(batch._replace(truncated=torch.as_tensor(cut))) == (1, 0, 4)
+    assert policy_absorbing_scale((10, 0, 10), 200, (1, 0, 4), 320) == 1.0
+    assert policy_absorbing_scale((10, 0, 10), 200, (1, 0, 20), 320) == pytest.approx(0.8)
+    for _ in range(3):
+        ln.train_discriminator(batch)
+    success, _ = ln.discriminator.absorbing_costs('neg_log_b')
+    p_d, p_p = 10 / 210, 1 / 321
+    assert abs(success - (-math.log(p_d / (p_d + p_p)))) < 0.1
 
 
 def test_a_terminated_step_pays_its_absorbing_states_cost_for_ever():
@@ -162,8 +208,9 @@ def test_a_goal_bag_episode_ends_at_its_goal_only_if_its_last_command_was_near_i
                    episode_ids=np.array([0, 0, 1, 1, 2, 2]), commands=np.zeros((6, 2)),
                    times=np.arange(6.0))
     # 8 cm is beyond 5 cm + one period at 0.22 m/s (2.2 cm): not at the goal.
-    # The others may have timed out (no termination) or collided: left unlabelled.
-    np.testing.assert_array_equal(_goal_episode_terminals(data, task, None), [0, 1, 0, 0, 0, 0])
+    # The others may have timed out (no termination) or collided: ended, no termination
+    # known (3), which the absorbing states count as an episode that ended in neither.
+    np.testing.assert_array_equal(_goal_episode_terminals(data, task, None), [0, 1, 0, 3, 0, 3])
     # Censored so that the offsets are not observed: nothing is known.
     np.testing.assert_array_equal(_goal_episode_terminals(data, task, [2]), [0] * 6)
 
@@ -183,11 +230,11 @@ def test_goal_episodes_that_start_at_their_goal_demonstrate_nothing_and_are_drop
     task = load_task('waypoint')
     data = _goal_dataset(task)
     codes = _goal_episode_terminals(data, task, None)
-    np.testing.assert_array_equal(codes, [0, 1, 0, 0, 1, 0, 1])   # the stop goal "succeeds"
+    np.testing.assert_array_equal(codes, [0, 1, 0, 3, 1, 0, 1])   # the stop goal "succeeds"
     kept, kept_codes = _drop_episodes_starting_at_goal(data, codes, task, None, 'bag')
     np.testing.assert_array_equal(kept.episode_ids, [0, 0, 1, 1, 3, 3])
     np.testing.assert_array_equal(kept.actions, [0, 1, 2, 3, 5, 6])
-    np.testing.assert_array_equal(kept_codes, [0, 1, 0, 0, 0, 1])
+    np.testing.assert_array_equal(kept_codes, [0, 1, 0, 3, 0, 1])
 
 
 def test_demo_episodes_reached_keeps_only_the_episodes_that_reached_their_goal():

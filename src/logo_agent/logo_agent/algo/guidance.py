@@ -93,6 +93,33 @@ def _cost_from_logit(x: torch.Tensor, form: str) -> torch.Tensor:
     raise ValueError(f'unknown discriminator cost form {form!r}')
 
 
+def _episodes(counts: Sequence[int]) -> float:
+    """Episodes ended, from (success, other[, episodes]); at least the terminations."""
+    terminations = float(counts[0]) + float(counts[1])
+    return max(float(counts[2]) if len(counts) > 2 else 0.0, terminations)
+
+
+def policy_absorbing_scale(demo_absorbing: Sequence[int], demo_samples: int,
+                           policy_absorbing: Sequence[int], policy_samples: int) -> float:
+    """Weight of the policy's absorbing samples: min(1, L_pi / L_demo), L the mean episode length.
+
+    One absorbing sample per ended episode makes B compare how often per sample each side
+    reaches s_a: the occupancy DAC matches, and with it the demonstrators' pace. A policy
+    whose episodes are shorter than the demonstrations' (it reaches the goal sooner than
+    sub-optimal demonstrators) would make s_a+ look policy-like by that alone, and reaching
+    the goal would start to cost. Its absorbing samples are weighted down as if its episodes
+    were as long as the demonstrations', so B*(s_a) then compares the share of each side's
+    episodes that end in s_a. A slower policy keeps weight 1: it still learns that the
+    demonstrators end their episodes sooner.
+    """
+    demo_episodes, policy_episodes = _episodes(demo_absorbing), _episodes(policy_absorbing)
+    if demo_episodes <= 0 or policy_episodes <= 0:
+        return 1.0
+    demo_length = demo_samples / demo_episodes
+    policy_length = policy_samples / policy_episodes
+    return min(1.0, policy_length / demo_length)
+
+
 class Discriminator(nn.Module):
     """B(o(s), a) = P(sample comes from the demonstrations); 128x128 tanh MLP + sigmoid.
 
@@ -108,8 +135,9 @@ class Discriminator(nn.Module):
     that always end at their goal would make every ending look demonstrator-like, leaving
     the boundary included. Real samples carry flags (0, 0); s_a+ is ``absorbing_obs`` with
     (1, 0), s_a- with (0, 1), both with a zero action. B learns them like any state, from how
-    often each side ends in them (one absorbing sample per terminated episode), and their
-    cost enters the returns: see ``Learner.cost``.
+    often each side ends in them (one absorbing sample per terminated episode, the policy's
+    never counted faster than the demonstrators' pace: ``policy_absorbing_scale``), and
+    their cost enters the returns: see ``Learner.cost``.
     """
 
     def __init__(self, obs_dim: int, action_dim: int, discrete: bool,
@@ -194,20 +222,25 @@ class Discriminator(nn.Module):
 
     def train_step(self, demo_obs: torch.Tensor, demo_actions: torch.Tensor,
                    policy_obs: torch.Tensor, policy_actions: torch.Tensor,
-                   updates: int = 1, demo_absorbing: Sequence[int] = (0, 0),
-                   policy_absorbing: Sequence[int] = (0, 0)) -> Dict[str, float]:
+                   updates: int = 1, demo_absorbing: Sequence[int] = (0, 0, 0),
+                   policy_absorbing: Sequence[int] = (0, 0, 0)) -> Dict[str, float]:
         """Take ``updates`` full-batch Adam steps on the BCE; returns loss and accuracy.
 
-        ``demo_absorbing`` / ``policy_absorbing``: how many samples of (s_a+, s_a-) each side
-        holds (its terminated episodes, by outcome); they are weighted like any other sample
-        of their side, each side's loss being its mean.
+        ``demo_absorbing`` / ``policy_absorbing``: (success, other, episodes): how many of
+        each side's episodes ended in s_a+ and in s_a-, and how many ended at all (a timeout
+        ends one in neither). Each ended-in-s_a episode adds one absorbing sample to its
+        side, each side's loss being its mean; the policy's absorbing samples are weighted
+        by ``policy_absorbing_scale`` (not below the demonstrators' pace).
         """
         bce = nn.functional.binary_cross_entropy_with_logits
-        d_abs = torch.as_tensor(demo_absorbing if self.absorbing else (0, 0),
-                                dtype=self.net[0].weight.dtype)
-        p_abs = torch.as_tensor(policy_absorbing if self.absorbing else (0, 0),
-                                dtype=self.net[0].weight.dtype)
+        dtype = self.net[0].weight.dtype
+        off = (0, 0, 0)
+        d_abs = torch.as_tensor((demo_absorbing if self.absorbing else off)[:2], dtype=dtype)
+        p_abs = torch.as_tensor((policy_absorbing if self.absorbing else off)[:2], dtype=dtype)
         use_absorbing = bool((d_abs + p_abs).sum() > 0)
+        if use_absorbing:
+            p_abs = p_abs * policy_absorbing_scale(demo_absorbing, demo_obs.shape[0],
+                                                   policy_absorbing, policy_obs.shape[0])
         for _ in range(updates):
             d = self.logits(demo_obs, demo_actions)
             p = self.logits(policy_obs, policy_actions)

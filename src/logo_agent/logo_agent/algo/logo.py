@@ -38,7 +38,7 @@ from typing import Callable, Dict, List, NamedTuple, Optional, Tuple
 from logo_agent.algo.guidance import BehaviorPolicyCost, DeltaSchedule, Discriminator, Projection
 from logo_agent.algo.trpo import gae, trust_region_step, ValueFits
 from logo_agent.core.config import AlgoConfig, GuidanceConfig
-from logo_agent.core.demos import TERMINAL_OTHER, TERMINAL_SUCCESS
+from logo_agent.core.demos import TERMINAL_NONE, TERMINAL_OTHER, TERMINAL_SUCCESS
 from logo_agent.core.policies import OBS_EPS, Policy, RunningMeanStd, ValueNet
 import numpy as np
 import torch
@@ -111,6 +111,19 @@ def _terminal_outcomes(batch: Batch) -> Tuple[torch.Tensor, torch.Tensor]:
     return success, batch.terminated & ~success
 
 
+def _episode_outcomes(batch: Batch) -> Tuple[int, int, int]:
+    """Count the batch's episodes: (terminated in a success, otherwise, ended at all).
+
+    Ended: terminated, or truncated by the time limit. The cut at the batch's last step,
+    where the rollout marks every running episode truncated, does not end one.
+    """
+    success, other = _terminal_outcomes(batch)
+    ended = batch.terminated.clone()
+    ended[:-1] |= batch.truncated[:-1]
+    return int(torch.count_nonzero(success)), int(torch.count_nonzero(other)), \
+        int(torch.count_nonzero(ended))
+
+
 def _normalize(adv: torch.Tensor) -> torch.Tensor:
     return (adv - adv.mean()) / (adv.std() + 1e-8)
 
@@ -139,9 +152,9 @@ class Learner:
         self.behavior = behavior
         self.discriminator: Optional[Discriminator] = None
         self.demos = None
-        #: Absorbing samples (s_a+, s_a-) on the demonstrations' side of B: their episodes
-        #: that terminated in a success, and otherwise.
-        self.demo_absorbing = (0, 0)
+        #: The demonstrations' episodes that terminated in a success (s_a+), otherwise
+        #: (s_a-), and that ended at all (the marked ends), for B's absorbing states.
+        self.demo_absorbing = (0, 0, 0)
         if demonstrations is not None:
             obs, actions = demonstrations[:2]
             self.demos = (np.asarray(obs, dtype=np.float64), actions)
@@ -152,7 +165,8 @@ class Learner:
             if absorbing:
                 terminals = np.asarray(terminals).reshape(-1)
                 self.demo_absorbing = (int(np.count_nonzero(terminals == TERMINAL_SUCCESS)),
-                                       int(np.count_nonzero(terminals == TERMINAL_OTHER)))
+                                       int(np.count_nonzero(terminals == TERMINAL_OTHER)),
+                                       int(np.count_nonzero(terminals != TERMINAL_NONE)))
             self.discriminator = Discriminator(self.projection.dim, action_dim, discrete,
                                                guidance.discriminator_hidden,
                                                guidance.discriminator_lr,
@@ -249,9 +263,7 @@ class Learner:
         x, a = self.discriminator_inputs(batch)
         return self.discriminator.train_step(
             demo_x, demo_a, x, a, self.guidance.discriminator_updates,
-            demo_absorbing=self.demo_absorbing,
-            policy_absorbing=tuple(int(torch.count_nonzero(m))
-                                   for m in _terminal_outcomes(batch)))
+            demo_absorbing=self.demo_absorbing, policy_absorbing=_episode_outcomes(batch))
 
     # ------------------------------------------------------------------------ the update
     def update(self, batch: Batch, delta_k: Optional[float] = None) -> Dict[str, float]:

@@ -2,10 +2,11 @@
 
 ``.npz`` files hold ``observations`` (N, d) and ``actions`` ((N,) int for discrete, (N, k)
 float for continuous actions), and optionally ``terminals`` ((N,), at the last sample of
-each episode that terminated: 1 (``TERMINAL_SUCCESS``) where it reached its goal, 2
-(``TERMINAL_OTHER``) for any other termination, 0 elsewhere; a bool array means 2 for
-True), which the discriminator's absorbing states count; nothing is unpickled
-(``allow_pickle=False``).
+each episode: 1 (``TERMINAL_SUCCESS``) where it terminated at its goal, 2
+(``TERMINAL_OTHER``) for any other termination, 3 (``TERMINAL_TRUNCATED``) where it ended
+without terminating (a timeout), 0 elsewhere; a bool array means 2 for True), which the
+discriminator's absorbing states count (without 3s, every episode is taken to have
+terminated); nothing is unpickled (``allow_pickle=False``).
 
 Bags come in two kinds, told apart per bag by whether a ``goal_pose`` topic holds messages:
 
@@ -36,8 +37,9 @@ class DemonstrationError(ValueError):
     """Demonstrations cannot be read or do not fit the task (one-line message)."""
 
 
-#: ``terminals`` codes: the episode goes on, it terminated at its goal, it terminated otherwise.
-TERMINAL_NONE, TERMINAL_SUCCESS, TERMINAL_OTHER = 0, 1, 2
+#: ``terminals`` codes: the episode goes on, it terminated at its goal, it terminated
+#: otherwise, it ended without a known termination (a timeout, or an end a bag cannot tell).
+TERMINAL_NONE, TERMINAL_SUCCESS, TERMINAL_OTHER, TERMINAL_TRUNCATED = 0, 1, 2, 3
 #: Which demonstration episodes of goal bags to keep (guidance.demo_episodes).
 DEMO_EPISODES = ('all', 'reached')
 
@@ -56,9 +58,10 @@ def _terminal_codes(values: np.ndarray, where: str) -> np.ndarray:
         return np.where(values, TERMINAL_OTHER, TERMINAL_NONE).astype(np.int8)
     codes = values.astype(np.int8)
     if values.size and (not np.array_equal(codes, values) or codes.min() < 0
-                        or codes.max() > TERMINAL_OTHER):
+                        or codes.max() > TERMINAL_TRUNCATED):
         raise DemonstrationError(f'{where}: terminals must be bool or the codes 0 (none), '
-                                 '1 (terminated at the goal), 2 (terminated otherwise)')
+                                 '1 (terminated at the goal), 2 (terminated otherwise), '
+                                 '3 (ended without terminating)')
     return codes
 
 
@@ -79,7 +82,8 @@ def load_demonstration_set(path: str, obs_columns: Optional[int] = None,
     directory or ``.mcap``/``.db3`` file is read by demo_recorder (``kwargs`` go to it): a
     hindsight segment terminates at its goal (the goal is where it ends); a goal episode
     at its goal when its last command was sent within the goal tolerance plus one control
-    period's full-speed travel of it, and is left unlabelled otherwise (a bag does not tell
+    period's full-speed travel of it, and as ended without a known termination otherwise
+    (``TERMINAL_TRUNCATED``: a bag does not tell
     a timeout from a collision). ``obs_columns`` keeps the first columns only (e.g. 9 of
     the 11 of the official -v2 InvertedDoublePendulum arrays). ``episodes`` ``'reached'``
     keeps only the goal episodes of bags that ended at their goal (a timeout in front of an
@@ -192,19 +196,20 @@ def _goal_episode_terminals(data: 'reader.Dataset', robot_task: RobotTask,
     """TERMINAL_* codes of goal-bag episodes: at the goal if the last command was sent near it.
 
     Near: within the goal tolerance (per axis, as the task checks) plus the distance one
-    control period covers at the fastest action. Any other end is left unlabelled: a bag
+    control period covers at the fastest action. Any other end is ``TERMINAL_TRUNCATED``
+    (ended, no termination known): a bag
     does not say whether the episode timed out (a truncation, not a termination; the
     policy node's front stop makes it the usual end in front of an obstacle) or collided.
     Needs the relative-position columns the tasks put first (observation columns 0 and 1,
     scaled by the boundary).
     """
     ends = episode_ends(data.episode_ids)
-    codes = np.full(ends.shape, TERMINAL_NONE, dtype=np.int8)
+    codes = np.where(ends, TERMINAL_TRUNCATED, TERMINAL_NONE).astype(np.int8)
     if projection is not None and list(projection[:2]) != [0, 1]:
         LOG.warning('the demonstrations do not observe the offset to the goal (projection '
                     '%s): no episode end is known, the absorbing states learn from the '
                     "policy's samples only", list(projection))
-        return codes
+        return np.zeros(ends.shape, dtype=np.int8)
     codes[ends & _near_goal(data, robot_task)] = TERMINAL_SUCCESS
     return codes
 

@@ -358,9 +358,9 @@ def _demonstration_lines(demos: Dict[str, Dict[str, Any]]) -> List[str]:
              'bag the same way. "at their goal": episodes whose last command was sent within '
              "the goal tolerance (plus one period's travel) of it, the absorbing state s_a+ "
              'of the discriminator; the rest ended otherwise (the bag does not tell a timeout '
-             'from a collision) and are left unlabelled. "samples read" counts what training '
-             'reads: with demo_episodes reached, the samples of the episodes at their goal '
-             'only.', '',
+             'from a collision) and count as ended without termination. "samples read" '
+             'counts what training reads: with demo_episodes reached, the samples of the '
+             'episodes at their goal only.', '',
              '| task | bag | recorded episodes (outcomes) | samples read | observation '
              'columns | episodes at their goal | most frequent actions (index: samples) | '
              'methods |', '|---|---|---|---:|---:|---:|---|---|']
