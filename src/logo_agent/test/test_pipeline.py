@@ -7,11 +7,16 @@ import importlib.util
 import json
 import os
 from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
 
 from logo_agent.core.demos import load_demonstration_set
 from logo_agent.core.inference import NumpyPolicy
 from logo_agent.experiments import pipeline, plan, report
 from logo_agent.experiments.ship import choose_action_selection
+import psutil
 import pytest
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -123,3 +128,48 @@ def test_the_report_counts_what_the_demonstration_methods_read(tmp_path):
     assert entry['at_goal'] == 7  # every hindsight segment ends at its goal
     lines = report._demonstration_lines(demos)
     assert lines[0] == '## Demonstrations' and '| waypoint | `bags/waypoint` |' in lines[-2]
+
+
+LONG = '''
+name: long
+workers: 2
+seeds: [0, 1]
+eval: {episodes: 2, seed: 1000}
+trajectory_waypoints: [[0.3, 1.0]]
+deployment: false
+tasks:
+  waypoint:
+    base: experiments/logo_waypoint.yaml
+    iterations: 500
+    overrides: [train.batch_size=256, env.num_envs=1]
+    methods: [trpo]
+'''
+
+
+def test_a_pipeline_killed_with_sigterm_leaves_no_run_training(tmp_path):
+    """Its pool workers, each minutes into a run, die with it (they used to train on)."""
+    (tmp_path / 'long.yaml').write_text(LONG)
+    workers: list = []
+    proc = subprocess.Popen(
+        [sys.executable, '-m', 'logo_agent.cli', 'pipeline', '--preset',
+         str(tmp_path / 'long.yaml'), '--out', str(tmp_path / 'out')],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        metrics = [tmp_path / 'out' / 'work' / 'runs' / 'waypoint' / 'trpo' / f'seed{s}' /
+                   'metrics.csv' for s in (0, 1)]
+        while not all(m.exists() for m in metrics):  # both workers are training
+            assert proc.poll() is None and time.monotonic() < deadline, 'no run started'
+            time.sleep(0.2)
+        workers = psutil.Process(proc.pid).children(recursive=True)
+        assert len(workers) >= 2
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(30)
+        _, alive = psutil.wait_procs(workers, timeout=30)
+        assert alive == [], [p.cmdline()[:3] for p in alive]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for p in workers:
+            if p.is_running():
+                p.kill()

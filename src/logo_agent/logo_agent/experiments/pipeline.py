@@ -26,6 +26,7 @@ obstacle ``logo`` (censored pi_b, o(s) = first 3 dims), ``logo_demos``, ``trpo``
 ``pofd`` (all censored). Presets live in config/pipeline/*.yaml.
 """
 import concurrent.futures
+import ctypes
 import hashlib
 import json
 import logging
@@ -34,6 +35,7 @@ import os
 from pathlib import Path
 import resource
 import shutil
+import signal
 import sys
 import time
 from typing import Any, Dict, List, Optional, Sequence, Tuple
@@ -128,11 +130,22 @@ def _run_complete(run: Path, iterations: int) -> bool:
 
 
 def _worker_init() -> None:
-    """Training and evaluation workers yield the CPU to the realtime ROS processes."""
+    """Set up a pool worker: it yields the CPU, and it dies with the pipeline.
+
+    The workers yield the CPU to the realtime ROS processes. A worker is busy for minutes
+    in one run and reads nothing from its parent meanwhile, so a pipeline killed with
+    SIGTERM would leave it training on; on Linux the kernel sends it SIGTERM when its
+    parent dies (PR_SET_PDEATHSIG).
+    """
     try:
         os.nice(5)
     except OSError:  # not permitted: keep the priority
         pass
+    if sys.platform.startswith('linux'):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+        if os.getppid() == 1:  # the parent died before prctl took effect
+            os._exit(1)
 
 
 def _train_job(base: str, overrides: List[str], run_dir: str, iterations: int) -> str:
