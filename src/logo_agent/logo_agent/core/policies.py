@@ -231,7 +231,10 @@ class Policy(nn.Module):
         forward passes of a small batch: ``(out - logsumexp(out))[a]``, or
         ``sum_j -(a_j - mean_j)^2 / (2 std_j^2) - log std_j - log sqrt(2 pi)``.
         """
-        out = self.net(obs)
+        return self._log_prob_of(self.net(obs), actions)
+
+    def _log_prob_of(self, out: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """Return log pi(a|s) from the network's output ``out`` (see :meth:`log_prob`)."""
         if self.discrete:
             index = actions.long().reshape(out.shape[:-1]).unsqueeze(-1)
             logp = out - out.logsumexp(dim=-1, keepdim=True)
@@ -247,7 +250,23 @@ class Policy(nn.Module):
                generator: Optional[torch.Generator] = None) -> torch.Tensor:
         if deterministic:
             return self.mean_action(obs)
+        return self._sample_from(self.net(obs), generator)
+
+    def sample_with_log_prob(self, obs: torch.Tensor,
+                             generator: Optional[torch.Generator] = None
+                             ) -> Tuple[torch.Tensor, torch.Tensor]:
+        """Return (a ~ pi(.|s), log pi(a|s)) from one forward pass.
+
+        The same numbers as :meth:`sample` then :meth:`log_prob` on the same ``obs`` (the
+        network's output is deterministic), at one forward pass instead of two: a rollout
+        takes both at every step.
+        """
         out = self.net(obs)
+        actions = self._sample_from(out, generator)
+        return actions, self._log_prob_of(out, actions)
+
+    def _sample_from(self, out: torch.Tensor,
+                     generator: Optional[torch.Generator]) -> torch.Tensor:
         if self.discrete:
             probs = torch.softmax(out, -1).reshape(-1, out.shape[-1])
             draw = torch.multinomial(probs, 1, generator=generator)

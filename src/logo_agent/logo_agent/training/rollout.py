@@ -115,8 +115,8 @@ class VectorRollout:
             raw[t] = self.obs
             x = torch.as_tensor(rms.normalize(self.obs), dtype=dtype)
             with torch.no_grad():
-                a = policy.sample(x, generator=generator)
-                logps.append(policy.log_prob(x, a))
+                a, logp = policy.sample_with_log_prob(x, generator=generator)
+            logps.append(logp)
             acts.append(a)
             a_np = a.numpy()
             step = self.vec.step(a_np if self.discrete
