@@ -1,10 +1,11 @@
 # `logo pipeline --preset paper`: every method of the paper's TurtleBot experiments, 3 seeds,
 # the experiment configs' full budgets (waypoint 24 runs x 60 iterations, obstacle 15 runs x 80
 # iterations), 30 demonstration episodes per task, 100 evaluation episodes. Measured: 66.9 min
-# wall, 125.4 min CPU with 2 workers on the nearly idle 2-core machine. Resumable: re-running
-# continues. Results: results/paper/.
+# wall, 125.4 min CPU with 2 workers on a nearly idle 2-core machine (79.5 / 138.2 min on one
+# shared with other work for its first 15 min). Resumable: re-running continues. Results:
+# results/paper/.
 name: paper
-expected_minutes: 70
+expected_minutes: 80
 workers: 2
 seeds: [0, 1, 2]
 behavior_config: experiments/behavior_waypoint.yaml
