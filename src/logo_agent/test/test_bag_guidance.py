@@ -143,7 +143,9 @@ def final_success(run: Path) -> float:
 #: Without the absorbing states: 0.75 / 1.00 / 1.00 / 1.00 / 1.00; with the running
 #: observation normaliser the code had before (updated after each step, no absorbing
 #: states): 0.95 / 0.20 / 0.15 / 0.00 / 0.20. Evaluating after every iteration keeps the
-#: runs' random streams those of the measurement.
+#: runs' random streams those of the measurement. On another CPU (the same code, the
+#: absorbing states at the demonstrators' pace): LOGO 1.00 / 1.00 / 1.00 / 0.90 / 0.55 /
+#: 1.00 for seeds 0-5; single seeds move between machines, seed 0 has passed on both.
 SEED = 0
 ITERATIONS = 20
 
