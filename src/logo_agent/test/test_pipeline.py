@@ -25,20 +25,21 @@ _spec = importlib.util.spec_from_file_location(
 teleop = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(teleop)
 
-TINY = '''
-name: tiny
+PRESET = '''
+name: {name}
 workers: 2
-seeds: [0]
-eval: {episodes: 2, seed: 1000}
+seeds: {seeds}
+eval: {{episodes: 2, seed: 1000}}
 trajectory_waypoints: [[0.3, 1.0]]
 deployment: false
 tasks:
   waypoint:
     base: experiments/logo_waypoint.yaml
-    iterations: 1
+    iterations: {iterations}
     overrides: [train.batch_size=256, env.num_envs=1]
-    methods: [logo, trpo]
+    methods: {methods}
 '''
+TINY = PRESET.format(name='tiny', seeds=[0], iterations=1, methods='[logo, trpo]')
 
 
 @pytest.fixture(scope='module')
@@ -130,20 +131,7 @@ def test_the_report_counts_what_the_demonstration_methods_read(tmp_path):
     assert lines[0] == '## Demonstrations' and '| waypoint | `bags/waypoint` |' in lines[-2]
 
 
-LONG = '''
-name: long
-workers: 2
-seeds: [0, 1]
-eval: {episodes: 2, seed: 1000}
-trajectory_waypoints: [[0.3, 1.0]]
-deployment: false
-tasks:
-  waypoint:
-    base: experiments/logo_waypoint.yaml
-    iterations: 500
-    overrides: [train.batch_size=256, env.num_envs=1]
-    methods: [trpo]
-'''
+LONG = PRESET.format(name='long', seeds=[0, 1], iterations=500, methods='[trpo]')
 
 
 def test_a_pipeline_killed_with_sigterm_leaves_no_run_training(tmp_path):

@@ -93,12 +93,6 @@ def _cost_from_logit(x: torch.Tensor, form: str) -> torch.Tensor:
     raise ValueError(f'unknown discriminator cost form {form!r}')
 
 
-def _episodes(counts: Sequence[int]) -> float:
-    """Episodes ended, from (success, other[, episodes]); at least the terminations."""
-    terminations = float(counts[0]) + float(counts[1])
-    return max(float(counts[2]) if len(counts) > 2 else 0.0, terminations)
-
-
 def policy_absorbing_scale(demo_absorbing: Sequence[int], demo_samples: int,
                            policy_absorbing: Sequence[int], policy_samples: int) -> float:
     """Weight of the policy's absorbing samples: min(1, L_pi / L_demo), L the mean episode length.
@@ -110,9 +104,9 @@ def policy_absorbing_scale(demo_absorbing: Sequence[int], demo_samples: int,
     the goal would start to cost. Its absorbing samples are weighted down as if its episodes
     were as long as the demonstrations', so B*(s_a) then compares the share of each side's
     episodes that end in s_a. A slower policy keeps weight 1: it still learns that the
-    demonstrators end their episodes sooner.
+    demonstrators end their episodes sooner. Counts are (success, other, episodes ended).
     """
-    demo_episodes, policy_episodes = _episodes(demo_absorbing), _episodes(policy_absorbing)
+    demo_episodes, policy_episodes = demo_absorbing[2], policy_absorbing[2]
     if demo_episodes <= 0 or policy_episodes <= 0:
         return 1.0
     demo_length = demo_samples / demo_episodes

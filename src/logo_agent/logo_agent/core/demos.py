@@ -204,12 +204,12 @@ def _goal_episode_terminals(data: 'reader.Dataset', robot_task: RobotTask,
     scaled by the boundary).
     """
     ends = episode_ends(data.episode_ids)
-    codes = np.where(ends, TERMINAL_TRUNCATED, TERMINAL_NONE).astype(np.int8)
     if projection is not None and list(projection[:2]) != [0, 1]:
         LOG.warning('the demonstrations do not observe the offset to the goal (projection '
                     '%s): no episode end is known, the absorbing states learn from the '
                     "policy's samples only", list(projection))
-        return np.zeros(ends.shape, dtype=np.int8)
+        return np.full(ends.shape, TERMINAL_NONE, dtype=np.int8)
+    codes = np.where(ends, TERMINAL_TRUNCATED, TERMINAL_NONE).astype(np.int8)
     codes[ends & _near_goal(data, robot_task)] = TERMINAL_SUCCESS
     return codes
 
