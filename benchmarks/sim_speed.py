@@ -79,7 +79,11 @@ def bench_bullet(lidar: bool, seconds: float, world: str = 'obstacle') -> Dict[s
 
 
 def breakdown(steps: int = 300) -> Dict[str, float]:
-    """Per control period: physics (substeps x stepSimulation), one rayTestBatch, the rest."""
+    """Per control period: physics (substeps x stepSimulation), one lidar scan, the rest.
+
+    The scan is the sim's closed-form cast; ``raytest_ms`` times PyBullet's ``rayTestBatch`` of
+    the same 360 beams in the same world (what the sim cast before), for the ratio.
+    """
     import pybullet
     from turtlebot_sim.bullet import BulletSim
     sim = BulletSim(world='obstacle', lidar=True, seed=0)
@@ -100,9 +104,18 @@ def breakdown(steps: int = 300) -> Dict[str, float]:
     for _ in range(steps):
         sim._scan(np.array([origin[0], origin[1], 0.01]), rot)
     scan = (time.perf_counter() - t) / steps
+    lidar = sim.robot.lidar
+    sensor = np.array([origin[0], origin[1], 0.01]) + np.asarray(sim.robot.base_scan_offset)
+    dirs = np.stack([np.cos(lidar.angles), np.sin(lidar.angles), np.zeros(len(lidar.angles))], 1)
+    t = time.perf_counter()
+    for _ in range(steps):
+        hits = pybullet.rayTestBatch(sensor + lidar.range_min * dirs,
+                                     sensor + lidar.range_max * dirs, physicsClientId=cid)
+        np.fromiter((h[2] for h in hits), np.float64, count=len(hits))
+    raytest = (time.perf_counter() - t) / steps
     sim.close()
     return {'step_ms': 1e3 * total, 'physics_ms': 1e3 * physics, 'lidar_ms': 1e3 * scan,
-            'other_ms': 1e3 * max(total - physics - scan, 0.0)}
+            'other_ms': 1e3 * max(total - physics - scan, 0.0), 'raytest_ms': 1e3 * raytest}
 
 
 def bench_kinematic(num_robots: int, seconds: float) -> Dict[str, Any]:
@@ -250,10 +263,12 @@ def table(result: Dict[str, Any]) -> str:
     b = result['breakdown']
     lines.append('')
     lines.append('BulletSim step (0.1 s, %d physics steps of %.4g s): %.3f ms = physics %.3f + '
-                 'lidar %.3f + other %.3f; reset %.1f ms. Node round trip median %.2f ms '
+                 'lidar %.3f + other %.3f (PyBullet rayTestBatch of the same beams: %.3f ms, '
+                 '%.1fx the closed-form scan); reset %.1f ms. Node round trip median %.2f ms '
                  '(p95 %.2f).' % (r['bullet_lidar']['substeps'],
                                   r['bullet_lidar']['physics_timestep'], b['step_ms'],
                                   b['physics_ms'], b['lidar_ms'], b['other_ms'],
+                                  b['raytest_ms'], b['raytest_ms'] / b['lidar_ms'],
                                   r['bullet_lidar']['reset_ms'],
                                   r['node_lockstep']['round_trip_ms_median'],
                                   r['node_lockstep']['round_trip_ms_p95']))

@@ -81,6 +81,80 @@ def test_obstacle_in_scan_matches_geometry() -> None:
         sim.close()
 
 
+def bullet_ray_scan(sim: BulletSim, origin: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    """Return the 360 ranges PyBullet's own ray test gives for the sim's beams (noise-free)."""
+    import pybullet
+    lidar = sim.robot.lidar
+    sensor = origin + rot @ np.asarray(sim.robot.base_scan_offset)
+    angles = lidar.angles
+    dirs = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], 1) @ rot.T
+    hits = pybullet.rayTestBatch(sensor + lidar.range_min * dirs, sensor + lidar.range_max * dirs,
+                                 physicsClientId=sim.physics_client)
+    ids = np.array([h[0] for h in hits])
+    fraction = np.array([h[2] for h in hits])
+    ranges = lidar.range_min + fraction * (lidar.range_max - lidar.range_min)
+    # The robot's own links lie within range_min of the sensor: only the floor and obstacles.
+    assert set(ids[ids >= 0]) <= set(sim._obstacle_ids) | {sim._plane_id}
+    return np.where(ids >= 0, ranges, np.inf)
+
+
+@pytest.mark.parametrize('world', ['obstacle', 'cluttered'])
+def test_the_closed_form_lidar_equals_pybullets_ray_test(world: str) -> None:
+    # Random sensor poses over the world, tilted up to 3 degrees (a robot pushing or tipping),
+    # some of them against or inside an obstacle.
+    import pybullet
+    sim = BulletSim(world=world, lidar=True, lidar_noise_std=0.0)
+    rng = np.random.default_rng(3)
+    try:
+        compared = inside = grazing = 0
+        for _ in range(60):
+            x, y = rng.uniform(-1.9, 1.9, 2)
+            yaw, roll, pitch = rng.uniform(-math.pi, math.pi), *rng.uniform(-0.05, 0.05, 2)
+            quat = pybullet.getQuaternionFromEuler([roll, pitch, yaw])
+            rot = np.array(pybullet.getMatrixFromQuaternion(quat)).reshape(3, 3)
+            origin = np.array([x, y, sim.robot.base_footprint_to_base_link_z])
+            # The robot stands there too: the rays must pass its own links.
+            com = origin + rot @ sim._com_offset
+            pybullet.resetBasePositionAndOrientation(sim._robot_id, com.tolist(), quat,
+                                                     physicsClientId=sim.physics_client)
+            ours = sim._scan(origin, rot)[0]
+            theirs = bullet_ray_scan(sim, origin, rot)
+            # PyBullet's convex ray cast is iterative: a few millimetres off on the curved side
+            # of a cylinder at grazing angles, where the closed form is exact (below). A beam
+            # that grazes an edge may hit in one and miss (or hit something farther) in the
+            # other: two per scan at most.
+            # A beam whose start (range_min out) lies inside an obstacle meets it there (as
+            # the kinematic sim's scan clamps to range_min); PyBullet is inconsistent there
+            # (range_min for some beams, the obstacle passed for others): not compared.
+            angles = sim.robot.lidar.angles
+            sensor = origin + rot @ np.asarray(sim.robot.base_scan_offset)
+            dirs = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], 1) @ rot.T
+            starts = sensor + sim.robot.lidar.range_min * dirs
+            started_inside = sim._field.clearance(starts[:, :2]) == 0.0
+            assert (ours[started_inside] == sim.robot.lidar.range_min).all()
+            inside += int(started_inside.sum())
+            with np.errstate(invalid='ignore'):
+                close = (np.isinf(ours) & np.isinf(theirs) | (np.abs(ours - theirs) <= 6e-3)
+                         | started_inside)
+            assert (~close).sum() <= 2, (x, y, yaw, roll, pitch, ours[~close], theirs[~close])
+            grazing += int((~close).sum())
+            hit = close & np.isfinite(ours) & ~started_inside
+            if world == 'obstacle' and hit.any():
+                points = sensor + ours[hit, None] * dirs[hit]
+                side = points[:, 2] > 1e-9           # the others end on the floor (z = 0)
+                np.testing.assert_allclose(points[~side, 2], 0.0, atol=1e-12)
+                axis = np.asarray(sim.world.obstacles[0].position)
+                np.testing.assert_allclose(np.hypot(*(points[side, :2] - axis).T), 0.1,
+                                           rtol=0, atol=1e-9)
+            compared += int(hit.sum())
+        assert grazing <= 0.002 * 360 * 60
+        assert compared > (500 if world == 'obstacle' else 10000)
+        if world == 'cluttered':
+            assert inside >= 1          # beams that start inside an obstacle were exercised
+    finally:
+        sim.close()
+
+
 def test_lidar_noise_level() -> None:
     sim = BulletSim(world='cluttered', lidar=True, lidar_noise_std=0.01, seed=1)
     exact = BulletSim(world='cluttered', lidar=True, lidar_noise_std=0.0)

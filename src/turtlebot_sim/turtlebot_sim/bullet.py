@@ -3,7 +3,6 @@ import contextlib
 import ctypes
 import logging
 import math
-from operator import itemgetter
 import os
 from pathlib import Path
 import sys
@@ -41,9 +40,6 @@ _ROBOT_FILTER_MASK = -1
 
 _SOLVERS = {'dantzig': pybullet.CONSTRAINT_SOLVER_LCP_DANTZIG,
             'pgs': pybullet.CONSTRAINT_SOLVER_LCP_SI}
-# rayTestBatch rows are (objectUniqueId, linkIndex, hitFraction, hitPosition, hitNormal).
-_FIRST = itemgetter(0)
-_THIRD = itemgetter(2)
 
 
 @contextlib.contextmanager
@@ -91,8 +87,9 @@ class BulletSim:
             after reset.
         scan: (1, 360) LDS-01 ranges [m] when ``lidar=True``: beam i at i degrees CCW from
             base_scan +x, base_scan at (-0.032, 0, 0.172) m in base_link (0.010 m above
-            base_footprint); one ``rayTestBatch`` of rays from range_min (0.12 m) to range_max
-            (3.5 m); ``inf`` where nothing is hit (REP-117); Gaussian noise of
+            base_footprint); rays from range_min (0.12 m) to range_max (3.5 m) against the
+            obstacles (as ``rayTestBatch`` casts them, computed in closed form: ``_scan``);
+            ``inf`` where nothing is hit (REP-117); Gaussian noise of
             ``lidar_noise_std`` [m] on hits, clipped to [range_min, range_max]. None without
             lidar.
         collision: (1,) bool, a contact point between the robot and any obstacle at any physics
@@ -115,9 +112,9 @@ class BulletSim:
     README, "Memory").
 
     Determinism: the physics is deterministic (no contact history across resets,
-    single-threaded ray casts, deterministic overlapping pairs); the lidar noise comes from a
-    numpy Generator seeded by ``seed`` and by ``reset(seed=...)``. Same seed, same commands:
-    same trajectory and scans.
+    deterministic overlapping pairs) and so are the closed-form ray casts; the lidar noise
+    comes from a numpy Generator seeded by ``seed`` and by ``reset(seed=...)``. Same seed,
+    same commands: same trajectory and scans.
 
     Args:
         world: a world name in config/worlds/ (``empty``, ``obstacle``, ``cluttered``), a YAML
@@ -445,18 +442,34 @@ class BulletSim:
                         collision=np.array([collision]), time=self._time)
 
     def _scan(self, origin: np.ndarray, rot: np.ndarray) -> np.ndarray:
+        """Return the 360 ranges from base_scan at the pose (origin, rot) of base_link.
+
+        Each beam is the ray from range_min to range_max along its direction in base_scan,
+        turned with the robot (tilt included), cast in closed form against the floor and the
+        obstacles, which are vertical boxes and cylinders standing on it
+        (:meth:`ObstacleField.first_hits`; obstacles no taller than the sensor are not seen,
+        and a beam tilted up over an obstacle's top is not modelled: it takes more than 3
+        degrees of tilt within 3.5 m of the lowest, 0.4 m, box). PyBullet's ``rayTestBatch``
+        on the same shapes gives the same hits, and ranges within a few millimetres (its
+        convex ray cast is iterative: tested), at several times the cost.
+        """
         lidar = self.robot.lidar
         sensor = origin + rot @ self._scan_offset
         dirs = self._beam_dirs @ rot.T
-        starts = sensor + lidar.range_min * dirs
-        ends = sensor + lidar.range_max * dirs
-        hits = pybullet.rayTestBatch(starts, ends, physicsClientId=self._client)
-        count = len(hits)
-        hit_ids = np.fromiter(map(_FIRST, hits), np.int64, count=count)
-        fraction = np.fromiter(map(_THIRD, hits), np.float64, count=count)
-        ranges = lidar.range_min + fraction * (lidar.range_max - lidar.range_min)
+        # The rays' horizontal part: unit directions in the floor plane, and the factor
+        # (cosine of the beam's elevation) from distance along the beam to distance on the floor.
+        flat = np.hypot(dirs[:, 0], dirs[:, 1])
+        t = self._field.first_hits(sensor[None, :2], (dirs[:, 0] / flat)[None],
+                                   (dirs[:, 1] / flat)[None], t_min=lidar.range_min * flat,
+                                   height=float(sensor[2]))[0] / flat
+        # A tilted robot's downward beams can reach the floor (z = 0) within range.
+        with np.errstate(divide='ignore'):
+            floor = np.where(dirs[:, 2] < 0, sensor[2] / -dirs[:, 2], np.inf)
+        t = np.minimum(t, np.where(floor >= lidar.range_min, floor, np.inf))
+        hit = t <= lidar.range_max
+        ranges = np.where(hit, t, lidar.range_max)
         if self.lidar_noise_std > 0:
             ranges = np.clip(ranges + self._rng.normal(0.0, self.lidar_noise_std, ranges.shape),
                              lidar.range_min, lidar.range_max)
-        ranges[hit_ids < 0] = np.inf
+        ranges[~hit] = np.inf
         return ranges[None]

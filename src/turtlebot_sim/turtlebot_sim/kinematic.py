@@ -81,11 +81,10 @@ class KinematicSim:
         self._time = 0.0
 
     def _prepare_obstacles(self) -> None:
-        field = ObstacleField(self.world.obstacles)
-        self._field = field
-        self._cyl_xy, self._cyl_r = field.cyl_xy, field.cyl_r
-        self._box_xy, self._box_half = field.box_xy, field.box_half
-        self._box_cos, self._box_sin = field.box_cos, field.box_sin
+        self._field = ObstacleField(self.world.obstacles)
+        # The scan plane above the floor: obstacles no taller than it are not seen.
+        self._scan_height = (self.robot.base_footprint_to_base_link_z
+                             + self.robot.base_scan_offset[2])
 
     def reset(self, poses: Optional[np.ndarray] = None, seed: Optional[int] = None) -> SimState:
         """Place the robots at ``poses`` (N, 3) or the start pose, at rest, time 0."""
@@ -134,33 +133,8 @@ class KinematicSim:
         origin = np.stack([self._pose[:, 0] + c * ox - s * oy,
                            self._pose[:, 1] + s * ox + c * oy], axis=1)       # (N, 2)
         ang = yaw[:, None] + self._beam_angles[None]                          # (N, B)
-        dx, dy = np.cos(ang), np.sin(ang)
-        best = np.full(ang.shape, np.inf)
-        for (cx, cy), r in zip(self._cyl_xy, self._cyl_r):
-            fx = (cx - origin[:, 0])[:, None]
-            fy = (cy - origin[:, 1])[:, None]
-            b = fx * dx + fy * dy
-            disc = b * b - (fx * fx + fy * fy - r * r)
-            with np.errstate(invalid='ignore'):
-                root = np.sqrt(disc)
-            t = np.where(b - root > 0, b - root, b + root)
-            ok = (disc >= 0) & (t > 0)
-            best = np.where(ok & (t < best), t, best)
-        for (bx, by), (hx, hy), bc, bs in zip(self._box_xy, self._box_half,
-                                              self._box_cos, self._box_sin):
-            rx, ry = origin[:, 0] - bx, origin[:, 1] - by
-            lx = (rx * bc + ry * bs)[:, None]
-            ly = (-rx * bs + ry * bc)[:, None]
-            ldx = dx * bc + dy * bs
-            ldy = -dx * bs + dy * bc
-            with np.errstate(divide='ignore', invalid='ignore'):
-                t1x, t2x = (-hx - lx) / ldx, (hx - lx) / ldx
-                t1y, t2y = (-hy - ly) / ldy, (hy - ly) / ldy
-            t_near = np.maximum(np.minimum(t1x, t2x), np.minimum(t1y, t2y))
-            t_far = np.minimum(np.maximum(t1x, t2x), np.maximum(t1y, t2y))
-            t = np.where(t_near > 0, t_near, t_far)
-            ok = (t_near <= t_far) & (t > 0)
-            best = np.where(ok & (t < best), t, best)
+        best = self._field.first_hits(origin, np.cos(ang), np.sin(ang),
+                                      height=self._scan_height)
         if self.lidar_noise_std > 0:
             best = best + self._rng.normal(0.0, self.lidar_noise_std, best.shape)
         best = np.where(best < lidar.range_min, lidar.range_min, best)

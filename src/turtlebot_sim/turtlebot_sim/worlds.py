@@ -214,6 +214,8 @@ class ObstacleField:
         self.box_half = np.array([o.size[:2] for o in box], dtype=np.float64).reshape(-1, 2) / 2
         self.box_cos = np.cos([o.yaw for o in box])
         self.box_sin = np.sin([o.yaw for o in box])
+        self.cyl_height = np.array([o.height for o in cyl], dtype=np.float64)
+        self.box_height = np.array([o.height for o in box], dtype=np.float64)
         self.empty = not obstacles
 
     def clearance(self, xy: np.ndarray) -> np.ndarray:
@@ -231,3 +233,51 @@ class ObstacleField:
             qy = np.maximum(np.abs(ly) - self.box_half[:, 1], 0.0)
             best = np.minimum(best, np.hypot(qx, qy).min(axis=1))
         return best
+
+    def first_hits(self, origin: np.ndarray, dx: np.ndarray, dy: np.ndarray,
+                   t_min: Any = 0.0, height: Optional[float] = None) -> np.ndarray:
+        """(N, B) distance along each ray to the first obstacle it meets, inf if none.
+
+        Ray (n, b) starts at ``origin[n]`` (N, 2) [m] with the unit direction
+        (``dx[n, b]``, ``dy[n, b]``) (N, B), and counts from ``t_min`` (a scalar or (N, B)
+        [m]): an obstacle is met where the ray enters it at t >= t_min, and at t_min itself
+        when the ray's start (at t_min) lies inside it. Obstacles are vertical prisms
+        (circles and rotated rectangles); with ``height``, those no taller than that (the scan
+        plane above the floor) are not seen.
+        """
+        origin = np.asarray(origin, dtype=np.float64).reshape(-1, 2)
+        best = np.full(np.shape(dx), np.inf)
+        for (cx, cy), r, h in zip(self.cyl_xy, self.cyl_r, self.cyl_height):
+            if height is not None and h <= height:
+                continue
+            fx = (cx - origin[:, 0])[:, None]
+            fy = (cy - origin[:, 1])[:, None]
+            b = fx * dx + fy * dy
+            disc = b * b - (fx * fx + fy * fy - r * r)
+            with np.errstate(invalid='ignore'):
+                root = np.sqrt(disc)
+            best = _nearer(best, b - root, b + root, disc >= 0, t_min)
+        for (bx, by), (hx, hy), bc, bs, h in zip(self.box_xy, self.box_half, self.box_cos,
+                                                 self.box_sin, self.box_height):
+            if height is not None and h <= height:
+                continue
+            rx, ry = origin[:, 0] - bx, origin[:, 1] - by
+            lx = (rx * bc + ry * bs)[:, None]
+            ly = (-rx * bs + ry * bc)[:, None]
+            ldx = dx * bc + dy * bs
+            ldy = -dx * bs + dy * bc
+            with np.errstate(divide='ignore', invalid='ignore'):
+                t1x, t2x = (-hx - lx) / ldx, (hx - lx) / ldx
+                t1y, t2y = (-hy - ly) / ldy, (hy - ly) / ldy
+            t_near = np.maximum(np.minimum(t1x, t2x), np.minimum(t1y, t2y))
+            t_far = np.minimum(np.maximum(t1x, t2x), np.maximum(t1y, t2y))
+            best = _nearer(best, t_near, t_far, t_near <= t_far, t_min)
+        return best
+
+
+def _nearer(best: np.ndarray, t_in: np.ndarray, t_out: np.ndarray, crosses: np.ndarray,
+            t_min: Any) -> np.ndarray:
+    """``best`` lowered where a ray, inside an obstacle for t in [t_in, t_out], meets it."""
+    t = np.where(t_in >= t_min, t_in, t_min)       # a ray that starts inside meets it at once
+    ok = crosses & (t_out >= t_min) & (t < best)
+    return np.where(ok, t, best)
