@@ -25,6 +25,14 @@ guidance:
   # steps per iteration: with one, B stays at 0.5 for the first 10 iterations.
   discriminator_cost: neg_log_b
   discriminator_updates: 50
+  # Learn only from the recorded episodes that reached their goal. The behavior policy times
+  # out on waypoints 0.3-0.7 m to the left (7 of 30 recorded episodes): its argmax alternates
+  # the turns on the spot to either side for the whole 200 steps, and those 1400 of 4385
+  # samples taught the discriminator-guided policy the same dither (LOGO from that bag, seeds
+  # 0-1, 60 iterations, 30 / 50 argmax evaluation episodes: all episodes 70% / 77% success,
+  # every failure a waypoint to the left with the robot turning at its start; sampled 90% /
+  # 100%. reached: 100% / 98% argmax, 100% / 100% sampled).
+  demo_episodes: reached
 train:
   iterations: 60
   batch_size: 2048

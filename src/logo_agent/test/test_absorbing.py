@@ -250,17 +250,33 @@ def test_demo_episodes_reached_keeps_only_the_episodes_that_reached_their_goal()
         _reached_episodes(data, none, 'bag')
 
 
-def test_demo_episodes_is_checked_and_needs_a_bag(tmp_path):
+def test_demo_episodes_is_checked_and_reached_needs_episode_outcomes(tmp_path):
     with pytest.raises(ConfigError, match="guidance.demo_episodes: must be 'all' or 'reached'"):
         GuidanceConfig(type='demonstrations', path='x.npz', demo_episodes='best')
     path = tmp_path / 'demos.npz'
-    np.savez(path, observations=np.zeros((4, 3)), actions=np.zeros(4, dtype=np.int64),
-             terminals=np.array([0, 1, 0, 1]))
+    np.savez(path, observations=np.zeros((4, 3)), actions=np.zeros(4, dtype=np.int64))
     cfg = ExperimentConfig(
         env=EnvConfig(id='logo_agent/KinematicWaypoint-v0', task='waypoint'),
         algorithm=AlgoConfig(name='logo'),
         guidance=GuidanceConfig(type='demonstrations', path=str(path),
                                 demo_episodes='reached'),
         train=TrainConfig(iterations=1, progress=False, tensorboard=False, plot=False))
-    with pytest.raises(ConfigError, match='needs episode outcomes, which only bags carry'):
+    with pytest.raises(ConfigError, match='demo_episodes reached needs the terminals codes'):
         Trainer(cfg, str(tmp_path / 'run'))
+
+
+def test_demo_episodes_reached_keeps_the_npz_episodes_that_end_at_their_goal(tmp_path):
+    # Four episodes (goal, timeout, other termination, goal) and an unended tail.
+    obs = np.arange(12, dtype=float).reshape(12, 1)
+    terminals = np.array([0, 1, 0, 0, 3, 2, 0, 0, 1, 0, 0, 0])
+    path = tmp_path / 'demos.npz'
+    np.savez(path, observations=obs, actions=np.arange(12), terminals=terminals)
+    demos = load_demonstration_set(str(path), episodes='reached')
+    assert demos.observations[:, 0].tolist() == [0, 1, 6, 7, 8]
+    assert demos.actions.tolist() == [0, 1, 6, 7, 8]
+    assert demos.terminals.tolist() == [0, 1, 0, 0, 1]
+    assert load_demonstration_set(str(path)).observations.shape[0] == 12
+    np.savez(path, observations=obs[:6], actions=np.arange(6),
+             terminals=np.array([0, 3, 0, 2, 0, 0]))
+    with pytest.raises(DemonstrationError, match='no episode reached its goal'):
+        load_demonstration_set(str(path), episodes='reached')

@@ -174,9 +174,10 @@ class GuidanceConfig:
     # positive C no longer pays for ending early, nor a negative one for lasting. Needs the
     # demonstrations' episode ends (bags: every episode; .npz: a `terminals` array).
     absorbing: bool = True
-    # Demonstration episodes of bags with goals to learn from: all, or only those that
-    # reached their goal (reached: a behavior that waits in front of an obstacle until it
-    # times out demonstrates waiting, not the task). Hindsight segments all reach theirs.
+    # Demonstration episodes to learn from: all, or only those that reached their goal
+    # (reached: a behavior that times out demonstrates what it did instead of the task, e.g.
+    # waiting in front of an obstacle). Bags with goals: the goal episodes at their goal;
+    # hindsight segments all reach theirs; .npz: episodes ending in terminals code 1.
     demo_episodes: str = 'all'
     # Keep only the first max_demos demonstration samples.
     max_demos: Optional[int] = None

@@ -87,8 +87,9 @@ def load_demonstration_set(path: str, obs_columns: Optional[int] = None,
     a timeout from a collision). ``obs_columns`` keeps the first columns only (e.g. 9 of
     the 11 of the official -v2 InvertedDoublePendulum arrays). ``episodes`` ``'reached'``
     keeps only the goal episodes of bags that ended at their goal (a timeout in front of an
-    obstacle demonstrates waiting, not the task; hindsight segments all end at their goal);
-    an ``.npz`` carries no outcomes and is refused with it.
+    obstacle demonstrates waiting, not the task; hindsight segments all end at their goal),
+    and of an ``.npz`` the episodes whose last sample has the terminals code 1 (an ``.npz``
+    without terminals codes is refused with it).
     """
     terminals = None
     path = os.fspath(path)
@@ -97,9 +98,6 @@ def load_demonstration_set(path: str, obs_columns: Optional[int] = None,
                                  f'{episodes!r}')
     if not os.path.exists(path):
         raise DemonstrationError(f'{path}: no such demonstration file or bag')
-    if path.endswith('.npz') and episodes != 'all':
-        raise DemonstrationError(f'{path}: demo_episodes {episodes} needs episode outcomes, '
-                                 'which only bags carry (an .npz has none); use all')
     if path.endswith('.npz'):
         try:
             with np.load(path, allow_pickle=False) as data:
@@ -128,6 +126,8 @@ def load_demonstration_set(path: str, obs_columns: Optional[int] = None,
     if terminals is not None and terminals.shape[0] != obs.shape[0]:
         raise DemonstrationError(f'{path}: {obs.shape[0]} observations but '
                                  f'{terminals.shape[0]} terminals')
+    if episodes == 'reached' and path.endswith('.npz'):
+        obs, actions, terminals = _reached_npz_episodes(obs, actions, terminals, path)
     if obs_columns is not None:
         if obs_columns > obs.shape[1]:
             raise DemonstrationError(f'{path}: asked for {obs_columns} observation columns, '
@@ -265,6 +265,27 @@ def _reached_episodes(data: 'reader.Dataset', codes: np.ndarray, path: str
         raise DemonstrationError(f'{path}: no goal episode reached its goal, so '
                                  'demo_episodes: reached leaves nothing; use all')
     return _keep(data, codes, keep)
+
+
+def _reached_npz_episodes(obs: np.ndarray, actions: np.ndarray,
+                          terminals: Optional[np.ndarray], path: str
+                          ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Keep the .npz episodes (each ends at a nonzero terminals code) that end in code 1."""
+    if terminals is None:
+        raise DemonstrationError(f'{path}: demo_episodes reached needs the terminals codes of '
+                                 'its episodes (1 at the last sample of an episode that '
+                                 'reached its goal); add them or use all')
+    ends = np.flatnonzero(terminals)
+    episode = np.searchsorted(ends, np.arange(len(terminals)))  # samples after the last end
+    reached = np.append(terminals[ends] == TERMINAL_SUCCESS, False)  # belong to no episode
+    keep = reached[episode]
+    LOG.info('%s: %d of %d episodes reached their goal; keeping their %d of %d samples '
+             '(demo_episodes: reached)', path, int(reached.sum()), len(ends), int(keep.sum()),
+             len(keep))
+    if not keep.any():
+        raise DemonstrationError(f'{path}: no episode reached its goal (terminals code 1), '
+                                 'so demo_episodes: reached leaves nothing; use all')
+    return obs[keep], actions[keep], terminals[keep]
 
 
 def _split_by_goals(path: str, topics: 'reader.TopicNames') -> Tuple[List[str], List[str]]:
