@@ -81,13 +81,10 @@ def test_obstacle_in_scan_matches_geometry() -> None:
         sim.close()
 
 
-def bullet_ray_scan(sim: BulletSim, origin: np.ndarray, rot: np.ndarray) -> np.ndarray:
-    """Return the 360 ranges PyBullet's own ray test gives for the sim's beams (noise-free)."""
+def bullet_ray_scan(sim: BulletSim, sensor: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+    """Return the ranges PyBullet's own ray test gives for beams ``dirs`` from ``sensor``."""
     import pybullet
     lidar = sim.robot.lidar
-    sensor = origin + rot @ np.asarray(sim.robot.base_scan_offset)
-    angles = lidar.angles
-    dirs = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], 1) @ rot.T
     hits = pybullet.rayTestBatch(sensor + lidar.range_min * dirs, sensor + lidar.range_max * dirs,
                                  physicsClientId=sim.physics_client)
     ids = np.array([h[0] for h in hits])
@@ -117,8 +114,11 @@ def test_the_closed_form_lidar_equals_pybullets_ray_test(world: str) -> None:
             com = origin + rot @ sim._com_offset
             pybullet.resetBasePositionAndOrientation(sim._robot_id, com.tolist(), quat,
                                                      physicsClientId=sim.physics_client)
+            angles = sim.robot.lidar.angles
+            sensor = origin + rot @ np.asarray(sim.robot.base_scan_offset)
+            dirs = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], 1) @ rot.T
             ours = sim._scan(origin, rot)[0]
-            theirs = bullet_ray_scan(sim, origin, rot)
+            theirs = bullet_ray_scan(sim, sensor, dirs)
             # PyBullet's convex ray cast is iterative: a few millimetres off on the curved side
             # of a cylinder at grazing angles, where the closed form is exact (below). A beam
             # that grazes an edge may hit in one and miss (or hit something farther) in the
@@ -126,9 +126,6 @@ def test_the_closed_form_lidar_equals_pybullets_ray_test(world: str) -> None:
             # A beam whose start (range_min out) lies inside an obstacle meets it there (as
             # the kinematic sim's scan clamps to range_min); PyBullet is inconsistent there
             # (range_min for some beams, the obstacle passed for others): not compared.
-            angles = sim.robot.lidar.angles
-            sensor = origin + rot @ np.asarray(sim.robot.base_scan_offset)
-            dirs = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], 1) @ rot.T
             starts = sensor + sim.robot.lidar.range_min * dirs
             started_inside = sim._field.clearance(starts[:, :2]) == 0.0
             assert (ours[started_inside] == sim.robot.lidar.range_min).all()

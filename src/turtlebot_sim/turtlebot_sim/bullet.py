@@ -259,9 +259,6 @@ class BulletSim:
         # Centre of mass of base_link in its frame: PyBullet poses the base by its COM.
         self._com_offset = np.asarray(
             pybullet.getDynamicsInfo(self._robot_id, -1, physicsClientId=cid)[3])
-        # Grow the broadphase boxes by the contact threshold, as every physics step does: a
-        # beam grazing a box corner then hits or misses alike in the first scan and later ones.
-        pybullet.performCollisionDetection(physicsClientId=cid)
 
     def _place(self, pose: np.ndarray) -> None:
         """Put the robot at rest at pose (x, y, yaw) of base_footprint."""
