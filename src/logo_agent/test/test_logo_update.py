@@ -106,6 +106,28 @@ def test_discriminator_reward_pulls_the_policy_towards_the_demonstrated_action(a
     assert after > before + 0.02
 
 
+@pytest.mark.parametrize('algo', ['logo', 'trpo', 'gail'])
+def test_every_iteration_reports_the_entropy_of_the_policy_that_collected_it(algo):
+    torch.manual_seed(4)
+    rng = np.random.default_rng(4)
+    demos = (rng.normal(size=(64, 3)), rng.integers(0, 4, size=64))
+    learner = demo_learner(algo, obs_dim=3, discrete=True, demos=demos, normalize_obs=False)
+    with torch.no_grad():  # a policy far from uniform, whose entropy varies with the state
+        learner.policy.net[-1].weight.mul_(300.0)
+    batch = random_batch(learner, t=512)
+    obs = batch.flat(batch.obs)
+    with torch.no_grad():
+        exact = float(learner.policy.distribution(obs).entropy().mean())
+    stats = learner.update(batch)
+    # The estimate is -log pi_k(a|s) of the sampled actions, before this iteration's steps
+    # changed pi.
+    assert 0.3 < exact < np.log(4) - 0.3
+    assert abs(stats['policy_entropy'] - exact) < 0.05
+    with torch.no_grad():
+        after = float(learner.policy.distribution(obs).entropy().mean())
+    assert stats['policy_entropy'] != pytest.approx(after, abs=1e-9)
+
+
 def test_pofd_adds_the_environment_reward():
     torch.manual_seed(3)
     rng = np.random.default_rng(3)

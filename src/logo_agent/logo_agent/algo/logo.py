@@ -390,6 +390,10 @@ def _discriminator_stats(learner: Learner, batch: Batch) -> Dict[str, float]:
 def _result(batches, first: Collected, delta_k: float, stats: Dict[str, float], t0: float
             ) -> IterationResult:
     stats['update_time'] = time.perf_counter() - t0
+    # -log pi_k(a|s) averaged over the batch pi_k collected: an unbiased estimate of pi_k's
+    # entropy [nats] on the states it visits. A discrete policy near log(n) is near uniform,
+    # and its argmax and sampled actions then behave differently.
+    stats['policy_entropy'] = float(-first.batch.log_probs.mean())
     return IterationResult(tuple(batches), _mean_return(first.episode_returns),
                            len(first.episode_returns), delta_k, stats)
 

@@ -27,7 +27,9 @@ METHODS: Dict[str, Dict[str, List[str]]] = {
     },
     'obstacle': {
         'logo': [],
-        'logo_demos': DEMOS,
+        # The discriminator needs guidance for longer than pi_b's K_delta of 5 before the
+        # decay rule starts (experiments/logo_obstacle.yaml says why).
+        'logo_demos': DEMOS + ['guidance.k_delta=30'],
         'trpo': ['algorithm.name=trpo'] + NO_GUIDANCE,
         'gail': ['algorithm.name=gail'] + DEMOS,
         'pofd': ['algorithm.name=pofd'] + DEMOS,

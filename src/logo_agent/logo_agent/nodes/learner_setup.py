@@ -188,7 +188,10 @@ def iteration_line(row: Dict[str, Any], iterations: int) -> str:
     parts.append(f"eval return {num('eval_return')}")
     if present('eval_success_rate'):
         parts.append(f"eval success {num('eval_success_rate', '{:.0%}')}")
-    parts += [f"delta_k {num('delta_k')}", f"{num('wall_time', '{:.0f}')} s"]
+    parts.append(f"delta_k {num('delta_k')}")
+    if present('policy_entropy'):
+        parts.append(f"entropy {num('policy_entropy', '{:.2f}')}")
+    parts.append(f"{num('wall_time', '{:.0f}')} s")
     return ', '.join(parts)
 
 
