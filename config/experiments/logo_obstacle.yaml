@@ -21,8 +21,8 @@ guidance:
   # Guidance by pi_b (the paper's setting). With guidance.type demonstrations pass
   # --set guidance.k_delta=30 (the pipeline does): the sparse return rises from about -0.7 to
   # 0 in the first iterations as the policy stops colliding by staying put, each rise decays
-  # delta_k, and with K_delta 5 it is below 1e-3 by iteration 30, before the discriminator
-  # has taught the drive to the goal. LOGO from the censored bag, seeds 0-2, 80 iterations,
+  # delta_k, and with K_delta 5 it is down to about 0.001 by iteration 30, before the
+  # discriminator has taught the drive to the goal. LOGO from the censored bag, seeds 0-2, 80 iterations,
   # 100 evaluation episodes: K_delta 5: 37% +- 20 argmax, 72% +- 6 sampled success;
   # K_delta 30: 55% +- 10 argmax, 93% +- 3 sampled, 4% +- 3 sampled collisions.
   k_delta: 5

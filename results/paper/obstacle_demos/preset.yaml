@@ -1,8 +1,8 @@
 # The paper preset's obstacle LOGO-from-censored-bags runs alone (same budget, bag, seeds and
-# evaluation), with the closed-form lidar:
+# evaluation), with the pipeline's K_delta of 30 for them (k_delta_30/):
 #   logo pipeline --preset results/paper/obstacle_demos/preset.yaml --out OUT
 name: paper_obstacle_logo_demos
-expected_minutes: 40
+expected_minutes: 15
 workers: 2
 seeds: [0, 1, 2]
 behavior_config: experiments/behavior_waypoint.yaml

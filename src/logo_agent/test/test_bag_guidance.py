@@ -123,10 +123,12 @@ def test_the_anchor_faces_a_goal_outside_the_cone():
 
 # -------------------------------------------------------------------------- learning test
 
-def logo(*args: str, timeout: float = 600):
-    return subprocess.run([sys.executable, '-m', 'logo_agent.cli', *args],
-                          capture_output=True, text=True, timeout=timeout,
-                          env=dict(os.environ, OMP_NUM_THREADS='1'))
+def logo_start(log: Path, *args: str) -> subprocess.Popen:
+    """Start ``logo ARGS`` with its output going to ``log`` (the test's runs go side by side)."""
+    with open(log, 'w', encoding='utf-8') as out:
+        return subprocess.Popen([sys.executable, '-m', 'logo_agent.cli', *args], stdout=out,
+                                stderr=subprocess.STDOUT,
+                                env=dict(os.environ, OMP_NUM_THREADS='1'))
 
 
 def final_success(run: Path) -> float:
@@ -136,17 +138,15 @@ def final_success(run: Path) -> float:
 
 
 #: Measured with this bag (kinematic waypoint, batch 2048, raw observations, fresh episodes
-#: every batch, the discriminator's absorbing states on, 20 argmax eval episodes after every
-#: iteration), final success after 20 iterations for seeds 0-4: LOGO 0.85 / 0.75 / 1.00 /
-#: 0.85 / 1.00 (seed 0: >= 0.75 from iteration 13 on); TRPO (sparse) 0.00 / 0.90 / 0.00 for
-#: seeds 0 / 2 / 3 (a lucky seed finds the goal by chance, then learns).
-#: Without the absorbing states: 0.75 / 1.00 / 1.00 / 1.00 / 1.00; with the running
-#: observation normaliser the code had before (updated after each step, no absorbing
-#: states): 0.95 / 0.20 / 0.15 / 0.00 / 0.20. Evaluating after every iteration keeps the
-#: runs' random streams those of the measurement. On another CPU (the same code, the
-#: absorbing states at the demonstrators' pace): LOGO 1.00 / 1.00 / 1.00 / 0.90 / 0.55 /
-#: 1.00 for seeds 0-5; single seeds move between machines, seed 0 has passed on both.
-SEED = 0
+#: every batch, the discriminator's absorbing states on, 20 argmax evaluation episodes), final
+#: success after 20 iterations. One machine: LOGO 0.85 / 0.75 / 1.00 / 0.85 / 1.00 for seeds
+#: 0-4, TRPO (sparse) 0.00 / 0.90 / 0.00 for seeds 0 / 2 / 3. Another (2-core AMD EPYC):
+#: LOGO 1.00 / 1.00 / 1.00 for seeds 0-2, TRPO 1.00 / 0.15 / 0.20. Sparse TRPO finds this goal
+#: by chance on some seeds and then learns it, and which seeds do moves between CPUs (their
+#: floating-point sums differ), so a single seed against a single seed is a coin toss: the
+#: test compares the means over three seeds each. Evaluating only after the last iteration
+#: leaves the training runs as they were (the evaluation draws from its own generators).
+SEEDS = (0, 1, 2)
 ITERATIONS = 20
 
 
@@ -156,21 +156,27 @@ def test_logo_learns_the_waypoint_task_from_a_teleop_bag(tmp_path):
     drive = teleop.scripted_drive(teleop.task_like_goals(30, seed=1), pause=1.5)
     bag = teleop.write_record_bag(tmp_path / 'teleop', drive.events, 'mcap')
     common = ['--set', 'env.id=logo_agent/KinematicWaypoint-v0',
-              '--set', f'train.iterations={ITERATIONS}', '--set', f'train.seed={SEED}',
-              '--set', 'train.eval_episodes=20', '--set', 'train.eval_every=1']
-    result = logo('train', str(ROOT / 'config/experiments/logo_waypoint.yaml'),
-                  '--run-dir', str(tmp_path / 'logo'), '--set', 'guidance.type=demonstrations',
-                  '--set', f'guidance.path={bag}', '--set', 'guidance.checkpoint=null',
-                  *common)
-    assert result.returncode == 0, result.stderr
-    assert '30 segments' in result.stderr  # the hindsight report is logged
-    result = logo('train', str(ROOT / 'config/experiments/trpo_waypoint.yaml'),
-                  '--run-dir', str(tmp_path / 'trpo'), *common)
-    assert result.returncode == 0, result.stderr
-    logo_success = final_success(tmp_path / 'logo')
-    trpo_success = final_success(tmp_path / 'trpo')
-    assert logo_success >= 0.7 and logo_success >= trpo_success + 0.4, (
-        logo_success, trpo_success)
+              '--set', f'train.iterations={ITERATIONS}', '--set', 'train.eval_episodes=20',
+              '--set', f'train.eval_every={ITERATIONS}', '--set', 'train.tensorboard=false']
+    logo_args = [str(ROOT / 'config/experiments/logo_waypoint.yaml'),
+                 '--set', 'guidance.type=demonstrations', '--set', f'guidance.path={bag}',
+                 '--set', 'guidance.checkpoint=null']
+    trpo_args = [str(ROOT / 'config/experiments/trpo_waypoint.yaml')]
+    runs = {(name, seed): logo_start(tmp_path / f'{name}{seed}.log', 'train', *args,
+                                     '--run-dir', str(tmp_path / f'{name}{seed}'),
+                                     '--set', f'train.seed={seed}', *common)
+            for name, args in (('logo', logo_args), ('trpo', trpo_args)) for seed in SEEDS}
+    success = {}
+    for (name, seed), proc in runs.items():
+        proc.wait(timeout=900)
+        log = (tmp_path / f'{name}{seed}.log').read_text(encoding='utf-8')
+        assert proc.returncode == 0, log[-2000:]
+        if name == 'logo':
+            assert '30 segments' in log  # the hindsight report is logged
+        success[name, seed] = final_success(tmp_path / f'{name}{seed}')
+    logo_mean = float(np.mean([success['logo', s] for s in SEEDS]))
+    trpo_mean = float(np.mean([success['trpo', s] for s in SEEDS]))
+    assert logo_mean >= 0.7 and logo_mean >= trpo_mean + 0.4, success
 
 
 def test_topic_names_of_a_namespaced_teleop_bag_are_detected(tmp_path):
