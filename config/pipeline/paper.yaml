@@ -2,7 +2,8 @@
 # the experiment configs' full budgets (waypoint 24 runs x 60 iterations, obstacle 15 runs x 80
 # iterations), 30 demonstration episodes per task, 100 evaluation episodes. Measured: 66.9 min
 # wall, 125.4 min CPU with 2 workers on a nearly idle 2-core machine (79.5 / 138.2 min on one
-# shared with other work for its first 15 min). Resumable: re-running continues. Results:
+# shared with other work for its first 15 min; 92.4 / 145.7 min from a fresh clone, with the
+# obstacle LOGO-from-bags runs at K_delta 30, on one shared for about 25 min). Resumable: re-running continues. Results:
 # results/paper/.
 name: paper
 expected_minutes: 80
