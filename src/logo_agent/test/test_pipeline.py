@@ -39,7 +39,9 @@ tasks:
     overrides: [train.batch_size=256, env.num_envs=1]
     methods: {methods}
 '''
-TINY = PRESET.format(name='tiny', seeds=[0], iterations=1, methods='[logo, trpo]')
+# TRPO trains 2 iterations where the task's budget is 1 (a method's own budget).
+TINY = PRESET.format(name='tiny', seeds=[0], iterations=1, methods='[logo, trpo]') + \
+    '    method_iterations: {trpo: 2}\n'
 
 
 @pytest.fixture(scope='module')
@@ -58,9 +60,10 @@ def test_summary_and_report(tiny_run):
     assert data == json.loads(json.dumps(summary, default=str))
     methods = data['tasks']['waypoint']
     assert set(methods) == {'behavior', 'logo', 'trpo'}
-    for name in ('logo', 'trpo'):
+    for name, iterations in (('logo', 1), ('trpo', 2)):
         assert methods[name]['seeds'] == [0]
-        assert methods[name]['env_steps'] == 256
+        assert methods[name]['env_steps'] == 256 * iterations
+        assert methods[name]['iterations'] == iterations
         assert 0.0 <= methods[name]['success_rate'] <= 1.0
         # Also evaluated with actions drawn from the policy.
         assert 0.0 <= methods[name]['sampled']['success_rate'] <= 1.0
@@ -79,7 +82,8 @@ def test_summary_and_report(tiny_run):
     assert not [s for s in strings(data) if os.path.isabs(s)]
     assert data['behavior_policy']['source'] == 'shipped'
     report = (out / 'REPORT.md').read_text()
-    assert '| LOGO (pi_b) | 1 | 256 |' in report and 'TRPO (sparse)' in report
+    assert '| LOGO (pi_b) | 1 | 256 |' in report and '| TRPO (sparse) | 1 | 512 |' in report
+    assert '1 iterations per run, TRPO (sparse) 2 (' in report
     for png in ('learning_curves_waypoint.png', 'trajectories_waypoint.png'):
         assert (out / png).stat().st_size > 1000
     shipped = NumpyPolicy.load(str(out / 'policies' / 'waypoint_logo.npz'))
@@ -104,6 +108,9 @@ def test_bad_presets_are_one_line_errors(tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text(TINY.replace('methods: [logo, trpo]', 'methods: [logo, sac]'))
     with pytest.raises(pipeline.PipelineError, match=r'tasks.waypoint.methods: unknown'):
+        pipeline.load_preset(str(bad))
+    bad.write_text(TINY.replace('{trpo: 2}', '{gail: 2}'))
+    with pytest.raises(pipeline.PipelineError, match=r'method_iterations.gail: expected'):
         pipeline.load_preset(str(bad))
 
 

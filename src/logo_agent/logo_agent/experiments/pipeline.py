@@ -282,11 +282,11 @@ def run_pipeline(preset: Preset, out: str, workers: Optional[int] = None,
                         continue
                     run = work_dir / 'runs' / task.name / method / f'seed{seed}'
                     runs[(task.name, method, seed)] = run
-                    if _run_complete(run, task.iterations):
+                    if _run_complete(run, task.iterations_of(method)):
                         continue
                     futures[pool.submit(_train_job, resolve(task.base), run_overrides(
                         task, method, seed, behavior, bags.get(task.name)), str(run),
-                        task.iterations)] = (task.name, method, seed)
+                        task.iterations_of(method))] = (task.name, method, seed)
 
         # The runs without demonstrations train while the bags are recorded (in realtime,
         # through the ROS graph: mostly waiting), then the runs that read the bags.

@@ -65,12 +65,18 @@ class TaskPlan:
     method_seeds: Dict[str, Tuple[int, ...]]  # methods with fewer seeds
     overrides: Tuple[str, ...] = ()       # for every run of the task
     method_overrides: Dict[str, Tuple[str, ...]] = dataclasses.field(default_factory=dict)
+    # Methods with their own iteration budget (the others train ``iterations``).
+    method_iterations: Dict[str, int] = dataclasses.field(default_factory=dict)
     demo_episodes: int = 10
     # The waypoint sequence of this task's trajectory plot (None: the preset's).
     trajectory_waypoints: Optional[Tuple[Tuple[float, float], ...]] = None
 
     def runs(self) -> List[Tuple[str, int]]:
         return [(m, s) for m in self.methods for s in self.method_seeds.get(m, self.seeds)]
+
+    def iterations_of(self, method: str) -> int:
+        """Return the iteration budget of ``method``'s runs."""
+        return self.method_iterations.get(method, self.iterations)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -130,6 +136,13 @@ def load_preset(name_or_path: str) -> Preset:
                 raise PipelineError(f'tasks.{tname}.methods: unknown {bad} (known: '
                                     f'{", ".join(METHODS[tname])}) {where}')
             seeds = tuple(int(s) for s in t.get('seeds', data.get('seeds', [0])))
+            method_iterations = {str(k): int(v)
+                                 for k, v in (t.get('method_iterations') or {}).items()}
+            for key, value in method_iterations.items():
+                if key not in methods or value < 1:
+                    raise PipelineError(f'tasks.{tname}.method_iterations.{key}: expected a '
+                                        f'method of tasks.{tname}.methods and a positive '
+                                        f'number of iterations, got {value} {where}')
             tasks.append(TaskPlan(
                 name=tname, base=str(t['base']), iterations=int(t['iterations']),
                 methods=methods, seeds=seeds,
@@ -138,6 +151,7 @@ def load_preset(name_or_path: str) -> Preset:
                 overrides=tuple(t.get('overrides') or ()),
                 method_overrides={k: tuple(v) for k, v in (t.get('method_overrides')
                                                            or {}).items()},
+                method_iterations=method_iterations,
                 demo_episodes=int(t.get('demo_episodes', 10)),
                 trajectory_waypoints=_waypoints(t['trajectory_waypoints'])
                 if t.get('trajectory_waypoints') else None))
@@ -177,5 +191,5 @@ def run_overrides(task: TaskPlan, method: str, seed: int, behavior: Dict[str, An
     if method == 'logo':
         sets.append(f'guidance.checkpoint={behavior["checkpoint"]}')
     return [f'name={task.name}_{method}', f'train.seed={seed}',
-            f'train.iterations={task.iterations}', 'train.eval_every=1000000',
+            f'train.iterations={task.iterations_of(method)}', 'train.eval_every=1000000',
             *task.overrides, *sets, *task.method_overrides.get(method, ())]

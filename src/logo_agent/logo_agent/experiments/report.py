@@ -90,7 +90,7 @@ def summarize(preset, runs, evals, behavior, out_dir: Path = Path('.')) -> Dict[
             methods[method] = dict(_aggregate(rows), sampled=_sampled(rows),
                                    seeds=sorted(k[2] for k in keys),
                                    env_steps=max(steps) if steps else None,
-                                   iterations=task.iterations,
+                                   iterations=task.iterations_of(method),
                                    per_seed={str(k[2]): {m: _nan(evals[k][m])
                                                          for m in EVAL_METRICS}
                                              for k in keys if k in evals},
@@ -428,8 +428,9 @@ def write_report(preset, out_dir: Path, runs, evals, paths, behavior, bags, ship
              '']
     for task in preset.tasks:
         methods = tasks[task.name]
+        own = ''.join(f', {LABELS[m]} {n}' for m, n in task.method_iterations.items())
         lines += [f'## {task.name}', '',
-                  f'{task.iterations} iterations per run (batch 2048 unless the preset '
+                  f'{task.iterations} iterations per run{own} (batch 2048 unless the preset '
                   f'overrides it: {list(task.overrides) or "no overrides"}); base experiment '
                   f'`{task.base}`.', '',
                   '| method | seeds | env steps | success | collisions | time to goal [s] '
