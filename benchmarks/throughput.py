@@ -17,7 +17,9 @@ logo_waypoint.yaml). For each, in one run:
   default CG / critic settings) on its own buffer of the same size from an env with the same
   spaces (the dense MuJoCo env; the same robot env); repeats interleaved, medians compared;
 - ``iteration``: ``Trainer.iterate`` (collect, update, metrics row, latest checkpoint; no
-  evaluation) at the config's batch size, steps/s;
+  evaluation) at the config's batch size, steps/s; where the config keeps its envs in the
+  trainer's process, also with ``env.workers=1`` (the envs in two shares, the trainer's
+  process and one worker: stepping on two cores, the same batches);
 - ratios: ``update / sb3`` (target <= 0.6) and ``iteration time / (batch / env_1core)``, the
   whole iteration against what one core needs just to step the env for that batch with random
   actions (target <= 1.5).
@@ -218,12 +220,40 @@ def bench_task(name: str, path: Path, args: argparse.Namespace, workdir: str
         out['iteration_update_s'] = float(row['update_time'])
         out['iteration_steps_per_s'] = batch / out['iteration_median_s']
         out['iteration_over_env_1core'] = out['iteration_median_s'] / (batch / out['env_1core'])
+        if not out['env_workers'] and cfg.env.num_envs > 1:
+            # The same iteration with the envs in two shares: the trainer's process and one
+            # worker process (env.workers=1), i.e. stepping on both cores.
+            out.update(worker_iteration(path, overrides, cfg.algorithm.dtype, batch,
+                                        args.iterations, workdir, name))
+            out['iteration_w1_over_env_1core'] = out['iteration_w1_median_s'] / (
+                batch / out['env_1core'])
     finally:
         for trainer in trainers.values():
             trainer.close()
         for env in envs:
             env.close()
     return out
+
+
+def worker_iteration(path: Path, overrides: List[str], dtype: str, batch: int,
+                     iterations: int, workdir: str, name: str) -> Dict[str, Any]:
+    """Time ``Trainer.iterate`` with ``env.workers=1`` (after one warm-up iteration)."""
+    trainer = Trainer(load_task(path, overrides + [f'algorithm.dtype={dtype}',
+                                                   'env.workers=1']),
+                      os.path.join(workdir, f'{name}-workers1'))
+    try:
+        trainer.iterate()
+        times = []
+        for _ in range(iterations):
+            t0 = time.perf_counter()
+            row = trainer.iterate()
+            times.append(time.perf_counter() - t0)
+    finally:
+        trainer.close()
+    return {'iteration_w1_median_s': statistics.median(times), 'iteration_w1_all_s': times,
+            'iteration_w1_rollout_s': float(row['rollout_time']),
+            'iteration_w1_update_s': float(row['update_time']),
+            'iteration_w1_steps_per_s': batch / statistics.median(times)}
 
 
 def machine() -> Dict[str, Any]:
@@ -259,14 +289,68 @@ def table(results: Dict[str, Any]) -> str:
 
 def breakdown(results: Dict[str, Any]) -> str:
     """Markdown table: one iteration's seconds, its rollout and update parts (last timed)."""
-    lines = ['| task | batch | iteration s | rollout s | update s | batch / env 1 core s |',
-             '|---|---|---|---|---|---|']
+    lines = ['| task | envs | batch | iteration s | rollout s | update s | batch / env 1 core s '
+             '| iteration / 1-core stepping |',
+             '|---|---|---|---|---|---|---|---|']
     for name, r in results['tasks'].items():
-        if 'error' not in r:
-            lines.append(f"| {name} | {r['batch']} | {r['iteration_median_s']:.2f} | "
-                         f"{r['iteration_rollout_s']:.2f} | {r['iteration_update_s']:.2f} | "
-                         f"{r['batch'] / r['env_1core']:.2f} |")
+        if 'error' in r:
+            continue
+        one = r['batch'] / r['env_1core']
+        where = (f"{r['num_envs']}, {r['env_workers']} worker(s)" if r['env_workers']
+                 else f"{r['num_envs']} in the trainer's process")
+        lines.append(f"| {name} | {where} | {r['batch']} | {r['iteration_median_s']:.2f} | "
+                     f"{r['iteration_rollout_s']:.2f} | {r['iteration_update_s']:.2f} | "
+                     f"{one:.2f} | {r['iteration_over_env_1core']:.2f} |")
+        if 'iteration_w1_median_s' in r:
+            lines.append(f"| {name} | {r['num_envs']}, `env.workers=1` (trainer's process + "
+                         f"1 worker) | {r['batch']} | {r['iteration_w1_median_s']:.2f} | "
+                         f"{r['iteration_w1_rollout_s']:.2f} | {r['iteration_w1_update_s']:.2f}"
+                         f" | {one:.2f} | {r['iteration_w1_over_env_1core']:.2f} |")
     return '\n'.join(lines)
+
+
+def closing(results: Dict[str, Any]) -> str:
+    """Markdown table: what the iteration ratio target needs, from this run's own numbers.
+
+    ``target`` = 1.5 x the batch's 1-core random stepping. Two bounds on one iteration: the
+    batch stepped on every core with no policy at all, followed by a float32 update (rollout
+    and update in turn, as Algorithm 1 orders them), and the whole work (1-core stepping plus
+    the float32 update) spread perfectly over the cores, i.e. the update overlapping the
+    stepping. Neither counts the policy's forward passes, the copies or the bookkeeping.
+    """
+    cores = int(results['machine']['cpu_count'] or 1)
+    lines = ['| task | target s | now s (rollout + update) | stepping on every core s | '
+             'update float32 s | in turn: stepping on every core + float32 update s (ratio) '
+             '| overlapped: (1-core stepping + float32 update) / cores s (ratio) |',
+             '|---|---|---|---|---|---|---|']
+    for name, r in results['tasks'].items():
+        if 'error' in r:
+            continue
+        one = r['batch'] / r['env_1core']
+        target = TARGET_ITERATION_RATIO * one
+        every = r['batch'] / r['env_2cores']
+        f32 = r['update_float32_median_s']
+        in_turn = every + f32
+        overlapped = (one + f32) / cores
+        lines.append(
+            f"| {name} | {target:.2f} | {r['iteration_median_s']:.2f} "
+            f"({r['iteration_rollout_s']:.2f} + {r['iteration_update_s']:.2f}) | {every:.2f} "
+            f'| {f32:.2f} | {in_turn:.2f} ({in_turn / one:.2f}) | {overlapped:.2f} '
+            f'({overlapped / one:.2f}) |')
+    return '\n'.join(lines)
+
+
+def load_note(results: Dict[str, Any]) -> str:
+    """Describe the machine's load from the 1-minute load average at the start and end."""
+    start = results.get('load_start')
+    end = results['machine']['load_avg'][0]
+    if start is None:
+        return 'The load was not recorded at the start.'
+    # The benchmark itself keeps one core busy, so only the start tells of other jobs (a
+    # 1-minute average still carries up to a minute of whatever ran before).
+    word = 'nearly idle' if start < 0.6 else 'busy with other jobs, or just after them'
+    return (f'1-minute load average {start:.2f} at the start ({word}) and {end:.2f} at the '
+            'end (this benchmark adds about 1).')
 
 
 def report(results: Dict[str, Any]) -> str:
@@ -282,14 +366,24 @@ iteration / 1-core stepping <= {TARGET_ITERATION_RATIO}.
 {table(results)}
 
 Where an iteration's time goes (rollout and update of the last timed iteration; the rest is
-the metrics row and the latest checkpoint):
+the metrics row and the latest checkpoint), with the config's envs and, where the config
+keeps them all in the trainer's process, with them in two shares over two processes:
 
 {breakdown(results)}
 
+What the iteration target needs (`closing` in the script): two lower bounds on one
+iteration from this run's numbers, neither counting the policy's forward passes or the
+bookkeeping. "In turn" is Algorithm 1's order (collect, then update) with the batch stepped
+on every core and a float32 update; "overlapped" spreads the 1-core stepping and the
+float32 update perfectly over the cores (parts of the update, the value fits, would run
+beside the next batch's collection):
+
+{closing(results)}
+
 Machine: {m['cpu_count']} cores ({m['processor'] or m['machine']}), torch {m['torch']},
-OMP_NUM_THREADS={m['omp_num_threads']}, torch threads {m['torch_threads']}. The machine is
-shared (other jobs were running): `uptime` at the start: `{results['uptime_start']}`; at the
-end: `{m['uptime']}`. Ratios are from one run; absolute rates move with the load.
+OMP_NUM_THREADS={m['omp_num_threads']}, torch threads {m['torch_threads']}.
+{load_note(results)} `uptime` at the start: `{results['uptime_start']}`; at the end:
+`{m['uptime']}`. Ratios are from one run; absolute rates move with the load.
 '''
 
 
@@ -327,7 +421,8 @@ def main() -> int:
     uptime_start = subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()
     results: Dict[str, Any] = {'quick': args.quick, 'repeats': args.repeats,
                                'iterations': args.iterations, 'env_steps': args.env_steps,
-                               'uptime_start': uptime_start, 'tasks': {}}
+                               'uptime_start': uptime_start,
+                               'load_start': os.getloadavg()[0], 'tasks': {}}
     with tempfile.TemporaryDirectory(prefix='throughput-') as workdir:
         for name in args.tasks:
             try:
