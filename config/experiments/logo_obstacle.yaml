@@ -43,3 +43,9 @@ train:
   batch_size: 2048
   eval_every: 1
   eval_episodes: 10
+  # Each iteration's 10 evaluation episodes run in a worker process while the next iteration
+  # collects and updates (the same metrics rows). Measured on an idle 2-core machine
+  # (waypoint, 8 iterations, two pairs of runs): 2.41 / 2.38 s per iteration against
+  # 2.88 / 3.30 s evaluating in between. The pipeline, which evaluates only at the end and
+  # runs two runs at a time, turns it off.
+  eval_worker: true

@@ -224,7 +224,8 @@ class TrainConfig:
     # same numbers and metrics rows as evaluating in between; ROS envs always evaluate in
     # between). Off by default: on the shared 2-core machine a 40-iteration delayed-IDP run
     # took 8% longer with it (no idle core: the worker slowed the next rollout by more
-    # than the evaluation time it hid; benchmarks/results/rollout_workers.md).
+    # than the evaluation time it hid; benchmarks/results/rollout_workers.md). The robot
+    # configs turn it on: there it saves 16-28% of an iteration on an idle 2-core machine.
     eval_worker: bool = False
     checkpoint_every: int = 1
     # Also keep checkpoints/iter_XXXX.pt every N iterations (0 = never); for behavior data.

@@ -192,4 +192,7 @@ def run_overrides(task: TaskPlan, method: str, seed: int, behavior: Dict[str, An
         sets.append(f'guidance.checkpoint={behavior["checkpoint"]}')
     return [f'name={task.name}_{method}', f'train.seed={seed}',
             f'train.iterations={task.iterations_of(method)}', 'train.eval_every=1000000',
+            # No evaluation worker: a run evaluates once, at its end, and two runs already
+            # keep both cores busy.
+            'train.eval_worker=false',
             *task.overrides, *sets, *task.method_overrides.get(method, ())]
