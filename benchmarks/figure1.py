@@ -25,6 +25,13 @@ Behavior data: IDP uses our own (``benchmarks/results/idp_behavior_demos.npz``, 
 340, as the paper's); Hopper, HalfCheetah and Walker2d use the LOGO authors' published
 arrays, whose returns the paper states (table "Demonstration data details"), passed with
 ``--demos-dir`` (default: the configs' own paths).
+
+Run directories can be lost (a machine replaced between chunks), so each run's evaluation
+curve is also kept in the repository,
+``benchmarks/results/figure1_runs/<task>/<method>_s<seed>.csv`` (``env_steps, eval_return,
+train_return``): ``run`` writes it after every chunk, ``summary`` refreshes it from every run
+directory it finds and reads it for runs whose directory is gone.
+A run directory is needed only to continue training.
 """
 import argparse
 import csv
@@ -41,6 +48,9 @@ from logo_agent.training.trainer import train
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+#: Where the runs' evaluation curves are kept beside the results (see the module docstring).
+ARCHIVE = os.path.join(ROOT, 'benchmarks', 'results', 'figure1_runs')
+ARCHIVE_COLUMNS = ('env_steps', 'eval_return', 'train_return')
 TASKS = ('idp', 'hopper', 'halfcheetah', 'walker2d')
 METHODS = {
     'logo': ('logo', []),
@@ -77,21 +87,60 @@ def run(task: str, method: str, seed: int, runs_dir: str, iterations: int = 0,
     if len(read_metrics(run_dir)) >= cfg.train.iterations:
         return run_dir
     resume = os.path.isfile(os.path.join(run_dir, 'checkpoints', 'latest.pt'))
-    train(cfg, run_dir, resume=resume)
+    try:
+        train(cfg, run_dir, resume=resume)
+    finally:
+        archive_run(run_dir, task, f'{method}_s{seed}')
     return run_dir
 
 
-def load_runs(runs_dir: str, task: str) -> Dict[str, Dict[int, List[Tuple[int, float]]]]:
-    """Return {method: {seed: [(env_steps, eval_return), ...]}} of the task's runs on disk."""
-    out: Dict[str, Dict[int, List[Tuple[int, float]]]] = {}
+def archive_run(run_dir: str, task: str, name: str, archive: str = ARCHIVE) -> str:
+    """Copy a run's evaluation curve into the archive; return the archived file's path.
+
+    Only rows with an evaluation are kept. An archived curve is never replaced by a shorter
+    one, so a run directory restarted from scratch cannot erase what an earlier one measured.
+    """
+    path = os.path.join(archive, task, f'{name}.csv')
+    rows = [r for r in read_metrics(run_dir) if math.isfinite(r.get('eval_return', math.nan))]
+    if not rows or len(rows) < len(read_archived(path)):
+        return path
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(ARCHIVE_COLUMNS)
+    for r in rows:
+        w.writerow([int(r['env_steps'])]
+                   + [f'{r.get(k, math.nan):.6g}' for k in ARCHIVE_COLUMNS[1:]])
+    write_text(path, buf.getvalue())
+    return path
+
+
+def read_archived(path: str) -> List[Tuple[int, float]]:
+    """Return the [(env_steps, eval_return), ...] of an archived curve ([] if absent)."""
+    if not os.path.isfile(path):
+        return []
+    with open(path, encoding='utf-8') as f:
+        return [(int(float(r['env_steps'])), float(r['eval_return']))
+                for r in csv.DictReader(f) if math.isfinite(float(r['eval_return']))]
+
+
+def load_runs(runs_dir: str, task: str, archive: str = ARCHIVE
+              ) -> Dict[str, Dict[int, List[Tuple[int, float]]]]:
+    """Return {method: {seed: [(env_steps, eval_return), ...]}} of the task's runs.
+
+    Every run directory under ``runs_dir``/task is archived first; the curves are then read
+    from the archive, which also holds the runs whose directories are gone.
+    """
     base = os.path.join(runs_dir, task)
     for entry in sorted(os.listdir(base)) if os.path.isdir(base) else []:
-        method, _, seed = entry.rpartition('_s')
-        if method not in METHODS or not seed.isdigit():
+        if os.path.isfile(os.path.join(base, entry, 'metrics.csv')):
+            archive_run(os.path.join(base, entry), task, entry, archive)
+    out: Dict[str, Dict[int, List[Tuple[int, float]]]] = {}
+    folder = os.path.join(archive, task)
+    for entry in sorted(os.listdir(folder)) if os.path.isdir(folder) else []:
+        method, _, seed = entry[:-len('.csv')].rpartition('_s')
+        if not entry.endswith('.csv') or method not in METHODS or not seed.isdigit():
             continue
-        points = [(int(r['env_steps']), float(r['eval_return']))
-                  for r in read_metrics(os.path.join(base, entry))
-                  if math.isfinite(r.get('eval_return', math.nan))]
+        points = read_archived(os.path.join(folder, entry))
         if points:
             out.setdefault(method, {})[int(seed)] = points
     return out
@@ -115,13 +164,13 @@ def _median_steps(runs, target: float) -> float:
     return float(np.median(firsts))
 
 
-def summary(runs_dir: str, out_dir: str) -> int:
+def summary(runs_dir: str, out_dir: str, archive: str = ARCHIVE) -> int:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     table: List[Dict[str, object]] = []
     for task in TASKS:
-        runs = load_runs(runs_dir, task)
+        runs = load_runs(runs_dir, task, archive)
         if not runs:
             continue
         equal = min(points[-1][0] for seeds in runs.values() for points in seeds.values())

@@ -1,0 +1,69 @@
+"""benchmarks/figure1.py keeps each run's evaluation curve beside the results.
+
+The Figure 1 runs take hours and resume across sessions on machines that can be replaced, so a
+lost run directory must not lose what it measured, and a run restarted from scratch in a fresh
+directory must not overwrite a longer curve with its first few points.
+"""
+import csv
+import importlib.util
+import os
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _figure1():
+    spec = importlib.util.spec_from_file_location('figure1', ROOT / 'benchmarks' / 'figure1.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _write_metrics(run_dir: Path, evals) -> None:
+    run_dir.mkdir(parents=True)
+    with open(run_dir / 'metrics.csv', 'w', newline='', encoding='utf-8') as f:
+        w = csv.writer(f)
+        w.writerow(['iteration', 'env_steps', 'train_return', 'eval_return', 'delta_k'])
+        for i, value in enumerate(evals):
+            w.writerow([i, 1000 * (i + 1), 0.5 * i, '' if value is None else value, 0.01])
+
+
+def test_a_run_whose_directory_is_gone_is_read_from_the_archive(tmp_path):
+    figure1 = _figure1()
+    runs, archive = tmp_path / 'runs', tmp_path / 'archive'
+    _write_metrics(runs / 'hopper' / 'logo_s1', [10.0, None, 30.0])
+    assert figure1.load_runs(str(runs), 'hopper', str(archive)) == {
+        'logo': {1: [(1000, 10.0), (3000, 30.0)]}}
+    (runs / 'hopper' / 'logo_s1' / 'metrics.csv').unlink()
+    assert figure1.load_runs(str(runs), 'hopper', str(archive)) == {
+        'logo': {1: [(1000, 10.0), (3000, 30.0)]}}
+
+
+def test_a_restarted_run_does_not_shorten_its_archived_curve(tmp_path):
+    figure1 = _figure1()
+    archive = tmp_path / 'archive'
+    _write_metrics(tmp_path / 'first', [1.0, 2.0, 3.0])
+    path = figure1.archive_run(str(tmp_path / 'first'), 'idp', 'trpo_s0', str(archive))
+    _write_metrics(tmp_path / 'restart', [9.0])
+    assert figure1.archive_run(str(tmp_path / 'restart'), 'idp', 'trpo_s0', str(archive)) == path
+    assert figure1.read_archived(path) == [(1000, 1.0), (2000, 2.0), (3000, 3.0)]
+    _write_metrics(tmp_path / 'longer', [1.0, 2.0, 3.0, 4.0])
+    figure1.archive_run(str(tmp_path / 'longer'), 'idp', 'trpo_s0', str(archive))
+    assert figure1.read_archived(path)[-1] == (4000, 4.0)
+    assert os.path.basename(path) == 'trpo_s0.csv'
+
+
+def test_the_summary_table_comes_from_archived_curves_alone(tmp_path):
+    figure1 = _figure1()
+    archive = tmp_path / 'archive'
+    for name, evals in (('expert_trpo_s0', [100.0, 200.0]), ('logo_s0', [50.0, 180.0]),
+                        ('trpo_s0', [10.0, 20.0])):
+        _write_metrics(tmp_path / name, evals)
+        figure1.archive_run(str(tmp_path / name), 'walker2d', name, str(archive))
+    out = tmp_path / 'out'
+    out.mkdir()
+    assert figure1.summary(str(tmp_path / 'no_runs'), str(out), str(archive)) == 0
+    with open(out / 'figure1.csv', encoding='utf-8') as f:
+        rows = {r['method']: r for r in csv.DictReader(f)}
+    assert float(rows['logo']['pct_expert']) == 90.0
+    assert float(rows['trpo']['pct_expert']) == 10.0
