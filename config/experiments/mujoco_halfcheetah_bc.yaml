@@ -9,7 +9,7 @@ algorithm:
   name: bc
 guidance:
   type: demonstrations
-  path: ../../../shared/data/logo_official_demos/HalfCheetah.npz
+  path: ../../data/mujoco_demos/HalfCheetah.npz
 train:
   iterations: 2500
   batch_size: 20000

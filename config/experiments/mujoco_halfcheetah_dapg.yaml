@@ -13,7 +13,7 @@ algorithm:
   dapg_lambda_1: 0.95
 guidance:
   type: demonstrations
-  path: ../../../shared/data/logo_official_demos/HalfCheetah.npz
+  path: ../../data/mujoco_demos/HalfCheetah.npz
 train:
   iterations: 2500
   batch_size: 20000

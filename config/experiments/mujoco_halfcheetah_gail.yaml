@@ -11,7 +11,7 @@ guidance:
   type: demonstrations
   # Measured without the absorbing state (termination here is falling; .npz without ends).
   absorbing: false
-  path: ../../../shared/data/logo_official_demos/HalfCheetah.npz
+  path: ../../data/mujoco_demos/HalfCheetah.npz
 train:
   iterations: 2500
   batch_size: 20000

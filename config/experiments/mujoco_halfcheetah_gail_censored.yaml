@@ -12,7 +12,7 @@ guidance:
   type: demonstrations
   # Measured without the absorbing state (termination here is falling; .npz without ends).
   absorbing: false
-  path: ../../../shared/data/logo_official_demos/HalfCheetah.npz
+  path: ../../data/mujoco_demos/HalfCheetah.npz
   projection: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]
 train:
   iterations: 2500

@@ -12,7 +12,7 @@ guidance:
   type: demonstrations
   # Measured without the absorbing state (termination here is falling; .npz without ends).
   absorbing: false
-  path: ../../../shared/data/logo_official_demos/HalfCheetah.npz
+  path: ../../data/mujoco_demos/HalfCheetah.npz
   delta_0: 0.2
   alpha: 0.95
   k_delta: 50

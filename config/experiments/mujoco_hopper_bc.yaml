@@ -9,7 +9,7 @@ algorithm:
   name: bc
 guidance:
   type: demonstrations
-  path: ../../../shared/data/logo_official_demos/Hopper.npz
+  path: ../../data/mujoco_demos/Hopper.npz
 train:
   iterations: 1500  # the authors' code (max_iter_num 1500; the paper gives no count)
   batch_size: 20000

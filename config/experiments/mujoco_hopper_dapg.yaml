@@ -13,7 +13,7 @@ algorithm:
   dapg_lambda_1: 0.95
 guidance:
   type: demonstrations
-  path: ../../../shared/data/logo_official_demos/Hopper.npz
+  path: ../../data/mujoco_demos/Hopper.npz
 train:
   iterations: 1500  # the authors' code (max_iter_num 1500; the paper gives no count)
   batch_size: 20000

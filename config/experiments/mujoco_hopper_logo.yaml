@@ -12,7 +12,7 @@ guidance:
   type: demonstrations
   # Measured without the absorbing state (termination here is falling; .npz without ends).
   absorbing: false
-  path: ../../../shared/data/logo_official_demos/Hopper.npz
+  path: ../../data/mujoco_demos/Hopper.npz
   delta_0: 0.01
   alpha: 0.95
   k_delta: 50

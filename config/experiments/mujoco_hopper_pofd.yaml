@@ -11,7 +11,7 @@ guidance:
   type: demonstrations
   # Measured without the absorbing state (termination here is falling; .npz without ends).
   absorbing: false
-  path: ../../../shared/data/logo_official_demos/Hopper.npz
+  path: ../../data/mujoco_demos/Hopper.npz
 train:
   iterations: 1500  # the authors' code (max_iter_num 1500; the paper gives no count)
   batch_size: 20000

@@ -12,7 +12,7 @@ guidance:
   type: demonstrations
   # Measured without the absorbing state (termination here is falling; .npz without ends).
   absorbing: false
-  path: ../../../shared/data/logo_official_demos/Hopper.npz
+  path: ../../data/mujoco_demos/Hopper.npz
   projection: [0, 1, 2, 3, 4, 5, 6]
 train:
   iterations: 1500  # the authors' code (max_iter_num 1500; the paper gives no count)

@@ -12,7 +12,7 @@ guidance:
   type: demonstrations
   # Measured without the absorbing state (termination here is falling; .npz without ends).
   absorbing: false
-  path: ../../../shared/data/logo_official_demos/InvertedDoublePendulum.npz
+  path: ../../data/mujoco_demos/InvertedDoublePendulum.npz
   demo_obs_columns: 9
   # Column 8 of -v5 (a constraint force) is 0 throughout the -v2 arrays, nonzero in -v5:
   # the discriminator would separate on it alone, so o(s) drops it.

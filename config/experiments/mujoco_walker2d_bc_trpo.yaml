@@ -9,7 +9,7 @@ algorithm:
   name: bc_trpo
 guidance:
   type: demonstrations
-  path: ../../../shared/data/logo_official_demos/Walker2d.npz
+  path: ../../data/mujoco_demos/Walker2d.npz
 train:
   iterations: 1500
   batch_size: 20000

@@ -13,7 +13,7 @@ algorithm:
   dapg_lambda_1: 0.95
 guidance:
   type: demonstrations
-  path: ../../../shared/data/logo_official_demos/Walker2d.npz
+  path: ../../data/mujoco_demos/Walker2d.npz
 train:
   iterations: 1500
   batch_size: 20000

@@ -12,7 +12,7 @@ guidance:
   type: demonstrations
   # Measured without the absorbing state (termination here is falling; .npz without ends).
   absorbing: false
-  path: ../../../shared/data/logo_official_demos/Walker2d.npz
+  path: ../../data/mujoco_demos/Walker2d.npz
   projection: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
   delta_0: 0.05
   alpha: 0.95

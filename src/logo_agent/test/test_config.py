@@ -16,6 +16,7 @@ from hypothesis import given, HealthCheck, settings, strategies as st
 from logo_agent.core import config as cfgmod
 from logo_agent.core.checkpoint import load_checkpoint
 from logo_agent.core.config import ConfigError, load_config
+from logo_agent.core.demos import DemonstrationError, load_demonstration_set
 from logo_agent.core.paths import config_dir
 from logo_agent.envs.robot import ENV_IDS, register
 from logo_agent.training.trainer import Trainer
@@ -222,6 +223,26 @@ def test_experiment_config_loads(path):
     cfg = load_config(path)
     assert cfg.algorithm.hidden == (128, 128) and cfg.algorithm.activation == 'tanh'
     assert cfg.algorithm.gamma == 0.99 and cfg.algorithm.max_kl == 0.01
+
+
+@pytest.mark.parametrize('path', CONFIGS, ids=os.path.basename)
+def test_experiment_data_lies_inside_the_checkout(path):
+    """A fresh clone must find (or be told how to make) every file a config reads."""
+    cfg = load_config(path)
+    for data in (cfg.guidance.path, cfg.guidance.checkpoint):
+        if data:
+            assert os.path.commonpath([ROOT, os.path.abspath(data)]) == ROOT, data
+
+
+def test_missing_behavior_data_names_the_guide_that_makes_it():
+    cfg = load_config(os.path.join(ROOT, 'config', 'experiments', 'mujoco_hopper_logo.yaml'))
+    if os.path.exists(cfg.guidance.path):
+        pytest.skip(f'{cfg.guidance.path} is present')
+    guide = os.path.join(ROOT, 'data', 'mujoco_demos', 'README.md')
+    with pytest.raises(DemonstrationError) as err:
+        load_demonstration_set(cfg.guidance.path)
+    assert str(err.value) == (f'{cfg.guidance.path}: no such demonstration file or bag '
+                              f'({guide} says how to make it)')
 
 
 # (delta_0 complete, delta_0 incomplete, alpha, K_delta, batch): paper, table "Hyperparameters"

@@ -370,12 +370,21 @@ def load_config(path: str, overrides: Sequence[str] = ()) -> ExperimentConfig:
         raise ConfigError(f'{path}: not valid YAML{where}') from None
     if not isinstance(data, dict):
         raise ConfigError(f'{path}: top level must be a mapping')
+    base = os.path.dirname(os.path.abspath(path))
+    # A file's own paths are relative to the file, found or not (so a missing one is reported
+    # where the file means it); --set paths are resolved below, relative to the working
+    # directory unless only the file's directory has them.
+    guidance = data.get('guidance')
+    if isinstance(guidance, dict):
+        for name in ('checkpoint', 'path'):
+            value = guidance.get(name)
+            if isinstance(value, str) and value and not os.path.isabs(value):
+                guidance[name] = os.path.normpath(os.path.join(base, value))
     try:
         data = apply_overrides(data, overrides)
         cfg = from_dict(ExperimentConfig, data)
     except ConfigError as exc:
         raise ConfigError(f'{exc} (in {path})') from None
-    base = os.path.dirname(os.path.abspath(path))
     return resolve_paths(cfg, base)
 
 

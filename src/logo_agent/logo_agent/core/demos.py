@@ -97,7 +97,11 @@ def load_demonstration_set(path: str, obs_columns: Optional[int] = None,
         raise DemonstrationError(f"demo_episodes: expected 'all' or 'reached', got "
                                  f'{episodes!r}')
     if not os.path.exists(path):
-        raise DemonstrationError(f'{path}: no such demonstration file or bag')
+        guide = os.path.join(os.path.dirname(path) or '.', 'README.md')
+        hint = (f' ({guide} says how to make it)' if os.path.isfile(guide) else
+                ' (record a bag with `logo record-demos` or `ros2 run demo_recorder record`, '
+                'or roll a behavior policy out with `logo demos`)')
+        raise DemonstrationError(f'{path}: no such demonstration file or bag{hint}')
     if path.endswith('.npz'):
         try:
             with np.load(path, allow_pickle=False) as data:
