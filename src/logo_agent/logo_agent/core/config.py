@@ -389,7 +389,12 @@ def load_config(path: str, overrides: Sequence[str] = ()) -> ExperimentConfig:
 
 
 def resolve_paths(cfg: ExperimentConfig, base: str) -> ExperimentConfig:
-    """Make guidance paths relative to the config file's directory absolute (if they exist)."""
+    """Resolve the relative guidance paths that ``--set`` gave.
+
+    Such a path is made absolute against the config file's directory where only that directory
+    has it; otherwise it stays relative to the working directory. (``load_config`` has already
+    made the file's own paths absolute.)
+    """
     g = cfg.guidance
     changes = {}
     for name in ('checkpoint', 'path'):
