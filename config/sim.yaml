@@ -27,7 +27,7 @@ turtlebot_sim:
     cmd_vel_check_period: 2.0   # s, how often to look for cmd_vel publishers of the wrong type / QoS
     idle_republish_period: 1.0  # s, lockstep: republish the last state when idle
     reject_factor: 10.0         # commands beyond 10x the limits are rejected (robot stops)
-    physics_timestep: 0.008333333333333333   # s (1/120: 12 physics steps per 0.1 s)
+    physics_timestep: 0.016666666666666666   # s (1/60: 6 physics steps per 0.1 s)
     solver_iterations: 50
     solver: dantzig             # PyBullet constraint solver: dantzig (MLCP) | pgs
     odom_frame: odom

@@ -93,9 +93,14 @@ def _trainer_returns(policy, rms, env, episodes, seed):
     return returns
 
 
+#: The PyBullet physics step at f9c5295 (1/120 s; the default is 1/60 s since): with it the
+#: loops give the numbers they gave then, bit for bit.
+PHYSICS_THEN = {'backend_kwargs': {'physics_timestep': 1.0 / 120.0}}
+
+
 def test_the_ship_clis_numbers():
     policy = NumpyPolicy.load(str(PRETRAINED_DIR / 'obstacle_behavior.npz'))
-    out = evaluate_policy(policy, 'logo_agent/BulletObstacle-v0', 10, 1000)
+    out = evaluate_policy(policy, 'logo_agent/BulletObstacle-v0', 10, 1000, PHYSICS_THEN)
     # evaluate_policy(policy, env, 10, 1000) at f9c5295 (time_to_goal_mean, _p90 then):
     assert (out['success_rate'], out['collision_rate']) == (0.5, 0.4)
     assert out['time_to_goal'] == pytest.approx(13.559999999999999, rel=1e-12)
@@ -110,7 +115,7 @@ def test_the_ship_clis_numbers():
 ])
 def test_the_pipelines_numbers(actions, expect):
     out = pipeline_evaluate(str(PRETRAINED_DIR / 'obstacle_behavior.npz'), 'obstacle', 10,
-                            1000, actions)
+                            1000, actions, PHYSICS_THEN)
     # pipeline.evaluate(path, 'obstacle', 10, 1000, actions) at f9c5295:
     got = (out['success_rate'], out['collision_rate'], out['time_to_goal'], out['path_ratio'])
     assert got == pytest.approx(expect, rel=1e-12)

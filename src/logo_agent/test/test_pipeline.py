@@ -168,3 +168,29 @@ def test_a_pipeline_killed_with_sigterm_leaves_no_run_training(tmp_path):
         for p in workers:
             if p.is_running():
                 p.kill()
+
+
+def test_an_evaluation_goes_before_the_training_runs_still_waiting():
+    """Run a finished run's evaluation before the training runs queued earlier.
+
+    The pipeline's job queue with one slot: after the first run trains, its evaluation is
+    added, and runs before the two runs that were waiting (first in, first out would run
+    it last).
+    """
+    import concurrent.futures
+    started = []
+
+    def job(name):
+        started.append(name)
+        return name
+
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        jobs = pipeline._Jobs(pool, slots=1)
+        for name in ('train a', 'train b', 'train c'):
+            jobs.add(jobs.TRAIN, (name,), job, name)
+        while jobs.busy():
+            for key, future in jobs.finished(timeout=None):
+                assert future.result() == key[0]
+                if key == ('train a',):
+                    jobs.add(jobs.URGENT, ('eval a',), job, 'eval a')
+    assert started == ['train a', 'eval a', 'train b', 'train c']

@@ -39,6 +39,17 @@ def test_wrap_angle_vectorised_stays_in_range():
     np.testing.assert_allclose(np.sin(out), np.sin(angles), atol=1e-9)
 
 
+def test_a_float_wraps_bit_for_bit_as_an_array_does():
+    """The scalar path (Python's %) gives numpy's bits, signed zeros and edges included."""
+    rng = np.random.default_rng(0)
+    angles = np.concatenate([rng.normal(0.0, 5.0, 20000), rng.normal(0.0, 1e4, 2000), [
+        0.0, -0.0, math.pi, -math.pi, 3 * math.pi, 2 * math.pi, 1e-300, -1e-300,
+        np.nextafter(math.pi, 0.0), np.nextafter(-math.pi, 0.0)]])
+    one_by_one = np.array([wrap_angle(float(a)) for a in angles])
+    assert one_by_one.view(np.int64).tolist() == wrap_angle(angles).view(np.int64).tolist()
+    assert isinstance(wrap_angle(1.0), np.float64)
+
+
 def test_relative_state_at_start():
     # Waypoint (1, 1) from the origin: theta_w = pi/4, heading pi/2 -> error +pi/4.
     s = relative_state(START, (1.0, 1.0), boundary=2.0)

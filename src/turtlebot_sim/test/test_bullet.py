@@ -263,3 +263,49 @@ def test_physics_agrees_with_kinematics_within_wheel_limits() -> None:
             assert abs(yaw_error) < 0.12
     finally:
         sim.close()
+
+
+def drive_into_the_obstacle(physics_timestep: float):
+    """Drive at top speed from the origin at seven headings around the obstacle.
+
+    Returns, per heading, (the step of first contact, the pose there, the pose after
+    pressing on for 3 s).
+    """
+    sim = BulletSim(world='obstacle', lidar=False, physics_timestep=physics_timestep)
+    outcomes = []
+    try:
+        for yaw in np.linspace(math.pi / 2 - 0.5, math.pi / 2 + 0.5, 7):
+            state = sim.reset(poses=np.array([[0.0, 0.0, yaw]]))
+            first = None
+            for step in range(60):
+                state = sim.step(np.array([[0.22, 0.0]]))
+                if first is None and bool(state.collision[0]):
+                    first, touch = step, state.pose[0].copy()
+            pressed = state.pose[0].copy()
+            outcomes.append((first, touch if first is not None else None, pressed))
+    finally:
+        sim.close()
+    return outcomes
+
+
+def test_the_default_physics_step_drives_and_collides_as_a_fine_one() -> None:
+    """Compare the default step (1/60 s, 6 per period) with 1/240 s (PyBullet's default).
+
+    The same control step of first contact, the same pose there and after pressing against
+    the obstacle for 3 s, within 2 mm (a 0.1 s step drives 22 mm), and the robot stays out
+    of it; past the obstacle, the same pose within 0.2% of the 1.3 m driven (the command
+    ramp's steps differ).
+    """
+    assert BulletSim(lidar=False).substeps == 6
+    fine = drive_into_the_obstacle(1.0 / 240.0)
+    default = drive_into_the_obstacle(BulletSim(lidar=False).physics_timestep)
+    assert sum(first is not None for first, _, _ in fine) == 5   # two headings miss it
+    for (first_f, touch_f, pressed_f), (first_d, touch_d, pressed_d) in zip(fine, default):
+        assert first_d == first_f
+        if first_f is not None:
+            np.testing.assert_allclose(touch_d[:2], touch_f[:2], atol=2e-3)
+            np.testing.assert_allclose(pressed_d[:2], pressed_f[:2], atol=2e-3)
+            # The cylinder (radius 0.1 at (0, 0.5)) holds the robot's front off.
+            assert math.hypot(pressed_d[0], pressed_d[1] - 0.5) > 0.1 + 0.03
+        else:
+            np.testing.assert_allclose(pressed_d[:2], pressed_f[:2], atol=2.6e-3)

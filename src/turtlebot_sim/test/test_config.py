@@ -87,3 +87,8 @@ def test_obstacle_field_clearance() -> None:
     assert clearance[2] == 0.0                         # inside a cylinder
     assert 0.0 < clearance[0] < 1.0
     assert np.isinf(ObstacleField(()).clearance(points)).all()
+    # One point on Python floats (the simulators' per-step check): the same distances.
+    grid = np.random.default_rng(0).uniform(-2.5, 2.5, (500, 2))
+    np.testing.assert_allclose([field.point_clearance(x, y) for x, y in grid],
+                               field.clearance(grid), rtol=1e-12, atol=1e-12)
+    assert ObstacleField(()).point_clearance(0.0, 0.0) == math.inf

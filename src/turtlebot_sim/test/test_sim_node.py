@@ -433,7 +433,7 @@ def test_shipped_params_file_starts(tmp_path) -> None:
             child.terminate()
             child.wait(timeout=10)
     text = (tmp_path / 'params.log').read_text()
-    assert 'mode lockstep, world cluttered, step 0.1 s (12 x 0.008333 s physics)' in text
+    assert 'mode lockstep, world cluttered, step 0.1 s (6 x 0.01667 s physics)' in text
     assert 'cmd_vel TwistStamped, start (0, 0, 0), cmd_timeout none (hold)' in text
 
 

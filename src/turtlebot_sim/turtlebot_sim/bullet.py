@@ -22,9 +22,10 @@ LOGGER = logging.getLogger(__name__)
 
 __all__ = ['BulletSim', 'DEFAULT_PHYSICS_TIMESTEP', 'URDF_PATH']
 
-#: Default physics step [s]. 1/120 s (12 substeps per 0.1 s control period) keeps the drive
-#: and turn errors below 0.1% while running 2x faster than 1/240 s (README, "Physics step").
-DEFAULT_PHYSICS_TIMESTEP = 1.0 / 120.0
+#: Default physics step [s]. 1/60 s (6 substeps per 0.1 s control period) drives, turns,
+#: collides and presses against obstacles as 1/120 and 1/240 s do (within 1 mm) at half the
+#: cost of 1/120 s (README, "Physics step").
+DEFAULT_PHYSICS_TIMESTEP = 1.0 / 60.0
 
 _WHEEL_JOINTS = ('wheel_left_joint', 'wheel_right_joint')
 _CASTER_LINK = 'caster_back_link'
@@ -96,8 +97,8 @@ class BulletSim:
             step of the control period.
         time: simulated seconds since reset.
 
-    Timing: each ``step`` runs round(control_period / physics_timestep) physics steps (12 at
-    the defaults 0.1 s and 1/120 s); the sensors are read after the last one.
+    Timing: each ``step`` runs round(control_period / physics_timestep) physics steps (6 at
+    the defaults 0.1 s and 1/60 s); the sensors are read after the last one.
 
     Starting state: ``reset()`` places the robot at rest at ``poses`` or the start pose
     (``start_pose``, else the world's, default (0, 0, pi/2): origin heading +y) in the world
@@ -179,6 +180,15 @@ class BulletSim:
         self._seed = seed
         self._rng = np.random.default_rng(seed)
         self._limits = self.robot.command_limits
+        self._limit_v, self._limit_w = (float(v) for v in self._limits)
+        robot = self.robot
+        # (half the wheel separation, wheel radius, top wheel speed), the motors' torques.
+        self._wheel_geometry = (robot.wheel_separation / 2.0, robot.wheel_radius,
+                                robot.max_wheel_velocity)
+        self._wheel_forces = [robot.max_wheel_torque] * 2
+        # The command ramp: the largest change of (v, omega) per physics step.
+        self._max_ramp = (self.robot.max_linear_acceleration * self.physics_timestep,
+                          self.robot.max_angular_acceleration * self.physics_timestep)
         lidar_cfg = self.robot.lidar
         angles = lidar_cfg.angles
         self._beam_dirs = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], 1)
@@ -310,22 +320,36 @@ class BulletSim:
         self._state = self._observe(collision=False)
         return self._state
 
+    def _goal(self, commands: Any) -> Tuple[float, float]:
+        """Return the command (v, omega) of ``step``, clamped as :func:`sanitize_commands` does.
+
+        A finite (1, 2) float array, what every caller passes, is clamped on Python floats
+        (the same values, without the array round trip); anything else goes through
+        sanitize_commands, which also names a bad shape.
+        """
+        if type(commands) is np.ndarray and commands.shape == (1, 2) \
+                and commands.dtype == np.float64:
+            v, w = float(commands[0, 0]), float(commands[0, 1])
+            if math.isfinite(v) and math.isfinite(w):
+                v_max, w_max = self._limit_v, self._limit_w
+                return min(max(v, -v_max), v_max), min(max(w, -w_max), w_max)
+        cmd, _ = sanitize_commands(commands, 1, self._limits)
+        return float(cmd[0, 0]), float(cmd[0, 1])
+
     def step(self, commands: np.ndarray) -> SimState:
         """Advance one control period with commands (1, 2) = (v [m/s], omega [rad/s])."""
-        cmd, _ = sanitize_commands(commands, 1, self._limits)
-        goal = cmd[0]
+        goal_v, goal_w = self._goal(commands)
         cid = self._client
         dt = self.physics_timestep
-        max_step = (self.robot.max_linear_acceleration * dt,
-                    self.robot.max_angular_acceleration * dt)
+        max_step = self._max_ramp
         check_contacts = False
         if self._obstacle_ids:
             travel = self.substeps * dt * (self.robot.max_linear_velocity + 0.1)
-            clearance = float(self._field.clearance(self._state.pose[:, :2])[0])
+            pose = self._state.pose
+            clearance = self._field.point_clearance(float(pose[0, 0]), float(pose[0, 1]))
             check_contacts = clearance < _ROBOT_REACH + travel
         collided = False
         target = self._target
-        goal_v, goal_w = float(goal[0]), float(goal[1])
         for _ in range(self.substeps):
             if target[0] != goal_v or target[1] != goal_w:
                 target = (target[0] + min(max(goal_v - target[0], -max_step[0]), max_step[0]),
@@ -398,18 +422,16 @@ class BulletSim:
     # -- internals --------------------------------------------------------------------------
     def _apply_wheels(self, command: Any) -> None:
         v, omega = float(command[0]), float(command[1])
-        half = self.robot.wheel_separation / 2.0
-        radius = self.robot.wheel_radius
-        torque = self.robot.max_wheel_torque
+        half, radius, top = self._wheel_geometry
         left, right = (v - omega * half) / radius, (v + omega * half) / radius
         fastest = max(abs(left), abs(right))
-        if fastest > self.robot.max_wheel_velocity:
-            scale = self.robot.max_wheel_velocity / fastest
+        if fastest > top:
+            scale = top / fastest
             left, right = left * scale, right * scale
         pybullet.setJointMotorControlArray(
             self._robot_id, self._wheels, pybullet.VELOCITY_CONTROL,
-            targetVelocities=[left, right],
-            forces=[torque, torque], physicsClientId=self._client)
+            targetVelocities=[left, right], forces=self._wheel_forces,
+            physicsClientId=self._client)
 
     def _touching_obstacle(self) -> bool:
         contacts = pybullet.getContactPoints(bodyA=self._robot_id, physicsClientId=self._client)
@@ -428,7 +450,7 @@ class BulletSim:
         else:
             # Mean velocity over the control period, as wheel odometry measures it (the
             # instantaneous body rate of a skid-steering contact jitters by a few percent).
-            turn = float(wrap_angle(yaw - previous[2]))
+            turn = float(wrap_angle(yaw - float(previous[2])))
             mid = previous[2] + turn / 2.0
             dx, dy = origin[0] - previous[0], origin[1] - previous[1]
             period = self.substeps * self.physics_timestep
@@ -459,10 +481,13 @@ class BulletSim:
         t = self._field.first_hits(sensor[None, :2], (dirs[:, 0] / flat)[None],
                                    (dirs[:, 1] / flat)[None], t_min=lidar.range_min * flat,
                                    height=float(sensor[2]))[0] / flat
-        # A tilted robot's downward beams can reach the floor (z = 0) within range.
-        with np.errstate(divide='ignore'):
-            floor = np.where(dirs[:, 2] < 0, sensor[2] / -dirs[:, 2], np.inf)
-        t = np.minimum(t, np.where(floor >= lidar.range_min, floor, np.inf))
+        # A tilted robot's downward beams can reach the floor (z = 0) within range. (When no
+        # beam dips enough to meet it within twice range_max, the floor changes no range.)
+        down = -dirs[:, 2]
+        if float(down.max()) * 2.0 * lidar.range_max >= sensor[2]:
+            with np.errstate(divide='ignore'):
+                floor = np.where(down > 0, sensor[2] / down, np.inf)
+            t = np.minimum(t, np.where(floor >= lidar.range_min, floor, np.inf))
         hit = t <= lidar.range_max
         ranges = np.where(hit, t, lidar.range_max)
         if self.lidar_noise_std > 0:

@@ -77,7 +77,7 @@ class SimNodeConfig:
     #: robot stops); commands between the limit and this are clamped.
     reject_factor: float = 10.0
     #: PyBullet physics step [s] and solver iterations.
-    physics_timestep: float = 1.0 / 120.0
+    physics_timestep: float = 1.0 / 60.0
     solver_iterations: int = 50
     #: PyBullet constraint solver: 'dantzig' (MLCP) or 'pgs'.
     solver: str = 'dantzig'

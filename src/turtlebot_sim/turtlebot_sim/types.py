@@ -260,7 +260,13 @@ def sanitize_commands(commands: Any, num_robots: int,
 
 
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
-    """Wrap angles [rad] to [-pi, pi)."""
+    """Wrap angles [rad] to [-pi, pi).
+
+    A Python float takes Python's ``%`` (numpy's ``mod`` bit for bit) without an array round
+    trip: the simulators wrap a scalar yaw on every step.
+    """
+    if type(angle) is float:
+        return np.float64((angle + math.pi) % (2.0 * math.pi) - math.pi)
     return (np.asarray(angle) + math.pi) % (2.0 * math.pi) - math.pi
 
 

@@ -217,6 +217,12 @@ class ObstacleField:
         self.cyl_height = np.array([o.height for o in cyl], dtype=np.float64)
         self.box_height = np.array([o.height for o in box], dtype=np.float64)
         self.empty = not obstacles
+        # The same as Python floats, for point_clearance.
+        self._cyl = [tuple(map(float, xy)) for xy in self.cyl_xy]
+        self._cyl_r = [float(r) for r in self.cyl_r]
+        self._box = [(tuple(map(float, xy)), tuple(map(float, half)), float(c), float(s))
+                     for xy, half, c, s in zip(self.box_xy, self.box_half, self.box_cos,
+                                               self.box_sin)]
 
     def clearance(self, xy: np.ndarray) -> np.ndarray:
         """(N,) distance [m] from each point (N, 2) to the nearest obstacle (0 inside one)."""
@@ -232,6 +238,21 @@ class ObstacleField:
             qx = np.maximum(np.abs(lx) - self.box_half[:, 0], 0.0)
             qy = np.maximum(np.abs(ly) - self.box_half[:, 1], 0.0)
             best = np.minimum(best, np.hypot(qx, qy).min(axis=1))
+        return best
+
+    def point_clearance(self, x: float, y: float) -> float:
+        """:meth:`clearance` of one point, on Python floats (the simulators ask every step).
+
+        The same distance up to rounding (``math.hypot`` where clearance takes a vector norm).
+        """
+        best = math.inf
+        for (cx, cy), r in zip(self._cyl, self._cyl_r):
+            best = min(best, max(math.hypot(x - cx, y - cy) - r, 0.0))
+        for (bx, by), (hx, hy), bc, bs in self._box:
+            rx, ry = x - bx, y - by
+            qx = max(abs(rx * bc + ry * bs) - hx, 0.0)
+            qy = max(abs(-rx * bs + ry * bc) - hy, 0.0)
+            best = min(best, math.hypot(qx, qy))
         return best
 
     def first_hits(self, origin: np.ndarray, dx: np.ndarray, dy: np.ndarray,
@@ -254,9 +275,10 @@ class ObstacleField:
             fy = (cy - origin[:, 1])[:, None]
             b = fx * dx + fy * dy
             disc = b * b - (fx * fx + fy * fy - r * r)
-            with np.errstate(invalid='ignore'):
-                root = np.sqrt(disc)
-            best = _nearer(best, b - root, b + root, disc >= 0, t_min)
+            crosses = disc >= 0
+            # A ray that misses the circle (disc < 0) is masked out by crosses: any root does.
+            root = np.sqrt(np.maximum(disc, 0.0))
+            best = _nearer(best, b - root, b + root, crosses, t_min)
         for (bx, by), (hx, hy), bc, bs, h in zip(self.box_xy, self.box_half, self.box_cos,
                                                  self.box_sin, self.box_height):
             if height is not None and h <= height:
@@ -278,6 +300,8 @@ class ObstacleField:
 def _nearer(best: np.ndarray, t_in: np.ndarray, t_out: np.ndarray, crosses: np.ndarray,
             t_min: Any) -> np.ndarray:
     """``best`` lowered where a ray, inside an obstacle for t in [t_in, t_out], meets it."""
-    t = np.where(t_in >= t_min, t_in, t_min)       # a ray that starts inside meets it at once
+    # A ray that starts inside meets it at once (max: t_in where t_in >= t_min, else t_min;
+    # a NaN t_in, of a ray parallel to a box side, is masked out by crosses).
+    t = np.maximum(t_in, t_min)
     ok = crosses & (t_out >= t_min) & (t < best)
     return np.where(ok, t, best)

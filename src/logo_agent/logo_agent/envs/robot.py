@@ -159,8 +159,12 @@ class RobotEnv(gymnasium.Env):
                                f'{self.task.config.name!r} needs the lidar')
         obs = self.task.observe(pose, self._waypoint, scan)
         # A lidar sector with no valid beam saw nothing: read it as the maximum range.
-        obs = np.nan_to_num(obs, nan=self.task.config.lidar_range_max)
-        return np.clip(obs, self.observation_space.low, self.observation_space.high)
+        nan = np.isnan(obs)
+        if nan.any():
+            obs = np.where(nan, np.float32(self.task.config.lidar_range_max), obs)
+        # (+-inf clip to the bounds.)
+        return np.minimum(np.maximum(obs, self.observation_space.low),
+                          self.observation_space.high)
 
     def reset(self, *, seed: Optional[int] = None,
               options: Optional[Dict[str, Any]] = None) -> Tuple[np.ndarray, Dict[str, Any]]:

@@ -17,6 +17,9 @@ Stages (each skipped when its output is already complete, so a re-run continues)
    the same seeded waypoints (``eval.seed`` ..): success, collision, time to goal, path
    length over straight-line distance, with argmax actions (the policy node's default) and
    with actions sampled from the policy (as trained); cached in ``pipeline_eval.json``.
+   Each run is evaluated as soon as it has trained, and the deployment run (the best
+   waypoint LOGO policy in the policy node, realtime sim node) starts once every waypoint
+   LOGO run is evaluated, while the other runs still train.
 5. trajectories (behavior vs TRPO vs LOGO through a waypoint sequence, PyBullet) and
    ``OUT/REPORT.md``, ``OUT/summary.json``, PNG plots (logo_agent.experiments.report).
 
@@ -37,6 +40,7 @@ import resource
 import shutil
 import signal
 import sys
+import threading
 import time
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
@@ -178,17 +182,19 @@ def load_policy(path: str, task: str):
 
 
 def evaluate(policy_path: str, task: str, episodes: int, seed: int,
-             actions: str = 'argmax') -> Dict[str, Any]:
+             actions: str = 'argmax', env_kwargs: Optional[Dict[str, Any]] = None
+             ) -> Dict[str, Any]:
     """Summarise episodes on the PyBullet env with waypoint seeds seed..seed+N-1.
 
     ``actions``: ``argmax`` (deterministic, the policy node's default) or ``sample`` (drawn
     from the policy as during training); see :mod:`logo_agent.training.evaluation`.
+    ``env_kwargs`` go to ``gymnasium.make`` after the sparse reward (e.g. ``backend_kwargs``).
     """
     if actions not in evaluation.ACTIONS:
         raise ValueError(f"actions must be 'argmax' or 'sample', got {actions!r}")
     register()
     policy = load_policy(policy_path, task)
-    env = gymnasium.make(ENV_IDS[task], reward='sparse')
+    env = gymnasium.make(ENV_IDS[task], **{'reward': 'sparse', **(env_kwargs or {})})
     try:
         rows = evaluation.evaluate(policy, env, episodes, seed, actions=actions)
     finally:
@@ -257,9 +263,86 @@ def drive_sequence(policy_path: str, task: str, waypoints: Sequence[Sequence[flo
 # ---------------------------------------------------------------------------- driver
 
 
+class _Jobs:
+    """The pool's work, at most ``slots`` jobs at a time, the most urgent first.
+
+    Evaluations and trajectories (seconds each, and what the deployment run waits for) go
+    before the training runs still waiting, which go in the order they were added (longest
+    first). So a finished run is judged while the others train, and the cores never idle
+    while work is left. Submitting everything at once would queue each evaluation behind
+    every training run (the pool is first in, first out).
+    """
+
+    URGENT, TRAIN = 0, 1
+
+    def __init__(self, pool: Any, slots: int) -> None:
+        self.pool, self.slots = pool, slots
+        self.waiting: List[Tuple[int, int, Tuple[Any, ...], Any, tuple]] = []
+        self.running: Dict[Any, Tuple[Any, ...]] = {}
+        self._order = 0
+
+    def add(self, urgency: int, key: Tuple[Any, ...], fn: Any, *args: Any) -> None:
+        self._order += 1
+        self.waiting.append((urgency, self._order, key, fn, args))
+        self.waiting.sort(key=lambda job: job[:2])
+
+    def busy(self) -> bool:
+        return bool(self.waiting or self.running)
+
+    def finished(self, timeout: Optional[float]) -> List[Tuple[Tuple[Any, ...], Any]]:
+        """Fill the free slots, wait up to ``timeout`` s; return the (key, future)s done."""
+        while self.waiting and len(self.running) < self.slots:
+            _, _, key, fn, args = self.waiting.pop(0)
+            self.running[self.pool.submit(fn, *args)] = key
+        if not self.running:
+            if timeout:
+                time.sleep(timeout)
+            return []
+        done, _ = concurrent.futures.wait(list(self.running), timeout=timeout,
+                                          return_when=concurrent.futures.FIRST_COMPLETED)
+        return [(self.running.pop(future), future) for future in done]
+
+    def cancel(self) -> None:
+        self.waiting.clear()
+        for future in self.running:
+            future.cancel()
+
+
+class _Background:
+    """One call on a thread of this process (a realtime ROS stage beside the pool)."""
+
+    def __init__(self, fn: Any, *args: Any) -> None:
+        self.result: Any = None
+        self.error: Optional[BaseException] = None
+        self._thread = threading.Thread(target=self._run, args=(fn, args), daemon=True)
+        self._thread.start()
+
+    def _run(self, fn: Any, args: tuple) -> None:
+        try:
+            self.result = fn(*args)
+        except BaseException as exc:  # noqa: B902 - handed to the main thread by get()
+            self.error = exc
+
+    def done(self) -> bool:
+        return not self._thread.is_alive()
+
+    def get(self) -> Any:
+        self._thread.join()
+        if self.error is not None:
+            raise self.error
+        return self.result
+
+
 def run_pipeline(preset: Preset, out: str, workers: Optional[int] = None,
                  work: Optional[str] = None) -> Dict[str, Any]:
-    """Run every stage (skipping complete ones); return the summary written to OUT."""
+    """Run every stage (skipping complete ones); return the summary written to OUT.
+
+    The stages overlap where their inputs allow: the demonstration bags are recorded (in
+    realtime, through the ROS graph: mostly waiting) while the runs that need none train;
+    each run is evaluated as soon as it has trained; the deployment run drives the best
+    waypoint LOGO policy as soon as every waypoint LOGO run is evaluated, while the rest
+    train.
+    """
     t0, cpu0 = time.monotonic(), _cpu_seconds()
     out_dir = Path(out)
     work_dir = Path(work) if work else out_dir / 'work'
@@ -267,80 +350,113 @@ def run_pipeline(preset: Preset, out: str, workers: Optional[int] = None,
     workers = workers or preset.workers
     behavior = behavior_policy(preset, work_dir)
     LOG.info('behavior policy: %s (%s)', behavior['checkpoint'], behavior['source'])
-    bags: Dict[str, Path] = {}
     ctx = multiprocessing.get_context('spawn')
     runs: Dict[Tuple[str, str, int], Path] = {}
+    evals: Dict[Tuple[Any, ...], Dict[str, Any]] = {}
+    paths: Dict[Tuple[str, str], Dict[str, Any]] = {}
+    bags: Dict[str, Path] = {}
+    trained = 0
+    tasks = {task.name: task for task in preset.tasks}
+    # The trajectory plot's policies: seed 0 (the task's first seed) of these methods.
+    drive = {(task.name, method, task.seeds[0]): (task.name, method)
+             for task in preset.tasks for method in ('trpo', 'logo')
+             if method in task.methods}
+    deploy_task = 'waypoint' if preset.deployment and 'waypoint' in tasks else None
+    deployment: Optional[_Background] = None
     with concurrent.futures.ProcessPoolExecutor(workers, mp_context=ctx,
                                                 initializer=_worker_init) as pool:
-        futures = {}
+        jobs = _Jobs(pool, workers)
 
-        def submit(with_bags: bool) -> None:
+        def judge(key: Tuple[Any, ...], policy: str, out_json: Path) -> None:
+            task = key[0]
+            jobs.add(jobs.URGENT, ('eval',) + key, _eval_job, policy, task,
+                     preset.eval_episodes, preset.eval_seed, str(out_json))
+            if key in drive:
+                jobs.add(jobs.URGENT, ('drive',) + key, drive_sequence, policy, task,
+                         trajectory_waypoints(preset, tasks[task]))
+
+        def queue_runs(with_bags: bool, bags: Dict[str, Path]) -> None:
             # Longest first: obstacle runs cost about twice a waypoint run per iteration.
             for task in sorted(preset.tasks, key=lambda t: t.name != 'obstacle'):
                 for method, seed in task.runs():
                     if needs_bags(task.name, method) != with_bags:
                         continue
+                    key = (task.name, method, seed)
                     run = work_dir / 'runs' / task.name / method / f'seed{seed}'
-                    runs[(task.name, method, seed)] = run
+                    runs[key] = run
                     if _run_complete(run, task.iterations_of(method)):
+                        judge(key, str(run / 'checkpoints' / 'latest.pt'),
+                              run / 'pipeline_eval.json')
                         continue
-                    futures[pool.submit(_train_job, resolve(task.base), run_overrides(
-                        task, method, seed, behavior, bags.get(task.name)), str(run),
-                        task.iterations_of(method))] = (task.name, method, seed)
+                    jobs.add(jobs.TRAIN, ('train',) + key, _train_job, resolve(task.base),
+                             run_overrides(task, method, seed, behavior, bags.get(task.name)),
+                             str(run), task.iterations_of(method))
 
-        # The runs without demonstrations train while the bags are recorded (in realtime,
-        # through the ROS graph: mostly waiting), then the runs that read the bags.
-        submit(with_bags=False)
+        for task in preset.tasks:
+            policy = behavior['npz'][task.name]
+            judge((task.name, 'behavior', None), policy,
+                  work_dir / 'behavior_eval' / f'{task.name}.json')
+            jobs.add(jobs.URGENT, ('drive', task.name, 'behavior', None), drive_sequence,
+                     policy, task.name, trajectory_waypoints(preset, task))
+        queue_runs(with_bags=False, bags={})
+        bag_tasks = [t for t in preset.tasks if any(needs_bags(t.name, m) for m in t.methods)]
+        recording = _Background(lambda: {t.name: record_bags(t, behavior, work_dir)
+                                         for t in bag_tasks}) if bag_tasks else None
         try:
-            for task in preset.tasks:
-                if any(needs_bags(task.name, m) for m in task.methods):
-                    bags[task.name] = record_bags(task, behavior, work_dir)
+            while jobs.busy() or recording is not None:
+                for key, future in jobs.finished(timeout=0.5 if recording else None):
+                    kind, rest = key[0], key[1:]
+                    try:
+                        result = future.result()
+                    except Exception as exc:  # noqa: BLE001 - which job failed, one line
+                        what = 'run' if kind == 'train' else kind
+                        raise PipelineError(f'{what} {"/".join(map(str, rest))} failed: '
+                                            f'{str(exc).splitlines()[0]}') from None
+                    if kind == 'train':
+                        trained += 1
+                        LOG.info('trained %s (%.0f s since start)', '/'.join(map(str, rest)),
+                                 time.monotonic() - t0)
+                        run = Path(result)
+                        judge(rest, str(run / 'checkpoints' / 'latest.pt'),
+                              run / 'pipeline_eval.json')
+                    elif kind == 'eval':
+                        evals[rest] = result
+                    else:
+                        paths[drive.get(rest, rest[:2])] = result
+                if recording is not None and recording.done():
+                    bags = recording.get()
+                    recording = None
+                    queue_runs(with_bags=True, bags=bags)
+                # After the bags: the two realtime ROS stages never share the CPUs.
+                logo_runs = [k for k in runs if k[:2] == (deploy_task, 'logo')]
+                if deployment is None and recording is None and logo_runs \
+                        and all(k in evals for k in logo_runs):
+                    chosen = ship_logo(preset, runs, evals, out_dir, only=deploy_task)
+                    if chosen.get(deploy_task):
+                        LOG.info('deployment run (%s) beside the training',
+                                 chosen[deploy_task])
+                        deployment = _Background(deployment_run, chosen[deploy_task],
+                                                 preset.trajectory_waypoints,
+                                                 work_dir / 'deployment')
+                    else:
+                        deploy_task = None
         except BaseException:
-            for future in futures:
-                future.cancel()
+            jobs.cancel()
             raise
-        submit(with_bags=True)
-        trained = len(futures)
-        for future in concurrent.futures.as_completed(futures):
-            name = '/'.join(map(str, futures[future]))
-            try:
-                future.result()
-            except Exception as exc:  # noqa: BLE001 - report which run failed, one line
-                raise PipelineError(f'run {name} failed: {str(exc).splitlines()[0]}') from None
-            LOG.info('trained %s (%.0f s since start)', name, time.monotonic() - t0)
-        evals = {}
-        jobs = {}
-        for task in preset.tasks:
-            jobs[pool.submit(_eval_job, behavior['npz'][task.name], task.name,
-                             preset.eval_episodes, preset.eval_seed,
-                             str(work_dir / 'behavior_eval' / f'{task.name}.json'))] = (
-                task.name, 'behavior', None)
-        for key, run in runs.items():
-            jobs[pool.submit(_eval_job, str(run / 'checkpoints' / 'latest.pt'), key[0],
-                             preset.eval_episodes, preset.eval_seed,
-                             str(run / 'pipeline_eval.json'))] = key
-        trajectories = {}
-        for task in preset.tasks:
-            wps = trajectory_waypoints(preset, task)
-            for method in ('behavior', 'trpo', 'logo'):
-                if method == 'behavior':
-                    policy = behavior['npz'][task.name]
-                elif (task.name, method, task.seeds[0]) in runs:
-                    policy = str(runs[(task.name, method, task.seeds[0])] / 'checkpoints'
-                                 / 'latest.pt')
-                else:
-                    continue
-                trajectories[(task.name, method)] = pool.submit(drive_sequence, policy,
-                                                                task.name, wps)
-        for future in concurrent.futures.as_completed(jobs):
-            evals[jobs[future]] = future.result()
-        paths = {k: f.result() for k, f in trajectories.items()}
     LOG.info('evaluated %d policies (%.0f s since start)', len(evals), time.monotonic() - t0)
+    # In the plan's order, not the order the jobs finished in (the report lists them so).
+    order = [(t.name, 'behavior', None) for t in preset.tasks] + list(runs)
+    evals = {k: evals[k] for k in order if k in evals}
+    paths = {(t.name, m): paths[(t.name, m)] for t in preset.tasks
+             for m in ('behavior', 'trpo', 'logo') if (t.name, m) in paths}
     shipped = ship_logo(preset, runs, evals, out_dir)
-    deployment = None
-    if preset.deployment and shipped.get('waypoint'):
-        deployment = deployment_run(shipped['waypoint'], preset.trajectory_waypoints,
-                                    work_dir / 'deployment')
+    if deployment is not None:
+        deployment_result = deployment.get()
+    elif deploy_task and shipped.get(deploy_task):
+        deployment_result = deployment_run(shipped[deploy_task], preset.trajectory_waypoints,
+                                           work_dir / 'deployment')
+    else:
+        deployment_result = None
     timing = {'wall_seconds': time.monotonic() - t0, 'cpu_seconds': _cpu_seconds() - cpu0,
               'workers': workers, 'runs_trained': trained, 'runs_total': len(runs)}
     history = read_json(work_dir / 'timings.json') or []
@@ -348,17 +464,20 @@ def run_pipeline(preset: Preset, out: str, workers: Optional[int] = None,
     write_json(work_dir / 'timings.json', history)
     timing['history'] = history
     return report.write_report(preset, out_dir, runs, evals, paths, behavior, bags,
-                               shipped, deployment, timing)
+                               shipped, deployment_result, timing)
 
 
-def ship_logo(preset: Preset, runs, evals, out_dir: Path) -> Dict[str, str]:
+def ship_logo(preset: Preset, runs, evals, out_dir: Path,
+              only: Optional[str] = None) -> Dict[str, str]:
     """Export each task's best-evaluated LOGO (pi_b) run to OUT/policies/TASK_logo.{npz,pt}.
 
     Each is stamped with the action selection its two evaluations favour (the policy node's
-    ``action_selection: auto`` follows it).
+    ``action_selection: auto`` follows it). ``only``: that task alone.
     """
     shipped = {}
     for task in preset.tasks:
+        if only is not None and task.name != only:
+            continue
         cands = [(evals[k]['success_rate'], -k[2], run, k) for k, run in runs.items()
                  if k[0] == task.name and k[1] == 'logo' and k in evals]
         if not cands:

@@ -13,9 +13,17 @@ import numpy as np
 def wrap_angle(angle):
     """Wrap an angle (scalar or array) into [-pi, pi).
 
-    Uses the modulo form, so inputs many turns away wrap exactly, and pi maps to -pi.
+    Uses the modulo form, so inputs many turns away wrap exactly, and pi maps to -pi. A Python
+    float takes Python's ``%``, which is numpy's ``mod`` bit for bit (both are C's ``fmod``
+    moved to the divisor's sign), without an array round trip: the envs wrap a few scalars
+    on every step.
     """
-    return np.mod(np.asarray(angle, dtype=np.float64) + math.pi, 2.0 * math.pi) - math.pi
+    if type(angle) is float:
+        return np.float64((angle + math.pi) % _TWO_PI - math.pi)
+    return np.mod(np.asarray(angle, dtype=np.float64) + math.pi, _TWO_PI) - math.pi
+
+
+_TWO_PI = 2.0 * math.pi
 
 
 def heading_to(x: float, y: float, x_w: float, y_w: float) -> float:
@@ -89,9 +97,15 @@ class Scan:
     def returns(self) -> np.ndarray:
         """Mask of beams that saw something: a return in range, or -inf (too close)."""
         r = np.asarray(self.ranges, dtype=np.float64)
-        with np.errstate(invalid='ignore'):
-            hit = np.isfinite(r) & (r > 0.0) & (r >= self.range_min) & (r <= self.range_max)
-        return hit | (r == -np.inf)
+        return self._in_range(r) | (r == -np.inf)
+
+    def _in_range(self, r: np.ndarray) -> np.ndarray:
+        """Mask of finite readings in [max(range_min, 0+), range_max] (NaN compares False)."""
+        hit = r >= self.range_min if self.range_min > 0.0 else r > 0.0
+        hit &= r <= self.range_max
+        if not math.isfinite(self.range_max):
+            hit &= np.isfinite(r)
+        return hit
 
     def distances(self, max_range: float) -> np.ndarray:
         """Return per-beam distances [m].
@@ -100,10 +114,9 @@ class Scan:
         close (-inf) reads 0.
         """
         r = np.asarray(self.ranges, dtype=np.float64)
-        hit = self.returns()
-        with np.errstate(invalid='ignore'):
-            out = np.where(hit, np.minimum(r, max_range), max_range)
-        return np.where(r == -np.inf, 0.0, out)
+        out = np.where(self._in_range(r), np.minimum(r, max_range), max_range)
+        out[r == -np.inf] = 0.0
+        return out
 
 
 def as_scan(scan: Any) -> Scan:
