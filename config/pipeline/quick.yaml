@@ -1,14 +1,15 @@
 # `logo pipeline --preset quick`: the README's main command. A subset of the paper preset
-# sized to finish within 15 minutes on 2 cores. Costs measured on an idle 2-core machine:
-# about 1.8 s per waypoint and 3.5 s per obstacle iteration of 2048 PyBullet steps; the
-# demonstration bags are recorded in realtime (about 13 s per episode) while the runs that
-# need none already train. Budget: waypoint LOGO (known pi_b), TRPO (sparse) and LOGO with
-# the demonstration bags (discriminator) over 3 seeds, 20 iterations; obstacle LOGO
-# (censored pi_b) over 3 seeds and TRPO on seed 0, 60 iterations; 20 evaluation episodes
-# (paper hyperparameters otherwise). No BC-TRPO, GAIL, POfD, expert TRPO or censored-demo
-# runs: those are in paper.yaml. It shows the direction of the effect, not converged numbers.
+# sized to finish within 10 minutes on 2 cores. Costs measured on an idle 2-core machine, two
+# runs at a time: about 1.1 s per waypoint and 1.6 s per obstacle iteration of 2048 PyBullet
+# steps collecting, plus 0.2-1.2 s updating (TRPO to LOGO from bags); the demonstration bags
+# are recorded in realtime (about 13 s per episode) while the runs that need none already
+# train. Budget: waypoint LOGO (known pi_b), TRPO (sparse) and LOGO with the demonstration
+# bags (discriminator) over 3 seeds, 20 iterations; obstacle LOGO (censored pi_b) over 3
+# seeds and TRPO on seed 0, 60 iterations; 20 evaluation episodes (paper hyperparameters
+# otherwise). No BC-TRPO, GAIL, POfD, expert TRPO or censored-demo runs: those are in
+# paper.yaml. It shows the direction of the effect, not converged numbers.
 name: quick
-expected_minutes: 15
+expected_minutes: 10
 workers: 2
 seeds: [0, 1, 2]
 behavior_config: experiments/behavior_waypoint.yaml
