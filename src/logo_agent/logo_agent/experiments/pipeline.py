@@ -326,6 +326,9 @@ class _Background:
     def done(self) -> bool:
         return not self._thread.is_alive()
 
+    def wait(self, timeout: Optional[float]) -> None:
+        self._thread.join(timeout)
+
     def get(self) -> Any:
         self._thread.join()
         if self.error is not None:
@@ -440,8 +443,14 @@ def run_pipeline(preset: Preset, out: str, workers: Optional[int] = None,
                                                  work_dir / 'deployment')
                     else:
                         deploy_task = None
-        except BaseException:
+        except BaseException as exc:
             jobs.cancel()
+            # A realtime ROS stage stops its nodes when it ends: let it end, so that no sim
+            # or policy node outlives the pipeline (on Ctrl-C the nodes got the SIGINT too,
+            # and the stage ends at once).
+            for stage in (recording, deployment):
+                if stage is not None:
+                    stage.wait(None if isinstance(exc, Exception) else 30.0)
             raise
     LOG.info('evaluated %d policies (%.0f s since start)', len(evals), time.monotonic() - t0)
     # In the plan's order, not the order the jobs finished in (the report lists them so).
