@@ -23,7 +23,7 @@ LOGGER = logging.getLogger(__name__)
 __all__ = ['BulletSim', 'DEFAULT_PHYSICS_TIMESTEP', 'URDF_PATH']
 
 #: Default physics step [s]. 1/60 s (6 substeps per 0.1 s control period) drives, turns,
-#: collides and presses against obstacles as 1/120 and 1/240 s do (within 1 mm) at half the
+#: collides and presses against obstacles as 1/240 s does (within 2 mm, tested) at half the
 #: cost of 1/120 s (README, "Physics step").
 DEFAULT_PHYSICS_TIMESTEP = 1.0 / 60.0
 
@@ -187,8 +187,8 @@ class BulletSim:
                                 robot.max_wheel_velocity)
         self._wheel_forces = [robot.max_wheel_torque] * 2
         # The command ramp: the largest change of (v, omega) per physics step.
-        self._max_ramp = (self.robot.max_linear_acceleration * self.physics_timestep,
-                          self.robot.max_angular_acceleration * self.physics_timestep)
+        self._max_ramp = (robot.max_linear_acceleration * self.physics_timestep,
+                          robot.max_angular_acceleration * self.physics_timestep)
         lidar_cfg = self.robot.lidar
         angles = lidar_cfg.angles
         self._beam_dirs = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], 1)

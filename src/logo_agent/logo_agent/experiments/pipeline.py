@@ -434,15 +434,13 @@ def run_pipeline(preset: Preset, out: str, workers: Optional[int] = None,
                 logo_runs = [k for k in runs if k[:2] == (deploy_task, 'logo')]
                 if deployment is None and recording is None and logo_runs \
                         and all(k in evals for k in logo_runs):
-                    chosen = ship_logo(preset, runs, evals, out_dir, only=deploy_task)
-                    if chosen.get(deploy_task):
-                        LOG.info('deployment run (%s) beside the training',
-                                 chosen[deploy_task])
-                        deployment = _Background(deployment_run, chosen[deploy_task],
-                                                 preset.trajectory_waypoints,
-                                                 work_dir / 'deployment')
-                    else:
-                        deploy_task = None
+                    # (Every LOGO run of the task is evaluated: one of them is shipped.)
+                    policy = ship_logo(preset, runs, evals, out_dir, only=deploy_task)[
+                        deploy_task]
+                    LOG.info('deployment run (%s) beside the training', policy)
+                    deployment = _Background(deployment_run, policy,
+                                             preset.trajectory_waypoints,
+                                             work_dir / 'deployment')
         except BaseException as exc:
             jobs.cancel()
             # A realtime ROS stage stops its nodes when it ends: let it end, so that no sim
@@ -459,13 +457,8 @@ def run_pipeline(preset: Preset, out: str, workers: Optional[int] = None,
     paths = {(t.name, m): paths[(t.name, m)] for t in preset.tasks
              for m in ('behavior', 'trpo', 'logo') if (t.name, m) in paths}
     shipped = ship_logo(preset, runs, evals, out_dir)
-    if deployment is not None:
-        deployment_result = deployment.get()
-    elif deploy_task and shipped.get(deploy_task):
-        deployment_result = deployment_run(shipped[deploy_task], preset.trajectory_waypoints,
-                                           work_dir / 'deployment')
-    else:
-        deployment_result = None
+    # (The loop starts the deployment run whenever the preset has one to run.)
+    deployment_result = deployment.get() if deployment is not None else None
     timing = {'wall_seconds': time.monotonic() - t0, 'cpu_seconds': _cpu_seconds() - cpu0,
               'workers': workers, 'runs_trained': trained, 'runs_total': len(runs)}
     history = read_json(work_dir / 'timings.json') or []
