@@ -43,7 +43,7 @@ from typing import Dict, List, Tuple
 
 from logo_agent.core.config import load_config
 from logo_agent.core.fileio import write_text
-from logo_agent.training.rundir import read_metrics
+from logo_agent.training.rundir import load_run_config, read_metrics
 from logo_agent.training.trainer import train
 import numpy as np
 
@@ -84,9 +84,12 @@ def run(task: str, method: str, seed: int, runs_dir: str, iterations: int = 0,
             overrides.append(f'guidance.path={os.path.join(demos_dir, DEMO_FILES[task])}')
     cfg = load_config(path, overrides)
     run_dir = os.path.join(runs_dir, task, f'{method}_s{seed}')
+    resume = os.path.isfile(os.path.join(run_dir, 'checkpoints', 'latest.pt'))
+    if resume:  # a run goes on with the settings it started with (e.g. its dtype)
+        cfg = load_run_config(run_dir, [f'train.iterations={cfg.train.iterations}'] +
+                              [o for o in overrides if o.startswith('guidance.path=')])
     if len(read_metrics(run_dir)) >= cfg.train.iterations:
         return run_dir
-    resume = os.path.isfile(os.path.join(run_dir, 'checkpoints', 'latest.pt'))
     try:
         train(cfg, run_dir, resume=resume)
     finally:

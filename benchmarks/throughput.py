@@ -12,14 +12,17 @@ logo_waypoint.yaml). For each, in one run:
   sampling actions, with 1 env and with the config's ``env.num_envs`` (and its
   ``env.workers`` where the config has that key);
 - ``update``: one ``Learner.update`` (the config's algorithm, LOGO here) on one collected batch
-  of the config's ``train.batch_size``, in the config's dtype and in float32, against
+  of the config's ``train.batch_size``, with the config's settings and with the fast ones
+  (float32, the Fisher matrix on every k-th time step, about 2500 samples: where they differ
+  from the config's), against
   sb3-contrib ``TRPO.train()`` (float32, the same 128x128 tanh policy and value networks, its
   default CG / critic settings) on its own buffer of the same size from an env with the same
   spaces (the dense MuJoCo env; the same robot env); repeats interleaved, medians compared;
 - ``iteration``: ``Trainer.iterate`` (collect, update, metrics row, latest checkpoint; no
-  evaluation) at the config's batch size, steps/s; where the config keeps its envs in the
-  trainer's process, also with ``env.workers=1`` (the envs in two shares, the trainer's
-  process and one worker: stepping on two cores, the same batches);
+  evaluation) at the config's batch size, steps/s, with the config's settings and the fast
+  ones; where the config keeps its envs in the trainer's process, each also with
+  ``env.workers=1`` (the envs in two shares, the trainer's process and one worker: stepping
+  on two cores, the same batches);
 - ratios: ``update / sb3`` (target <= 0.6) and ``iteration time / (batch / env_1core)``, the
   whole iteration against what one core needs just to step the env for that batch with random
   actions (target <= 1.5).
@@ -71,6 +74,10 @@ TASKS = {
 }
 TARGET_UPDATE_RATIO = 0.6
 TARGET_ITERATION_RATIO = 1.5
+#: Samples the fast variant keeps in the Fisher matrix: measured, the natural-gradient step
+#: is then within cosine 0.985 (IDP) and 0.998 (Hopper) of the whole batch's
+#: (benchmarks/results/update_value_iters.md).
+FAST_FISHER_SAMPLES = 2500
 
 
 def random_steps(env_id: str, kwargs: Dict[str, Any], steps: int, seed: int
@@ -177,21 +184,28 @@ def bench_task(name: str, path: Path, args: argparse.Namespace, workdir: str
     out: Dict[str, Any] = {'config': str(path.relative_to(ROOT)), 'env_id': cfg.env.id,
                            'batch': batch, 'num_envs': cfg.env.num_envs,
                            'dtype': cfg.algorithm.dtype,
+                           'fisher_stride': cfg.algorithm.fisher_stride,
                            'env_workers': int(getattr(cfg.env, 'workers', 0))}
     steps = args.env_steps
     out.update(env_rates(cfg.env.id, cfg.env.kwargs, steps))
     out['rollout_n1'] = rollout_rate(cfg, 1, min(batch, steps), cfg.algorithm.torch_dtype)
     out['rollout_nN'] = rollout_rate(cfg, cfg.env.num_envs, min(batch, steps),
                                      cfg.algorithm.torch_dtype)
-    # One update vs sb3-contrib, interleaved; in the config's dtype and in float32.
-    dtypes = [cfg.algorithm.dtype] + (['float32'] if cfg.algorithm.dtype != 'float32' else [])
-    trainers = {d: Trainer(load_task(path, overrides + [f'algorithm.dtype={d}']),
-                           os.path.join(workdir, f'{name}-{d}')) for d in dtypes}
+    # One update vs sb3-contrib, interleaved: with the config's settings and, where they
+    # differ, the fast ones (float32, the Fisher on every k-th time step).
+    stride = fast_fisher_stride(batch)
+    out['fast_fisher_stride'] = stride
+    variants = {'config': []}
+    if cfg.algorithm.dtype != 'float32' or cfg.algorithm.fisher_stride != stride:
+        variants['fast'] = ['algorithm.dtype=float32', f'algorithm.fisher_stride={stride}']
+    trainers = {v: Trainer(load_task(path, overrides + extra),
+                           os.path.join(workdir, f'{name}-{v}'))
+                for v, extra in variants.items()}
     fns: Dict[str, Any] = {}
     envs = []
     try:
-        for d, trainer in trainers.items():
-            fns[f'update_{d}'], _ = make_update(trainer)
+        for v, trainer in trainers.items():
+            fns[f'update_{v}'], _ = make_update(trainer)
         fns['sb3'], env = make_sb3(cfg, batch)
         envs.append(env)
         for fn in fns.values():  # warm-up
@@ -204,29 +218,24 @@ def bench_task(name: str, path: Path, args: argparse.Namespace, workdir: str
             out[f'{key}_median_s'] = statistics.median(t)
             out[f'{key}_min_s'] = min(t)
             out[f'{key}_all_s'] = t
-        for d in dtypes:
-            out[f'update_{d}_over_sb3'] = out[f'update_{d}_median_s'] / out['sb3_median_s']
-        # A whole iteration (the config's dtype), after one warm-up iteration.
-        trainer = trainers[cfg.algorithm.dtype]
-        trainer.iterate()
-        iter_times = []
-        for _ in range(args.iterations):
-            t0 = time.perf_counter()
-            row = trainer.iterate()
-            iter_times.append(time.perf_counter() - t0)
-        out['iteration_median_s'] = statistics.median(iter_times)
-        out['iteration_all_s'] = iter_times
-        out['iteration_rollout_s'] = float(row['rollout_time'])
-        out['iteration_update_s'] = float(row['update_time'])
-        out['iteration_steps_per_s'] = batch / out['iteration_median_s']
-        out['iteration_over_env_1core'] = out['iteration_median_s'] / (batch / out['env_1core'])
-        if not out['env_workers'] and cfg.env.num_envs > 1:
-            # The same iteration with the envs in two shares: the trainer's process and one
-            # worker process (env.workers=1), i.e. stepping on both cores.
-            out.update(worker_iteration(path, overrides, cfg.algorithm.dtype, batch,
-                                        args.iterations, workdir, name))
-            out['iteration_w1_over_env_1core'] = out['iteration_w1_median_s'] / (
-                batch / out['env_1core'])
+        for v in variants:
+            out[f'update_{v}_over_sb3'] = out[f'update_{v}_median_s'] / out['sb3_median_s']
+        # Whole iterations, after one warm-up iteration each: the config's settings and the
+        # fast ones, each also with the envs in two shares where the config keeps them all
+        # in the trainer's process (env.workers=1: stepping on both cores, the same batches).
+        for trainer in trainers.values():
+            trainer.close()
+        trainers = {}
+        split = not out['env_workers'] and cfg.env.num_envs > 1
+        for v, extra in variants.items():
+            for workers in ([0, 1] if split else [0]):
+                tag = ('' if v == 'config' else 'fast_') + ('w1_' if workers else '')
+                more = extra + (['env.workers=1'] if workers else [])
+                out.update(time_iterations(path, overrides + more, batch, args.iterations,
+                                           os.path.join(workdir, f'{name}-{tag or "config"}'),
+                                           f'iteration_{tag}'))
+                out[f'iteration_{tag}over_env_1core'] = out[f'iteration_{tag}median_s'] / (
+                    batch / out['env_1core'])
     finally:
         for trainer in trainers.values():
             trainer.close()
@@ -235,12 +244,10 @@ def bench_task(name: str, path: Path, args: argparse.Namespace, workdir: str
     return out
 
 
-def worker_iteration(path: Path, overrides: List[str], dtype: str, batch: int,
-                     iterations: int, workdir: str, name: str) -> Dict[str, Any]:
-    """Time ``Trainer.iterate`` with ``env.workers=1`` (after one warm-up iteration)."""
-    trainer = Trainer(load_task(path, overrides + [f'algorithm.dtype={dtype}',
-                                                   'env.workers=1']),
-                      os.path.join(workdir, f'{name}-workers1'))
+def time_iterations(path: Path, overrides: List[str], batch: int, iterations: int,
+                    run_dir: str, prefix: str) -> Dict[str, Any]:
+    """Time ``Trainer.iterate`` (after one warm-up iteration); keys start with ``prefix``."""
+    trainer = Trainer(load_task(path, overrides), run_dir)
     try:
         trainer.iterate()
         times = []
@@ -250,10 +257,15 @@ def worker_iteration(path: Path, overrides: List[str], dtype: str, batch: int,
             times.append(time.perf_counter() - t0)
     finally:
         trainer.close()
-    return {'iteration_w1_median_s': statistics.median(times), 'iteration_w1_all_s': times,
-            'iteration_w1_rollout_s': float(row['rollout_time']),
-            'iteration_w1_update_s': float(row['update_time']),
-            'iteration_w1_steps_per_s': batch / statistics.median(times)}
+    return {f'{prefix}median_s': statistics.median(times), f'{prefix}all_s': times,
+            f'{prefix}rollout_s': float(row['rollout_time']),
+            f'{prefix}update_s': float(row['update_time']),
+            f'{prefix}steps_per_s': batch / statistics.median(times)}
+
+
+def fast_fisher_stride(batch: int) -> int:
+    """Return the Fisher stride that keeps about 2500 samples or more in F (IDP 2, Hopper 8)."""
+    return max(1, batch // FAST_FISHER_SAMPLES)
 
 
 def machine() -> Dict[str, Any]:
@@ -265,47 +277,70 @@ def machine() -> Dict[str, Any]:
             'load_avg': list(os.getloadavg())}
 
 
+def _fast(r: Dict[str, Any]) -> str:
+    """Return the key prefix of the fast update: the config's own where it is already fast."""
+    return 'update_fast' if 'update_fast_median_s' in r else 'update_config'
+
+
 def table(results: Dict[str, Any]) -> str:
     """Markdown table of the results (one row per task)."""
-    lines = ['| task | env 1 core | env 2 cores | rollout n=1 | rollout n=N (N) | update '
-             '(dtype) s | update float32 s | sb3 train() s | update / sb3 | iteration '
-             'steps/s | iteration / 1-core stepping |',
+    lines = ['| task | env 1 core | env 2 cores | rollout n=1 | rollout n=N (N) | update, '
+             'config s | update, fast s | sb3 train() s | update / sb3: config, fast | '
+             'iteration steps/s (config) | iteration / 1-core stepping: config, fast |',
              '|---|---|---|---|---|---|---|---|---|---|---|']
     for name, r in results['tasks'].items():
         if 'error' in r:
             lines.append(f"| {name} | {r['error']} |" + ' |' * 9)
             continue
-        d = r['dtype']
-        ratios = f"{r[f'update_{d}_over_sb3']:.2f} ({d})"
-        if d != 'float32':
-            ratios += f", {r['update_float32_over_sb3']:.2f} (float32)"
+        fast = _fast(r)
+        it_fast = r.get('iteration_fast_over_env_1core', r['iteration_over_env_1core'])
         lines.append(
             f"| {name} | {r['env_1core']:.0f} | {r['env_2cores']:.0f} | {r['rollout_n1']:.0f} "
-            f"| {r['rollout_nN']:.0f} ({r['num_envs']}) | {r[f'update_{d}_median_s']:.3f} "
-            f"({d}) | {r['update_float32_median_s']:.3f} | {r['sb3_median_s']:.3f} | {ratios} "
-            f"| {r['iteration_steps_per_s']:.0f} | {r['iteration_over_env_1core']:.2f} |")
+            f"| {r['rollout_nN']:.0f} ({r['num_envs']}) | {r['update_config_median_s']:.3f} "
+            f"| {r[f'{fast}_median_s']:.3f} | {r['sb3_median_s']:.3f} | "
+            f"{r['update_config_over_sb3']:.2f}, {r[f'{fast}_over_sb3']:.2f} "
+            f"| {r['iteration_steps_per_s']:.0f} | {r['iteration_over_env_1core']:.2f}, "
+            f'{it_fast:.2f} |')
+    return '\n'.join(lines)
+
+
+def settings(results: Dict[str, Any]) -> str:
+    """One line per task: what "config" and "fast" mean there."""
+    lines = []
+    for name, r in results['tasks'].items():
+        if 'error' in r:
+            continue
+        fast = (f"float32, `fisher_stride` {r['fast_fisher_stride']}"
+                if 'update_fast_median_s' in r else 'the same (the config is already fast)')
+        lines.append(f"- {name}: config = {r['dtype']}, `fisher_stride` "
+                     f"{r.get('fisher_stride', 1)}; fast = {fast}.")
     return '\n'.join(lines)
 
 
 def breakdown(results: Dict[str, Any]) -> str:
     """Markdown table: one iteration's seconds, its rollout and update parts (last timed)."""
-    lines = ['| task | envs | batch | iteration s | rollout s | update s | batch / env 1 core s '
-             '| iteration / 1-core stepping |',
-             '|---|---|---|---|---|---|---|---|']
+    lines = ['| task | settings | envs | batch | iteration s | rollout s | update s | '
+             'batch / env 1 core s | iteration / 1-core stepping |',
+             '|---|---|---|---|---|---|---|---|---|']
     for name, r in results['tasks'].items():
         if 'error' in r:
             continue
         one = r['batch'] / r['env_1core']
-        where = (f"{r['num_envs']}, {r['env_workers']} worker(s)" if r['env_workers']
-                 else f"{r['num_envs']} in the trainer's process")
-        lines.append(f"| {name} | {where} | {r['batch']} | {r['iteration_median_s']:.2f} | "
-                     f"{r['iteration_rollout_s']:.2f} | {r['iteration_update_s']:.2f} | "
-                     f"{one:.2f} | {r['iteration_over_env_1core']:.2f} |")
-        if 'iteration_w1_median_s' in r:
-            lines.append(f"| {name} | {r['num_envs']}, `env.workers=1` (trainer's process + "
-                         f"1 worker) | {r['batch']} | {r['iteration_w1_median_s']:.2f} | "
-                         f"{r['iteration_w1_rollout_s']:.2f} | {r['iteration_w1_update_s']:.2f}"
-                         f" | {one:.2f} | {r['iteration_w1_over_env_1core']:.2f} |")
+        for tag, what in (('', 'config'), ('w1_', 'config'), ('fast_', 'fast'),
+                          ('fast_w1_', 'fast')):
+            key = f'iteration_{tag}'
+            if f'{key}median_s' not in r:
+                continue
+            if 'w1' in tag:
+                where = f"{r['num_envs']}, `env.workers=1` (trainer's process + 1 worker)"
+            elif r['env_workers']:
+                where = f"{r['num_envs']}, {r['env_workers']} worker(s)"
+            else:
+                where = f"{r['num_envs']} in the trainer's process"
+            lines.append(f"| {name} | {what} | {where} | {r['batch']} | "
+                         f"{r[f'{key}median_s']:.2f} | {r[f'{key}rollout_s']:.2f} | "
+                         f"{r[f'{key}update_s']:.2f} | {one:.2f} | "
+                         f"{r[f'{key}over_env_1core']:.2f} |")
     return '\n'.join(lines)
 
 
@@ -313,15 +348,15 @@ def closing(results: Dict[str, Any]) -> str:
     """Markdown table: what the iteration ratio target needs, from this run's own numbers.
 
     ``target`` = 1.5 x the batch's 1-core random stepping. Two bounds on one iteration: the
-    batch stepped on every core with no policy at all, followed by a float32 update (rollout
+    batch stepped on every core with no policy at all, followed by the fast update (rollout
     and update in turn, as Algorithm 1 orders them), and the whole work (1-core stepping plus
-    the float32 update) spread perfectly over the cores, i.e. the update overlapping the
+    the fast update) spread perfectly over the cores, i.e. the update overlapping the
     stepping. Neither counts the policy's forward passes, the copies or the bookkeeping.
     """
     cores = int(results['machine']['cpu_count'] or 1)
-    lines = ['| task | target s | now s (rollout + update) | stepping on every core s | '
-             'update float32 s | in turn: stepping on every core + float32 update s (ratio) '
-             '| overlapped: (1-core stepping + float32 update) / cores s (ratio) |',
+    lines = ['| task | target s | now s, config (rollout + update) | stepping on every core s '
+             '| update, fast s | in turn: stepping on every core + fast update s (ratio) '
+             '| overlapped: (1-core stepping + fast update) / cores s (ratio) |',
              '|---|---|---|---|---|---|---|']
     for name, r in results['tasks'].items():
         if 'error' in r:
@@ -329,13 +364,13 @@ def closing(results: Dict[str, Any]) -> str:
         one = r['batch'] / r['env_1core']
         target = TARGET_ITERATION_RATIO * one
         every = r['batch'] / r['env_2cores']
-        f32 = r['update_float32_median_s']
-        in_turn = every + f32
-        overlapped = (one + f32) / cores
+        fast = r[f'{_fast(r)}_median_s']
+        in_turn = every + fast
+        overlapped = (one + fast) / cores
         lines.append(
             f"| {name} | {target:.2f} | {r['iteration_median_s']:.2f} "
             f"({r['iteration_rollout_s']:.2f} + {r['iteration_update_s']:.2f}) | {every:.2f} "
-            f'| {f32:.2f} | {in_turn:.2f} ({in_turn / one:.2f}) | {overlapped:.2f} '
+            f'| {fast:.2f} | {in_turn:.2f} ({in_turn / one:.2f}) | {overlapped:.2f} '
             f'({overlapped / one:.2f}) |')
     return '\n'.join(lines)
 
@@ -365,6 +400,11 @@ iteration / 1-core stepping <= {TARGET_ITERATION_RATIO}.
 
 {table(results)}
 
+"config": the task's experiment config as it is; "fast": float32 with the Fisher matrix on
+every k-th time step (about {FAST_FISHER_SAMPLES} samples or more), where the config differs:
+
+{settings(results)}
+
 Where an iteration's time goes (rollout and update of the last timed iteration; the rest is
 the metrics row and the latest checkpoint), with the config's envs and, where the config
 keeps them all in the trainer's process, with them in two shares over two processes:
@@ -374,8 +414,8 @@ keeps them all in the trainer's process, with them in two shares over two proces
 What the iteration target needs (`closing` in the script): two lower bounds on one
 iteration from this run's numbers, neither counting the policy's forward passes or the
 bookkeeping. "In turn" is Algorithm 1's order (collect, then update) with the batch stepped
-on every core and a float32 update; "overlapped" spreads the 1-core stepping and the
-float32 update perfectly over the cores (parts of the update, the value fits, would run
+on every core and the fast update; "overlapped" spreads the 1-core stepping and the
+fast update perfectly over the cores (parts of the update, the value fits, would run
 beside the next batch's collection):
 
 {closing(results)}

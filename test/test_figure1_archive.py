@@ -67,3 +67,32 @@ def test_the_summary_table_comes_from_archived_curves_alone(tmp_path):
         rows = {r['method']: r for r in csv.DictReader(f)}
     assert float(rows['logo']['pct_expert']) == 90.0
     assert float(rows['trpo']['pct_expert']) == 10.0
+
+
+def test_a_resumed_run_goes_on_with_the_settings_it_started_with(tmp_path, monkeypatch):
+    """A config changed between chunks (here its dtype) must not change a run already going.
+
+    A fresh run takes the config file's settings; one with checkpoints/latest.pt takes its own
+    config.yaml, with the new iteration budget.
+    """
+    from logo_agent.core.config import load_config
+    from logo_agent.training.rundir import RunDir
+    figure1 = _figure1()
+    config = ROOT / 'config' / 'experiments' / 'mujoco_idp_trpo.yaml'
+    current = load_config(str(config)).algorithm.dtype
+    older = 'float64' if current == 'float32' else 'float32'
+    trained = []
+    monkeypatch.setattr(figure1, 'train', lambda cfg, run_dir, resume: trained.append(
+        (cfg, resume)))
+    monkeypatch.setattr(figure1, 'archive_run', lambda *args: None)
+    runs = tmp_path / 'runs'
+    going = runs / 'idp' / 'trpo_s0'
+    (going / 'checkpoints').mkdir(parents=True)
+    started = load_config(str(config), [f'algorithm.dtype={older}', 'train.iterations=3'])
+    RunDir(str(going)).write_config(started)
+    (going / 'checkpoints' / 'latest.pt').write_bytes(b'')
+    figure1.run('idp', 'trpo', 0, str(runs), iterations=7)
+    figure1.run('idp', 'trpo', 1, str(runs), iterations=7)
+    (cfg0, resume0), (cfg1, resume1) = trained
+    assert resume0 and cfg0.algorithm.dtype == older and cfg0.train.iterations == 7
+    assert not resume1 and cfg1.algorithm.dtype == current and cfg1.train.iterations == 7

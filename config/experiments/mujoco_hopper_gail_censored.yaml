@@ -6,7 +6,9 @@ env:
   eval_id: Hopper-v5
   num_envs: 8
 algorithm:
-  dtype: float64  # as the authors' code (and the benchmark runs)
+  # float64, as the authors' code: with float32 every method learns slower on delayed IDP
+  # (benchmarks/results/update_value_iters.md); --set algorithm.dtype=float32 for speed.
+  dtype: float64
   name: gail
 guidance:
   type: demonstrations

@@ -48,6 +48,7 @@ OUT_OF_RANGE = [
     ('algorithm.max_kl', st.one_of(NAN, st.floats(max_value=0.0))),
     ('algorithm.damping', st.one_of(NAN, st.floats(max_value=-1e-12))),
     ('algorithm.cg_iters', st.integers(max_value=0)),
+    ('algorithm.fisher_stride', st.integers(max_value=0)),
     ('algorithm.backtrack_coeff', st.one_of(st.floats(max_value=0.0),
                                             st.floats(min_value=1.0))),
     ('algorithm.fvp', st.text().filter(lambda s: s not in ('analytic', 'hessian'))),

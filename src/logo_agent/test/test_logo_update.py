@@ -336,3 +336,57 @@ def test_an_error_in_a_value_fit_thread_reaches_the_caller(monkeypatch):
     batch = random_batch(learner)
     with pytest.raises(FloatingPointError, match='planted'):
         logo_iteration(learner, lambda: Collected(batch, [1.0]), delta_k=0.05)
+
+
+@pytest.mark.parametrize('batch_kind', ['reuse', 'fresh'])
+def test_v_c_is_fitted_beside_both_steps_when_the_batch_is_reused(monkeypatch, batch_kind):
+    """V_C's fit starts before the improvement step on a reused batch, after it on a fresh one.
+
+    V_C's returns need nothing from the improvement step; a fresh batch exists only once
+    pi_{k+1/2} has collected it.
+    """
+    from logo_agent.algo import trpo
+    torch.manual_seed(9)
+    learner = demo_learner(guidance={'batch': batch_kind})
+    first = random_batch(learner, seed=0)
+    first = first._replace(rewards=torch.randn_like(first.rewards))
+    batches = iter([Collected(first, [1.0]), Collected(random_batch(learner, seed=1), [])])
+    events = []
+    real_step, real_start = logo_module.trust_region_step, trpo.ValueFits.start
+
+    def step(*args, **kw):
+        events.append('step')
+        return real_step(*args, **kw)
+
+    def start(self, key, *args):
+        events.append(key)
+        return real_start(self, key, *args)
+
+    monkeypatch.setattr(logo_module, 'trust_region_step', step)
+    monkeypatch.setattr(trpo.ValueFits, 'start', start)
+    logo_iteration(learner, lambda: next(batches), delta_k=0.05)
+    if batch_kind == 'reuse':
+        assert events == ['value_loss', 'cost_value_loss', 'step', 'step']
+    else:
+        assert events == ['value_loss', 'step', 'cost_value_loss', 'step']
+
+
+def test_the_fisher_stride_takes_every_kth_time_step_of_every_env(monkeypatch):
+    torch.manual_seed(10)
+    learner = demo_learner(fisher_stride=3)
+    batch = random_batch(learner, t=10, n=4)
+    batch = batch._replace(rewards=torch.randn_like(batch.rewards))
+    seen = []
+    real = logo_module.trust_region_step
+
+    def spy(policy, obs, *args, fisher_obs=None, **kw):
+        seen.append((obs.clone(), fisher_obs.clone()))
+        return real(policy, obs, *args, fisher_obs=fisher_obs, **kw)
+
+    monkeypatch.setattr(logo_module, 'trust_region_step', spy)
+    logo_iteration(learner, lambda: Collected(batch, [1.0]), delta_k=0.05)
+    assert len(seen) == 2
+    rows = batch.obs[[0, 3, 6, 9]]  # time steps 0, 3, 6, 9 of all 4 envs
+    for obs, fisher_obs in seen:
+        assert torch.equal(obs, batch.flat(batch.obs))
+        assert torch.equal(fisher_obs, rows.reshape(16, -1))

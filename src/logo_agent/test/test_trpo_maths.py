@@ -191,3 +191,37 @@ def test_trust_region_step_in_float32_agrees_with_float64(discrete, max_kl):
     assert single.step_fraction == double.step_fraction
     assert single.kl == pytest.approx(double.kl, rel=1e-3)
     assert single.improvement == pytest.approx(double.improvement, rel=1e-3)
+
+
+def test_a_fisher_from_every_other_sample_sets_the_direction_and_the_whole_batch_the_bound():
+    """``fisher_obs``: F (hence F^-1 g) from the subset; the KL bound still holds on all of obs.
+
+    On the linear-Gaussian problem the direction is the dense solve on the subset's Fisher.
+    A Fisher from every 8th sample misjudges the whole batch's curvature, so its full step
+    breaks the bound there and the line search has to backtrack to a step that keeps it.
+    """
+    policy, obs, actions, adv = linear_gaussian_problem(seed=3)
+    theta0 = flat_params(policy).clone()
+    n_log_std = 2
+    logp = policy.log_prob(obs, actions)
+    g = torch.autograd.grad((torch.exp(logp - logp.detach()) * adv).mean(),
+                            list(policy.parameters()))
+    g = torch.cat([x.reshape(-1) for x in g])[n_log_std:]
+    with torch.no_grad():
+        old = detach_distribution(policy.distribution(obs))
+    for stride in (2, 8):
+        subset = obs[::stride]
+        direction = torch.linalg.solve(dense_fisher(policy, subset)[n_log_std:, n_log_std:], g)
+        delta = 0.01
+        info = trust_region_step(policy, obs, actions, adv, delta, damping=0.0, cg_iters=50,
+                                 backtrack_coeff=0.8, fisher_obs=subset)
+        assert info.accepted
+        step = (flat_params(policy) - theta0)[n_log_std:]
+        cos = torch.dot(step, direction) / (step.norm() * direction.norm())
+        assert cos.item() > 1.0 - 1e-6
+        with torch.no_grad():
+            kl = kl_divergence(old, policy.distribution(obs)).mean().item()
+        assert kl <= delta and info.kl == pytest.approx(kl, rel=1e-12)
+        if stride == 8:  # the subset's full step broke the bound on the whole batch
+            assert info.step_fraction < 1.0
+        set_flat_params(policy, theta0)

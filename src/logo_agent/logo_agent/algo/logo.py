@@ -202,8 +202,10 @@ class Learner:
               demonstrations: Optional[tuple] = None):
         if self.algo.normalize_advantages:
             advantages = _normalize(advantages)
+        stride = self.algo.fisher_stride
         return trust_region_step(
             self.policy, batch.flat(batch.obs), batch.flat(batch.actions), advantages, max_kl,
+            fisher_obs=batch.obs[::stride].flatten(0, 1) if stride > 1 else None,
             sample_log_probs=batch.flat(sample_log_probs), damping=self.algo.damping,
             cg_iters=self.algo.cg_iters, backtrack_iters=self.algo.backtrack_iters,
             backtrack_coeff=self.algo.backtrack_coeff, fvp_method=self.algo.fvp,
@@ -424,7 +426,9 @@ def logo_iteration(learner: Learner, collect: Collect, delta_k: Optional[float] 
     ====  ==========================================================================
 
     C depends on neither theta_{k+1/2} nor the improvement step (pi_k's log-probabilities and
-    B are fixed once line 7 is done), so it is evaluated where it is used.
+    B are fixed once line 7 is done), and delta_k only on the batch's returns. So on a reused
+    batch lines 12-13's C, A_C and the start of V_C's fit come before line 11: V_C is fitted
+    beside both steps instead of after the first, with the same numbers.
     """
     t0 = time.perf_counter()
     cfg, stats = learner.algo, {}
@@ -435,23 +439,34 @@ def logo_iteration(learner: Learner, collect: Collect, delta_k: Optional[float] 
     adv_r, ret_r = learner._advantages(batch, batch.rewards, learner.value_reward)  # line 10
     with _value_fits(learner) as fits:
         fits.start('value_loss', learner.value_reward, batch.flat(batch.obs), ret_r)
-        stats.update(_step_stats('improve', learner._step(batch, adv_r, cfg.max_kl,
-                                                          batch.log_probs)))  # line 11
         if delta_k is None:                                              # line 12
             delta_k = learner.schedule.step(_mean_return(data.episode_returns))
-        if delta_k > 0.0:
+        guide = None
+        if delta_k > 0.0 and learner.guidance.batch == 'reuse':
+            # C, A_C and V_C's fit need nothing from the improvement step: start the fit now.
             guide = batch
-            if learner.guidance.batch == 'fresh':                        # D_{pi_{k+1/2}}
+            adv_c = _guidance_advantage(learner, guide, fits, stats)     # lines 5 / 8, 13
+        stats.update(_step_stats('improve', learner._step(batch, adv_r, cfg.max_kl,
+                                                          batch.log_probs)))  # line 11
+        if delta_k > 0.0:
+            if guide is None:                                            # D_{pi_{k+1/2}}
                 guide = collect().batch
                 batches.append(guide)
-            cost = learner.cost(guide)                                   # lines 5 / 8
-            adv_c, ret_c = learner._advantages(guide, cost, learner.value_cost)  # line 13
-            fits.start('cost_value_loss', learner.value_cost, guide.flat(guide.obs), ret_c)
+                adv_c = _guidance_advantage(learner, guide, fits, stats)
             stats.update(_step_stats('guide', learner._step(guide, -adv_c, delta_k,
                                                             guide.log_probs)))  # line 14
-            stats['cost_mean'] = float(cost.mean())
     stats.update(fits.losses)
     return _result(batches, data, delta_k, stats, t0)
+
+
+def _guidance_advantage(learner: Learner, guide: Batch, fits: ValueFits,
+                        stats: Dict[str, float]) -> torch.Tensor:
+    """A_C on ``guide`` under V_C (its fit to the returns of C started); stats['cost_mean']."""
+    cost = learner.cost(guide)
+    adv_c, ret_c = learner._advantages(guide, cost, learner.value_cost)
+    fits.start('cost_value_loss', learner.value_cost, guide.flat(guide.obs), ret_c)
+    stats['cost_mean'] = float(cost.mean())
+    return adv_c
 
 
 def _improve_on(learner: Learner, batch: Batch, rewards: torch.Tensor,

@@ -228,14 +228,22 @@ def trust_region_step(policy: Policy, obs: torch.Tensor, actions: torch.Tensor,
                       sample_log_probs: Optional[torch.Tensor] = None,
                       damping: float = 0.1, cg_iters: int = 10, backtrack_iters: int = 10,
                       backtrack_coeff: float = 0.8, fvp_method: str = 'analytic',
-                      rule: str = 'ours', demonstrations: Optional[tuple] = None) -> StepInfo:
+                      rule: str = 'ours', demonstrations: Optional[tuple] = None,
+                      fisher_obs: Optional[torch.Tensor] = None) -> StepInfo:
     """Maximise ``mean(pi_theta(a|s) / pi_sample(a|s) * A)`` s.t. mean KL(pi_cur || pi) <= max_kl.
 
     ``sample_log_probs`` are log-probabilities of the policy that collected the samples (for the
     guidance step on a reused batch that is pi_k while the trust region is around pi_{k+1/2});
     by default the current policy. The step is ``sqrt(2 max_kl / (s^T F s)) s`` with
     ``s = F^-1 g`` from ``conjugate_gradient`` (paper, eq. "logo-update-equations"), F the
-    Fisher matrix on ``obs``; ``rule`` is the line search's acceptance rule (``line_search``).
+    Fisher matrix on ``fisher_obs`` (default ``obs``); ``rule`` is the line search's
+    acceptance rule (``line_search``).
+
+    ``fisher_obs`` a subset of ``obs`` (e.g. every k-th time step of the rollout, as OpenAI
+    Baselines' TRPO estimates F on every 5th sample) makes conjugate gradient cost about its
+    share of the batch. g, the surrogate and the line search's KL stay on the whole batch, so
+    the accepted step keeps the trust region on it: a subsampled F only sets the direction
+    and the first step length.
 
     ``demonstrations = (demo_obs, demo_actions, weight)`` augments the objective as DAPG does
     (Rajeswaran et al. 2018, eq. 6): the demonstration pairs enter the mean with advantage
@@ -272,7 +280,8 @@ def trust_region_step(policy: Policy, obs: torch.Tensor, actions: torch.Tensor,
     surrogate_old = surrogate.item()
     if not torch.isfinite(g).all() or float(g.abs().max()) == 0.0:
         return REJECTED
-    fvp = fisher_vector_product(policy, obs, damping, fvp_method)
+    fvp = fisher_vector_product(policy, obs if fisher_obs is None else fisher_obs, damping,
+                                fvp_method)
     step_dir = conjugate_gradient(fvp, g, cg_iters)
     shs = torch.dot(step_dir, g).item()  # = s^T (F + damping I) s (conjugate_gradient)
     if not math.isfinite(shs) or shs <= 0.0:

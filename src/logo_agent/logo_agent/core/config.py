@@ -84,6 +84,13 @@ class AlgoConfig:
     # the time of hessian) or hessian (double back-prop of the mean KL). Both equal the KL
     # Hessian (tests).
     fvp: str = 'analytic'
+    # Estimate the Fisher matrix on every k-th time step of the batch (all envs at each):
+    # conjugate gradient then costs about 1/k. 1: the whole batch (the authors' code); OpenAI
+    # Baselines' TRPO uses every 5th sample. The line search checks the KL bound on the
+    # whole batch either way. Keep 2500 samples or more in F: measured, the step is then
+    # within cosine 0.985 of the whole batch's (1000 samples: 0.89, and a full step past
+    # the bound; benchmarks/results/update_value_iters.md).
+    fisher_stride: int = 1
     # L-BFGS iterations per value fit.
     value_iters: int = 25
     value_l2: float = 1e-3
@@ -95,8 +102,9 @@ class AlgoConfig:
     hidden: Tuple[int, ...] = (128, 128)
     activation: str = 'tanh'
     log_std_init: float = 0.0
-    # float32 (default: ~2x faster updates) or float64 (the authors' code; the MuJoCo
-    # experiment configs set it).
+    # float32 (default: ~2x faster updates; a step's KL and surrogate gain within 1e-5 of
+    # float64, tested) or float64 (the authors' code, and the MuJoCo configs': on delayed IDP
+    # every method learns slower in float32, cause not found).
     dtype: str = 'float32'
     # POfD: weight of the discriminator reward added to the environment reward (0.1: the
     # default reward_coeff of the public POfD reimplementation on OpenAI baselines' GAIL).
@@ -117,6 +125,7 @@ class AlgoConfig:
         _require(self.max_kl > 0.0, 'algorithm.max_kl', 'must be > 0')
         _require(self.damping >= 0.0, 'algorithm.damping', 'must be >= 0')
         _require(self.cg_iters >= 1, 'algorithm.cg_iters', 'must be >= 1')
+        _require(self.fisher_stride >= 1, 'algorithm.fisher_stride', 'must be >= 1')
         _require(0.0 < self.backtrack_coeff < 1.0, 'algorithm.backtrack_coeff',
                  'must be in (0, 1)')
         _require(self.dapg_lambda_0 >= 0.0, 'algorithm.dapg_lambda_0', 'must be >= 0')
