@@ -194,3 +194,46 @@ def test_an_evaluation_goes_before_the_training_runs_still_waiting():
                 if key == ('train a',):
                     jobs.add(jobs.URGENT, ('eval a',), job, 'eval a')
     assert started == ['train a', 'eval a', 'train b', 'train c']
+
+
+def test_training_runs_go_longest_first_even_when_added_late():
+    """Queue waiting runs by their cost, a run added later (after the bags) included.
+
+    With one slot: a run the deployment waits for (FIRST) goes before the others; of the
+    rest, the costliest starts next, whenever it was added; at equal cost the first added
+    goes first. The last runs are the short ones, so no core waits for one long run at the
+    end.
+    """
+    import concurrent.futures
+    started = []
+
+    def job(name):
+        started.append(name)
+        return name
+
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        jobs = pipeline._Jobs(pool, slots=1)
+        for name, cost in (('short', 10.0), ('long', 50.0), ('short 2', 10.0)):
+            jobs.add(jobs.TRAIN, (name,), job, name, cost=cost)
+        jobs.add(jobs.FIRST, ('deployed',), job, 'deployed', cost=1.0)
+        while jobs.busy():
+            for key, future in jobs.finished(timeout=None):
+                if key == ('long',):
+                    jobs.add(jobs.TRAIN, ('late, longer',), job, 'late, longer', cost=40.0)
+    assert started == ['deployed', 'long', 'late, longer', 'short', 'short 2']
+
+
+def test_a_run_costs_its_iterations_times_its_task_and_method_costs():
+    """Order the quick preset's runs as measured: the obstacle runs, then the waypoint ones.
+
+    Among the waypoint runs, LOGO from the bags (the discriminator's steps) costs most.
+    """
+    preset = plan.load_preset('quick')
+    tasks = {t.name: t for t in preset.tasks}
+    cost = {(t, m): tasks[t].cost_of(m) for t in tasks for m in tasks[t].methods}
+    order = sorted(cost, key=cost.get, reverse=True)
+    assert order[:2] == [('obstacle', 'logo'), ('obstacle', 'trpo')]
+    assert order.index(('waypoint', 'logo_demos')) < order.index(('waypoint', 'logo')) \
+        < order.index(('waypoint', 'trpo'))
+    assert tasks['waypoint'].cost_of('logo') == 20 * (plan.COLLECT_COST['waypoint']
+                                                      + plan.UPDATE_COST['logo'])

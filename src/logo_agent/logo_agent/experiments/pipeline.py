@@ -267,24 +267,31 @@ class _Jobs:
     """The pool's work, at most ``slots`` jobs at a time, the most urgent first.
 
     Evaluations and trajectories (seconds each, and what the deployment run waits for) go
-    before the training runs still waiting, which go in the order they were added (longest
-    first). So a finished run is judged while the others train, and the cores never idle
-    while work is left. Submitting everything at once would queue each evaluation behind
-    every training run (the pool is first in, first out).
+    before the training runs still waiting. Of those, the ``FIRST`` ones (the runs the
+    deployment run waits for: it drives in realtime, nearly idle, beside the training that
+    is left) go first, then the others longest first (by their ``cost``; in
+    the order they were added at equal cost), however late they were added: runs that wait
+    for the demonstration bags join the queue by their length, and the last runs to finish
+    are short ones, so both cores stay busy to the end. So a finished run is judged while
+    the others train, and the cores never idle while work is left. Submitting everything at
+    once would queue each evaluation behind every training run (the pool is first in, first
+    out).
     """
 
-    URGENT, TRAIN = 0, 1
+    URGENT, FIRST, TRAIN = 0, 1, 2
 
     def __init__(self, pool: Any, slots: int) -> None:
         self.pool, self.slots = pool, slots
-        self.waiting: List[Tuple[int, int, Tuple[Any, ...], Any, tuple]] = []
+        self.waiting: List[Tuple[int, float, int, Tuple[Any, ...], Any, tuple]] = []
         self.running: Dict[Any, Tuple[Any, ...]] = {}
         self._order = 0
 
-    def add(self, urgency: int, key: Tuple[Any, ...], fn: Any, *args: Any) -> None:
+    def add(self, urgency: int, key: Tuple[Any, ...], fn: Any, *args: Any,
+            cost: float = 0.0) -> None:
+        """Queue ``fn(*args)``: by urgency, then the highest ``cost``, then first added."""
         self._order += 1
-        self.waiting.append((urgency, self._order, key, fn, args))
-        self.waiting.sort(key=lambda job: job[:2])
+        self.waiting.append((urgency, -float(cost), self._order, key, fn, args))
+        self.waiting.sort(key=lambda job: job[:3])
 
     def busy(self) -> bool:
         return bool(self.waiting or self.running)
@@ -292,7 +299,7 @@ class _Jobs:
     def finished(self, timeout: Optional[float]) -> List[Tuple[Tuple[Any, ...], Any]]:
         """Fill the free slots, wait up to ``timeout`` s; return the (key, future)s done."""
         while self.waiting and len(self.running) < self.slots:
-            _, _, key, fn, args = self.waiting.pop(0)
+            _, _, _, key, fn, args = self.waiting.pop(0)
             self.running[self.pool.submit(fn, *args)] = key
         if not self.running:
             if timeout:
@@ -379,8 +386,7 @@ def run_pipeline(preset: Preset, out: str, workers: Optional[int] = None,
                          trajectory_waypoints(preset, tasks[task]))
 
         def queue_runs(with_bags: bool, bags: Dict[str, Path]) -> None:
-            # Longest first: obstacle runs cost about twice a waypoint run per iteration.
-            for task in sorted(preset.tasks, key=lambda t: t.name != 'obstacle'):
+            for task in preset.tasks:
                 for method, seed in task.runs():
                     if needs_bags(task.name, method) != with_bags:
                         continue
@@ -391,9 +397,12 @@ def run_pipeline(preset: Preset, out: str, workers: Optional[int] = None,
                         judge(key, str(run / 'checkpoints' / 'latest.pt'),
                               run / 'pipeline_eval.json')
                         continue
-                    jobs.add(jobs.TRAIN, ('train',) + key, _train_job, resolve(task.base),
+                    urgency = jobs.FIRST if (task.name, method) == (deploy_task, 'logo') \
+                        else jobs.TRAIN
+                    jobs.add(urgency, ('train',) + key, _train_job, resolve(task.base),
                              run_overrides(task, method, seed, behavior, bags.get(task.name)),
-                             str(run), task.iterations_of(method))
+                             str(run), task.iterations_of(method),
+                             cost=task.cost_of(method))
 
         for task in preset.tasks:
             policy = behavior['npz'][task.name]

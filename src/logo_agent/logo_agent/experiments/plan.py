@@ -45,6 +45,14 @@ BEHAVIOR_NPZ = {'waypoint': 'waypoint_behavior.npz', 'obstacle': 'obstacle_behav
 
 EVAL_METRICS = ('success_rate', 'collision_rate', 'time_to_goal', 'path_ratio')
 
+# Relative cost of one training iteration, for running the longest runs first. Measured on
+# an idle 2-core machine, two runs at a time (seconds per iteration of 2048 steps): the
+# collection (waypoint 1.0, obstacle 1.35, with the lidar) plus the update (sparse TRPO 0.13,
+# LOGO with pi_b 0.4-0.6, the discriminator methods 1.0 with B's 50 steps).
+COLLECT_COST = {'waypoint': 1.0, 'obstacle': 1.35}
+UPDATE_COST = {'trpo': 0.15, 'expert_trpo': 0.15, 'bc_trpo': 0.15, 'dapg': 0.3, 'logo': 0.5,
+               'logo_demos': 1.0, 'gail': 1.0, 'pofd': 1.0}
+
 
 class PipelineError(RuntimeError):
     """The pipeline cannot run (one-line message)."""
@@ -77,6 +85,11 @@ class TaskPlan:
     def iterations_of(self, method: str) -> int:
         """Return the iteration budget of ``method``'s runs."""
         return self.method_iterations.get(method, self.iterations)
+
+    def cost_of(self, method: str) -> float:
+        """Return the estimated cost of one of ``method``'s runs [s on an idle machine]."""
+        return self.iterations_of(method) * (COLLECT_COST.get(self.name, 1.0)
+                                             + UPDATE_COST.get(method, 1.0))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -192,7 +205,8 @@ def run_overrides(task: TaskPlan, method: str, seed: int, behavior: Dict[str, An
         sets.append(f'guidance.checkpoint={behavior["checkpoint"]}')
     return [f'name={task.name}_{method}', f'train.seed={seed}',
             f'train.iterations={task.iterations_of(method)}', 'train.eval_every=1000000',
-            # No evaluation worker: a run evaluates once, at its end, and two runs already
-            # keep both cores busy.
-            'train.eval_worker=false',
+            # No evaluation worker and no value-fit threads: a run evaluates once, at its
+            # end, and two runs already keep both cores busy (the fits' threads would only
+            # contend with the other run: the same numbers, measured 8% slower updates).
+            'train.eval_worker=false', 'algorithm.overlap_value_fits=false',
             *task.overrides, *sets, *task.method_overrides.get(method, ())]
