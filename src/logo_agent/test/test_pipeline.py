@@ -177,32 +177,22 @@ def test_an_evaluation_goes_before_the_training_runs_still_waiting():
     added, and runs before the two runs that were waiting (first in, first out would run
     it last).
     """
-    import concurrent.futures
-    started = []
-
-    def job(name):
-        started.append(name)
-        return name
-
-    with concurrent.futures.ThreadPoolExecutor(1) as pool:
-        jobs = pipeline._Jobs(pool, slots=1)
+    def queue(jobs, job):
         for name in ('train a', 'train b', 'train c'):
             jobs.add(jobs.TRAIN, (name,), job, name)
-        while jobs.busy():
-            for key, future in jobs.finished(timeout=None):
-                assert future.result() == key[0]
-                if key == ('train a',):
-                    jobs.add(jobs.URGENT, ('eval a',), job, 'eval a')
-    assert started == ['train a', 'eval a', 'train b', 'train c']
+
+    def on_done(jobs, job, key):
+        if key == ('train a',):
+            jobs.add(jobs.URGENT, ('eval a',), job, 'eval a')
+
+    assert _start_order(queue, on_done) == ['train a', 'eval a', 'train b', 'train c']
 
 
-def test_training_runs_go_longest_first_even_when_added_late():
-    """Queue waiting runs by their cost, a run added later (after the bags) included.
+def _start_order(queue, on_done):
+    """Run the pipeline's job queue with one slot; return the jobs in the order they started.
 
-    With one slot: a run the deployment waits for (FIRST) goes before the others; of the
-    rest, the costliest starts next, whenever it was added; at equal cost the first added
-    goes first. The last runs are the short ones, so no core waits for one long run at the
-    end.
+    ``queue(jobs, job)`` adds the first jobs; ``on_done(jobs, job, key)`` runs as each job
+    ends (and may add more). Every job returns its own name, its key's first element.
     """
     import concurrent.futures
     started = []
@@ -213,14 +203,33 @@ def test_training_runs_go_longest_first_even_when_added_late():
 
     with concurrent.futures.ThreadPoolExecutor(1) as pool:
         jobs = pipeline._Jobs(pool, slots=1)
+        queue(jobs, job)
+        while jobs.busy():
+            for key, future in jobs.finished(timeout=None):
+                assert future.result() == key[0]
+                on_done(jobs, job, key)
+    return started
+
+
+def test_training_runs_go_longest_first_even_when_added_late():
+    """Queue waiting runs by their cost, a run added later (after the bags) included.
+
+    With one slot: a run the deployment waits for (FIRST) goes before the others; of the
+    rest, the costliest starts next, whenever it was added; at equal cost the first added
+    goes first. The last runs are the short ones, so no core waits for one long run at the
+    end.
+    """
+    def queue(jobs, job):
         for name, cost in (('short', 10.0), ('long', 50.0), ('short 2', 10.0)):
             jobs.add(jobs.TRAIN, (name,), job, name, cost=cost)
         jobs.add(jobs.FIRST, ('deployed',), job, 'deployed', cost=1.0)
-        while jobs.busy():
-            for key, future in jobs.finished(timeout=None):
-                if key == ('long',):
-                    jobs.add(jobs.TRAIN, ('late, longer',), job, 'late, longer', cost=40.0)
-    assert started == ['deployed', 'long', 'late, longer', 'short', 'short 2']
+
+    def on_done(jobs, job, key):
+        if key == ('long',):
+            jobs.add(jobs.TRAIN, ('late, longer',), job, 'late, longer', cost=40.0)
+
+    assert _start_order(queue, on_done) == ['deployed', 'long', 'late, longer', 'short',
+                                            'short 2']
 
 
 def test_a_run_costs_its_iterations_times_its_task_and_method_costs():
