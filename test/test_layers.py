@@ -258,7 +258,7 @@ def test_upward_imports_and_ros_outside_nodes_are_found(tmp_path):
 def test_the_policy_node_runs_without_torch(module):
     # The node deploys on a robot with numpy and PyYAML only (and the ROS client library).
     code = (f'import sys, {module}\n'
-            'heavy = [m for m in ("torch", "gymnasium", "pybullet", "rosbags") '
+            'heavy = [m for m in ("torch", "gymnasium", "pybullet", "rosbags", "numba") '
             'if m in sys.modules]\n'
             'print(",".join(heavy))\n')
     env = dict(os.environ)

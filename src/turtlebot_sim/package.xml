@@ -21,6 +21,8 @@
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- the simulated lidar's compiled ray casts (turtlebot_sim/raycast.py) -->
+  <exec_depend>python3-numba</exec_depend>
   <!-- The launch files in launch/. -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

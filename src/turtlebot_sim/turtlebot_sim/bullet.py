@@ -12,6 +12,7 @@ from typing import Any, Iterator, List, Optional, Tuple, Union
 import numpy as np
 import pybullet
 
+from turtlebot_sim import raycast
 from turtlebot_sim.description import physics_urdf, robot_description, URDF_PATH
 from turtlebot_sim.lidar_models import LidarModel, ScanFields
 from turtlebot_sim.types import (
@@ -193,6 +194,7 @@ class BulletSim:
         angles = lidar_cfg.angles
         self._beam_dirs = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], 1)
         self._scan_offset = np.asarray(self.robot.base_scan_offset)
+        self._no_noise = np.zeros(0)
         self._footprint_z = self.robot.base_footprint_to_base_link_z
         self._client = pybullet.connect(pybullet.GUI if gui else pybullet.DIRECT)
         if self._client < 0:
@@ -465,8 +467,9 @@ class BulletSim:
 
         Each beam is the ray from range_min to range_max along its direction in base_scan,
         turned with the robot (tilt included), cast in closed form against the floor and the
-        obstacles, which are vertical boxes and cylinders standing on it
-        (:meth:`ObstacleField.first_hits`; obstacles no taller than the sensor are not seen,
+        obstacles, which are vertical boxes and cylinders standing on it (compiled:
+        :func:`turtlebot_sim.raycast.lidar_ranges`; obstacles no taller than the sensor are not
+        seen,
         and a beam tilted up over an obstacle's top is not modelled: it takes more than 3
         degrees of tilt within 3.5 m of the lowest, 0.4 m, box). PyBullet's ``rayTestBatch``
         on the same shapes gives the same hits, and ranges within a few millimetres (its
@@ -475,23 +478,9 @@ class BulletSim:
         lidar = self.robot.lidar
         sensor = origin + rot @ self._scan_offset
         dirs = self._beam_dirs @ rot.T
-        # The rays' horizontal part: unit directions in the floor plane, and the factor
-        # (cosine of the beam's elevation) from distance along the beam to distance on the floor.
-        flat = np.hypot(dirs[:, 0], dirs[:, 1])
-        t = self._field.first_hits(sensor[None, :2], (dirs[:, 0] / flat)[None],
-                                   (dirs[:, 1] / flat)[None], t_min=lidar.range_min * flat,
-                                   height=float(sensor[2]))[0] / flat
-        # A tilted robot's downward beams can reach the floor (z = 0) within range. (When no
-        # beam dips enough to meet it within twice range_max, the floor changes no range.)
-        down = -dirs[:, 2]
-        if float(down.max()) * 2.0 * lidar.range_max >= sensor[2]:
-            with np.errstate(divide='ignore'):
-                floor = np.where(down > 0, sensor[2] / down, np.inf)
-            t = np.minimum(t, np.where(floor >= lidar.range_min, floor, np.inf))
-        hit = t <= lidar.range_max
-        ranges = np.where(hit, t, lidar.range_max)
-        if self.lidar_noise_std > 0:
-            ranges = np.clip(ranges + self._rng.normal(0.0, self.lidar_noise_std, ranges.shape),
-                             lidar.range_min, lidar.range_max)
-        ranges[~hit] = np.inf
+        # Drawn for every beam, hit or not, so the noise stream does not depend on the scene.
+        noise = (self._rng.normal(0.0, self.lidar_noise_std, len(dirs))
+                 if self.lidar_noise_std > 0 else self._no_noise)
+        ranges = raycast.lidar_ranges(sensor, dirs, lidar.range_min, lidar.range_max, noise,
+                                      self._field.cylinders, self._field.boxes)
         return ranges[None]

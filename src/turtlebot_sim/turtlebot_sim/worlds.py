@@ -29,6 +29,7 @@ from typing import Any, List, Mapping, Optional, Tuple
 
 import numpy as np
 
+from turtlebot_sim import raycast
 from turtlebot_sim.types import config_dir, ConfigError, DEFAULT_START_POSE, read_yaml
 
 WORLD_KEYS = ('name', 'description', 'start_pose', 'obstacles')
@@ -217,6 +218,11 @@ class ObstacleField:
         self.cyl_height = np.array([o.height for o in cyl], dtype=np.float64)
         self.box_height = np.array([o.height for o in box], dtype=np.float64)
         self.empty = not obstacles
+        # Packed rows for the compiled ray casts (turtlebot_sim.raycast).
+        self.cylinders = np.column_stack([self.cyl_xy, self.cyl_r, self.cyl_height]
+                                         ).reshape(-1, 4)
+        self.boxes = np.column_stack([self.box_xy, self.box_half, self.box_cos, self.box_sin,
+                                      self.box_height]).reshape(-1, 7)
         # The same as Python floats, for point_clearance.
         self._cyl = [tuple(map(float, xy)) for xy in self.cyl_xy]
         self._cyl_r = [float(r) for r in self.cyl_r]
@@ -264,44 +270,12 @@ class ObstacleField:
         [m]): an obstacle is met where the ray enters it at t >= t_min, and at t_min itself
         when the ray's start (at t_min) lies inside it. Obstacles are vertical prisms
         (circles and rotated rectangles); with ``height``, those no taller than that (the scan
-        plane above the floor) are not seen.
+        plane above the floor) are not seen. Compiled: :func:`turtlebot_sim.raycast.first_hits`.
         """
-        origin = np.asarray(origin, dtype=np.float64).reshape(-1, 2)
-        best = np.full(np.shape(dx), np.inf)
-        for (cx, cy), r, h in zip(self.cyl_xy, self.cyl_r, self.cyl_height):
-            if height is not None and h <= height:
-                continue
-            fx = (cx - origin[:, 0])[:, None]
-            fy = (cy - origin[:, 1])[:, None]
-            b = fx * dx + fy * dy
-            disc = b * b - (fx * fx + fy * fy - r * r)
-            crosses = disc >= 0
-            # A ray that misses the circle (disc < 0) is masked out by crosses: any root does.
-            root = np.sqrt(np.maximum(disc, 0.0))
-            best = _nearer(best, b - root, b + root, crosses, t_min)
-        for (bx, by), (hx, hy), bc, bs, h in zip(self.box_xy, self.box_half, self.box_cos,
-                                                 self.box_sin, self.box_height):
-            if height is not None and h <= height:
-                continue
-            rx, ry = origin[:, 0] - bx, origin[:, 1] - by
-            lx = (rx * bc + ry * bs)[:, None]
-            ly = (-rx * bs + ry * bc)[:, None]
-            ldx = dx * bc + dy * bs
-            ldy = -dx * bs + dy * bc
-            with np.errstate(divide='ignore', invalid='ignore'):
-                t1x, t2x = (-hx - lx) / ldx, (hx - lx) / ldx
-                t1y, t2y = (-hy - ly) / ldy, (hy - ly) / ldy
-            t_near = np.maximum(np.minimum(t1x, t2x), np.minimum(t1y, t2y))
-            t_far = np.minimum(np.maximum(t1x, t2x), np.maximum(t1y, t2y))
-            best = _nearer(best, t_near, t_far, t_near <= t_far, t_min)
-        return best
-
-
-def _nearer(best: np.ndarray, t_in: np.ndarray, t_out: np.ndarray, crosses: np.ndarray,
-            t_min: Any) -> np.ndarray:
-    """``best`` lowered where a ray, inside an obstacle for t in [t_in, t_out], meets it."""
-    # A ray that starts inside meets it at once (max: t_in where t_in >= t_min, else t_min;
-    # a NaN t_in, of a ray parallel to a box side, is masked out by crosses).
-    t = np.maximum(t_in, t_min)
-    ok = crosses & (t_out >= t_min) & (t < best)
-    return np.where(ok, t, best)
+        origin = np.ascontiguousarray(origin, dtype=np.float64).reshape(-1, 2)
+        dx = np.asarray(dx, dtype=np.float64)
+        dy = np.asarray(dy, dtype=np.float64)
+        t_min = np.broadcast_to(np.asarray(t_min, dtype=np.float64), dx.shape)
+        return raycast.first_hits(origin, dx, dy, t_min,
+                                  -math.inf if height is None else float(height),
+                                  self.cylinders, self.boxes)

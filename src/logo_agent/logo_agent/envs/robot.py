@@ -151,8 +151,10 @@ class RobotEnv(gymnasium.Env):
         offset = (self._waypoint[0] - nominal[0], self._waypoint[1] - nominal[1])
         return np.array(waypoint_in_start_frame(tuple(self._start), offset, nominal[2]))
 
-    def _observe(self, reading: Reading) -> np.ndarray:
-        pose = self.task.to_task_frame(reading.pose, self._start)
+    def _observe(self, reading: Reading, pose: Optional[np.ndarray] = None) -> np.ndarray:
+        """Return the observation of a reading (``pose``: its task-frame pose, when known)."""
+        if pose is None:
+            pose = self.task.to_task_frame(reading.pose, self._start)
         scan = reading.scan
         if self.task.config.uses_lidar and scan is None:
             raise RuntimeError(f'backend {self.backend_name!r} gave no scan: task '
@@ -211,7 +213,8 @@ class RobotEnv(gymnasium.Env):
             'sparse_reward': outcome.sparse_reward, 'waypoint': self._waypoint.copy(),
             'pose': pose, 'steps': self._steps, 'interrupted': reading.interrupted,
         }
-        return self._observe(reading), float(reward), outcome.terminated, truncated, info
+        return (self._observe(reading, pose), float(reward), outcome.terminated, truncated,
+                info)
 
     def close(self) -> None:
         if not self._closed:
