@@ -71,10 +71,11 @@ ROSDEP_KEYS = {
     'rclpy', 'ament_index_python', 'builtin_interfaces', 'rcl_interfaces', 'std_msgs',
     'geometry_msgs', 'nav_msgs', 'sensor_msgs', 'std_srvs', 'diagnostic_msgs',
     'rosgraph_msgs', 'tf2_msgs', 'launch', 'launch_ros', 'python3-numpy', 'python3-yaml',
-    'python3-pytest',
+    'python3-pytest', 'python3-numba',
 }
 # The Python module each system rosdep key installs.
-ROSDEP_MODULES = {'python3-numpy': 'numpy', 'python3-yaml': 'yaml', 'python3-pytest': 'pytest'}
+ROSDEP_MODULES = {'python3-numpy': 'numpy', 'python3-yaml': 'yaml', 'python3-pytest': 'pytest',
+                  'python3-numba': 'numba'}
 # Modules rclpy itself brings along (its own dependencies, not ours to list).
 RCLPY_BRINGS = {'rpyutils', 'rosidl_parser', 'type_description_interfaces', 'lark',
                 'ros_wheels_bootstrapper', 'unique_identifier_msgs', 'action_msgs',
