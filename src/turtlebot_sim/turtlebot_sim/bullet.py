@@ -469,8 +469,7 @@ class BulletSim:
         turned with the robot (tilt included), cast in closed form against the floor and the
         obstacles, which are vertical boxes and cylinders standing on it (compiled:
         :func:`turtlebot_sim.raycast.lidar_ranges`; obstacles no taller than the sensor are not
-        seen,
-        and a beam tilted up over an obstacle's top is not modelled: it takes more than 3
+        seen, and a beam tilted up over an obstacle's top is not modelled: it takes more than 3
         degrees of tilt within 3.5 m of the lowest, 0.4 m, box). PyBullet's ``rayTestBatch``
         on the same shapes gives the same hits, and ranges within a few millimetres (its
         convex ray cast is iterative: tested), at several times the cost.
