@@ -17,7 +17,7 @@ start lies inside. Obstacles no taller than ``height`` (the scan plane) are not 
 ``-inf`` to see all of them.
 
 Compiled functions are cached on disk next to this file (numba's ``cache=True``), so only
-the first process after an install compiles them (a few seconds).
+the first process after an install or an edit compiles them (about a second).
 """
 import math
 
