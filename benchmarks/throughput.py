@@ -13,8 +13,8 @@ logo_waypoint.yaml). For each, in one run:
   ``env.workers`` where the config has that key);
 - ``update``: one ``Learner.update`` (the config's algorithm, LOGO here) on one collected batch
   of the config's ``train.batch_size``, with the config's settings and with the fast ones
-  (float32, the Fisher matrix on every k-th time step, about 2500 samples: where they differ
-  from the config's), against
+  (float32 with the step direction F^-1 g solved in float64, the Fisher matrix on every k-th
+  time step, about 2500 samples: where they differ from the config's), against
   sb3-contrib ``TRPO.train()`` (float32, the same 128x128 tanh policy and value networks, its
   default CG / critic settings) on its own buffer of the same size from an env with the same
   spaces (the dense MuJoCo env; the same robot env); repeats interleaved, medians compared;
@@ -192,12 +192,13 @@ def bench_task(name: str, path: Path, args: argparse.Namespace, workdir: str
     out['rollout_nN'] = rollout_rate(cfg, cfg.env.num_envs, min(batch, steps),
                                      cfg.algorithm.torch_dtype)
     # One update vs sb3-contrib, interleaved: with the config's settings and, where they
-    # differ, the fast ones (float32, the Fisher on every k-th time step).
+    # differ, the fast ones (float32 with F^-1 g in float64, the Fisher on every k-th step).
     stride = fast_fisher_stride(batch)
     out['fast_fisher_stride'] = stride
     variants = {'config': []}
     if cfg.algorithm.dtype != 'float32' or cfg.algorithm.fisher_stride != stride:
-        variants['fast'] = ['algorithm.dtype=float32', f'algorithm.fisher_stride={stride}']
+        variants['fast'] = ['algorithm.dtype=float32', 'algorithm.direction_dtype=float64',
+                            f'algorithm.fisher_stride={stride}']
     trainers = {v: Trainer(load_task(path, overrides + extra),
                            os.path.join(workdir, f'{name}-{v}'))
                 for v, extra in variants.items()}
@@ -310,7 +311,7 @@ def settings(results: Dict[str, Any]) -> str:
     for name, r in results['tasks'].items():
         if 'error' in r:
             continue
-        fast = (f"float32, `fisher_stride` {r['fast_fisher_stride']}"
+        fast = (f"float32, `direction_dtype` float64, `fisher_stride` {r['fast_fisher_stride']}"
                 if 'update_fast_median_s' in r else 'the same (the config is already fast)')
         lines.append(f"- {name}: config = {r['dtype']}, `fisher_stride` "
                      f"{r.get('fisher_stride', 1)}; fast = {fast}.")
@@ -400,8 +401,9 @@ iteration / 1-core stepping <= {TARGET_ITERATION_RATIO}.
 
 {table(results)}
 
-"config": the task's experiment config as it is; "fast": float32 with the Fisher matrix on
-every k-th time step (about {FAST_FISHER_SAMPLES} samples or more), where the config differs:
+"config": the task's experiment config as it is; "fast": float32 with the step direction
+F^-1 g solved in float64 (`algorithm.direction_dtype`) and the Fisher matrix on every k-th
+time step (about {FAST_FISHER_SAMPLES} samples or more), where the config differs:
 
 {settings(results)}
 

@@ -31,7 +31,7 @@ import statistics
 import subprocess
 import sys
 import time
-from typing import Callable, Dict, List, Tuple
+from typing import Callable, Dict, List, Optional, Tuple
 
 os.environ['OMP_NUM_THREADS'] = '1'  # before torch starts its thread pool
 
@@ -72,7 +72,8 @@ def demonstrations(task: str, obs_dim: int, act_dim: int) -> Tuple[np.ndarray, n
     return rng.normal(size=(BATCH, obs_dim)), rng.uniform(-1, 1, size=(BATCH, act_dim))
 
 
-def make_logo(task: str, dtype: str, fvp: str, value_iters: int = 25, overlap: bool = True
+def make_logo(task: str, dtype: str, fvp: str, value_iters: int = 25, overlap: bool = True,
+              direction_dtype: Optional[str] = None
               ) -> Tuple[Callable[[], float], Learner, object]:
     """Return (a function timing one LOGO update on a fixed batch (s), the learner, the batch)."""
     env_id, _, num_envs = TASKS[task]
@@ -84,7 +85,7 @@ def make_logo(task: str, dtype: str, fvp: str, value_iters: int = 25, overlap: b
     torch.manual_seed(0)
     learner = Learner(obs_dim, act_dim, False,
                       AlgoConfig(dtype=dtype, fvp=fvp, value_iters=value_iters,
-                                 overlap_value_fits=overlap),
+                                 overlap_value_fits=overlap, direction_dtype=direction_dtype),
                       GuidanceConfig(type='demonstrations', path='unused'), rms,
                       demonstrations=demos)
     batch, _, _ = rollout.collect(learner.policy, rms, BATCH // num_envs, torch.Generator())
@@ -210,6 +211,8 @@ def main() -> int:
         fns[f'LOGO update {dtype} serial fits'] = make_logo(
             args.task, dtype, 'analytic', overlap=False)[0]
         fns[f'LOGO update {dtype}'] = make_logo(args.task, dtype, 'analytic')[0]
+    fns['LOGO update float32, direction float64'] = make_logo(
+        args.task, 'float32', 'analytic', direction_dtype='float64')[0]
     for iters in args.value_iters:
         if iters != 25:
             fns[f'LOGO update float32 value_iters={iters}'] = make_logo(

@@ -53,6 +53,7 @@ OUT_OF_RANGE = [
                                             st.floats(min_value=1.0))),
     ('algorithm.fvp', st.text().filter(lambda s: s not in ('analytic', 'hessian'))),
     ('algorithm.dtype', st.text().filter(lambda s: s not in ('float32', 'float64'))),
+    ('algorithm.direction_dtype', st.text().filter(lambda s: s not in ('float32', 'float64'))),
     ('algorithm.activation', st.text().filter(lambda s: s not in ('tanh', 'relu'))),
     ('algorithm.hidden', st.one_of(st.just([]), st.lists(st.integers(max_value=0),
                                                          min_size=1, max_size=3))),

@@ -225,3 +225,44 @@ def test_a_fisher_from_every_other_sample_sets_the_direction_and_the_whole_batch
         if stride == 8:  # the subset's full step broke the bound on the whole batch
             assert info.step_fraction < 1.0
         set_flat_params(policy, theta0)
+
+
+def test_a_float32_policy_solving_its_direction_in_float64_takes_the_float64_step():
+    """``direction_dtype``: F^-1 g in float64 for a float32 policy matches the float64 step.
+
+    The batch looks like delayed IDP's early ones: two inputs sit near 1 (the cosines) and one
+    is always 0, the network is at its initialisation. Ten CG iterations in float32 follow
+    float64's for seven and then part (the residual is not monotone and float32 loses the
+    Krylov basis): the full step ends 13% away from float64's. With the products and CG in
+    float64 the gap is what g's float32 rounding leaves, about 1e-5. On real IDP batches the
+    medians were 32% and 1.8% (benchmarks/results/update_value_iters.md).
+    """
+    gen = torch.Generator().manual_seed(7)
+    torch.manual_seed(7)
+    policy = Policy(9, 1, False).double()
+    mean = torch.tensor([0., 0., 0., 1., 1., 0., 0., 0., 0.], dtype=torch.float64)
+    obs = mean + torch.randn(5000, 9, generator=gen, dtype=torch.float64)
+    obs[:, 8] = 0.0
+    with torch.no_grad():
+        actions = policy.sample(obs, generator=gen)
+    adv = torch.randn(5000, generator=gen, dtype=torch.float64)
+    adv = (adv - adv.mean()) / adv.std()
+
+    def full_step(dtype, direction_dtype=None):
+        trial = copy.deepcopy(policy).to(dtype)
+        theta0 = flat_params(trial).clone()
+        info = trust_region_step(trial, obs.to(dtype), actions.to(dtype), adv.to(dtype), 0.01,
+                                 damping=0.01, rule='none', direction_dtype=direction_dtype)
+        assert info.accepted
+        assert all(p.dtype == dtype for p in trial.parameters())
+        return (flat_params(trial) - theta0).double()
+
+    reference = full_step(torch.float64)
+    single = full_step(torch.float32)
+    mixed = full_step(torch.float32, torch.float64)
+
+    def gap(step):
+        return ((step - reference).norm() / reference.norm()).item()
+
+    assert gap(mixed) < 1e-3
+    assert gap(single) > 1e-2  # the failure the option exists for

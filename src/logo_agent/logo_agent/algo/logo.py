@@ -210,7 +210,7 @@ class Learner:
             cg_iters=self.algo.cg_iters, backtrack_iters=self.algo.backtrack_iters,
             backtrack_coeff=self.algo.backtrack_coeff, fvp_method=self.algo.fvp,
             rule=self.algo.line_search if rule is None else rule,
-            demonstrations=demonstrations)
+            demonstrations=demonstrations, direction_dtype=self.algo.torch_direction_dtype)
 
     def cost(self, batch: Batch) -> torch.Tensor:
         """C_{pi}(s, a) on a batch, shape (T, N) (Algorithm 1 lines 4-9, without training B)."""

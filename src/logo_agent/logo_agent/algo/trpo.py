@@ -20,6 +20,7 @@ on Fisher-vector products and a backtracking line search on the step. Pure torch
 * ``fit_value``: L-BFGS regression of V(s) on returns with L2 regularisation;
   ``ValueFits`` runs the fits of one iteration on their own threads.
 """
+import copy
 import math
 import threading
 from typing import Any, Callable, Dict, List, NamedTuple, Optional, Tuple
@@ -229,7 +230,8 @@ def trust_region_step(policy: Policy, obs: torch.Tensor, actions: torch.Tensor,
                       damping: float = 0.1, cg_iters: int = 10, backtrack_iters: int = 10,
                       backtrack_coeff: float = 0.8, fvp_method: str = 'analytic',
                       rule: str = 'ours', demonstrations: Optional[tuple] = None,
-                      fisher_obs: Optional[torch.Tensor] = None) -> StepInfo:
+                      fisher_obs: Optional[torch.Tensor] = None,
+                      direction_dtype: Optional[torch.dtype] = None) -> StepInfo:
     """Maximise ``mean(pi_theta(a|s) / pi_sample(a|s) * A)`` s.t. mean KL(pi_cur || pi) <= max_kl.
 
     ``sample_log_probs`` are log-probabilities of the policy that collected the samples (for the
@@ -249,6 +251,12 @@ def trust_region_step(policy: Policy, obs: torch.Tensor, actions: torch.Tensor,
     (Rajeswaran et al. 2018, eq. 6): the demonstration pairs enter the mean with advantage
     ``weight``, so g gains ``weight * sum grad log pi(a_d|s_d) / (N + M)``; F stays on the
     policy's samples.
+
+    ``direction_dtype`` (e.g. float64 for a float32 policy) solves for ``s = F^-1 g`` in that
+    precision: the Fisher products run on a copy of the policy in it, and conjugate gradient
+    iterates in it; g, the surrogate and the line search stay in the policy's dtype. Measured
+    on delayed IDP, a float32 run learns like a float64 one only when this direction is
+    solved in float64 (benchmarks/results/update_value_iters.md).
     """
     params = list(policy.parameters())
     with torch.no_grad():
@@ -280,13 +288,17 @@ def trust_region_step(policy: Policy, obs: torch.Tensor, actions: torch.Tensor,
     surrogate_old = surrogate.item()
     if not torch.isfinite(g).all() or float(g.abs().max()) == 0.0:
         return REJECTED
-    fvp = fisher_vector_product(policy, obs if fisher_obs is None else fisher_obs, damping,
-                                fvp_method)
-    step_dir = conjugate_gradient(fvp, g, cg_iters)
-    shs = torch.dot(step_dir, g).item()  # = s^T (F + damping I) s (conjugate_gradient)
+    f_obs = obs if fisher_obs is None else fisher_obs
+    f_policy, f_g = policy, g
+    if direction_dtype is not None and direction_dtype != g.dtype:
+        f_policy = copy.deepcopy(policy).to(direction_dtype)
+        f_obs, f_g = f_obs.to(direction_dtype), g.to(direction_dtype)
+    fvp = fisher_vector_product(f_policy, f_obs, damping, fvp_method)
+    step_dir = conjugate_gradient(fvp, f_g, cg_iters)
+    shs = torch.dot(step_dir, f_g).item()  # = s^T (F + damping I) s (conjugate_gradient)
     if not math.isfinite(shs) or shs <= 0.0:
         return REJECTED
-    full_step = math.sqrt(2.0 * max_kl / shs) * step_dir
+    full_step = (math.sqrt(2.0 * max_kl / shs) * step_dir).to(g.dtype)
     return line_search(policy, full_step, evaluate, max_kl, surrogate_old,
                        backtrack_iters, backtrack_coeff, rule,
                        expected_improvement=torch.dot(g, full_step).item())

@@ -102,10 +102,16 @@ class AlgoConfig:
     hidden: Tuple[int, ...] = (128, 128)
     activation: str = 'tanh'
     log_std_init: float = 0.0
-    # float32 (default: ~2x faster updates; a step's KL and surrogate gain within 1e-5 of
-    # float64, tested) or float64 (the authors' code, and the MuJoCo configs': on delayed IDP
-    # every method learns slower in float32, cause not found).
+    # float32 (default: ~2x faster updates) or float64 (the authors' code, and the MuJoCo
+    # configs'). On delayed IDP every method learns slower in plain float32: conjugate
+    # gradient on its ill-conditioned Fisher matrices loses precision (see direction_dtype).
     dtype: str = 'float32'
+    # Precision of the trust-region step direction F^-1 g (the Fisher products on a copy of
+    # the policy, and conjugate gradient); null: the same as dtype. float64 with dtype
+    # float32: on delayed IDP batches the step is then 1.8% from float64's (median; 32% in
+    # plain float32), and float32 runs learn as float64 ones do
+    # (benchmarks/results/update_value_iters.md).
+    direction_dtype: Optional[str] = None
     # POfD: weight of the discriminator reward added to the environment reward (0.1: the
     # default reward_coeff of the public POfD reimplementation on OpenAI baselines' GAIL).
     pofd_lambda: float = 0.1
@@ -136,6 +142,8 @@ class AlgoConfig:
                  "must be 'analytic' or 'hessian'")
         _require(self.dtype in ('float32', 'float64'), 'algorithm.dtype',
                  "must be 'float32' or 'float64'")
+        _require(self.direction_dtype in (None, 'float32', 'float64'),
+                 'algorithm.direction_dtype', "must be null, 'float32' or 'float64'")
         _require(self.activation in ('tanh', 'relu'), 'algorithm.activation',
                  "must be 'tanh' or 'relu'")
         _require(len(self.hidden) >= 1 and all(h > 0 for h in self.hidden),
@@ -145,6 +153,13 @@ class AlgoConfig:
     def torch_dtype(self):
         import torch  # lazy: the policy node reads configs without torch
         return torch.float64 if self.dtype == 'float64' else torch.float32
+
+    @property
+    def torch_direction_dtype(self):
+        """The torch dtype of the step direction (``direction_dtype``, else ``dtype``)."""
+        import torch  # lazy: the policy node reads configs without torch
+        name = self.direction_dtype or self.dtype
+        return torch.float64 if name == 'float64' else torch.float32
 
 
 @dataclasses.dataclass(frozen=True)
