@@ -32,6 +32,11 @@ curve is also kept in the repository,
 train_return``): ``run`` writes it after every chunk, ``summary`` refreshes it from every run
 directory it finds and reads it for runs whose directory is gone.
 A run directory is needed only to continue training.
+
+Variants: ``run --variant NAME --set KEY=VALUE ...`` trains with those overrides in
+``<task>_NAME`` folders (runs and archive), and ``summary --variant NAME`` writes their
+``figure1_NAME_table.md``, ``figure1_NAME.csv`` and ``figure1_<task>_NAME.png`` /
+``_curves.csv``; the main table reads only the task folders.
 """
 import argparse
 import csv
@@ -39,7 +44,7 @@ import io
 import math
 import os
 import sys
-from typing import Dict, List, Tuple
+from typing import Dict, List, Sequence, Tuple
 
 from logo_agent.core.config import load_config
 from logo_agent.core.fileio import write_text
@@ -70,12 +75,21 @@ DEMO_FILES = {'hopper': 'Hopper.npz', 'halfcheetah': 'HalfCheetah.npz',
               'walker2d': 'Walker2d.npz'}
 
 
+def folder_of(task: str, variant: str = '') -> str:
+    """Return the runs' and the archive's folder of ``task`` (``<task>_<variant>``)."""
+    return f'{task}_{variant}' if variant else task
+
+
 def run(task: str, method: str, seed: int, runs_dir: str, iterations: int = 0,
-        demos_dir: str = '') -> str:
-    """Train (or continue) one run; return its directory."""
+        demos_dir: str = '', variant: str = '', settings: Sequence[str] = ()) -> str:
+    """Train (or continue) one run; return its directory.
+
+    ``variant`` keeps the run apart (``<task>_<variant>`` folders) and ``settings`` are its
+    config overrides (``key=value``) on top of the method's config.
+    """
     suffix, extra = METHODS[method]
     path = os.path.join(ROOT, 'config', 'experiments', f'mujoco_{task}_{suffix}.yaml')
-    overrides = [f'train.seed={seed}', 'train.progress=false', *extra]
+    overrides = [f'train.seed={seed}', 'train.progress=false', *extra, *settings]
     if iterations:
         overrides.append(f'train.iterations={iterations}')
     if demos_dir and task in DEMO_FILES:
@@ -83,7 +97,8 @@ def run(task: str, method: str, seed: int, runs_dir: str, iterations: int = 0,
         if cfg.guidance.type == 'demonstrations' or cfg.algorithm.name in ('bc_trpo', 'dapg'):
             overrides.append(f'guidance.path={os.path.join(demos_dir, DEMO_FILES[task])}')
     cfg = load_config(path, overrides)
-    run_dir = os.path.join(runs_dir, task, f'{method}_s{seed}')
+    folder = folder_of(task, variant)
+    run_dir = os.path.join(runs_dir, folder, f'{method}_s{seed}')
     resume = os.path.isfile(os.path.join(run_dir, 'checkpoints', 'latest.pt'))
     if resume:  # a run goes on with the settings it started with (e.g. its dtype)
         cfg = load_run_config(run_dir, [f'train.iterations={cfg.train.iterations}'] +
@@ -93,7 +108,7 @@ def run(task: str, method: str, seed: int, runs_dir: str, iterations: int = 0,
     try:
         train(cfg, run_dir, resume=resume)
     finally:
-        archive_run(run_dir, task, f'{method}_s{seed}')
+        archive_run(run_dir, folder, f'{method}_s{seed}')
     return run_dir
 
 
@@ -167,13 +182,15 @@ def _median_steps(runs, target: float) -> float:
     return float(np.median(firsts))
 
 
-def summary(runs_dir: str, out_dir: str, archive: str = ARCHIVE) -> int:
+def summary(runs_dir: str, out_dir: str, archive: str = ARCHIVE, variant: str = '') -> int:
+    """Write the figures, curves and table of the runs (of ``variant``'s folders if given)."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     table: List[Dict[str, object]] = []
     for task in TASKS:
-        runs = load_runs(runs_dir, task, archive)
+        folder = folder_of(task, variant)
+        runs = load_runs(runs_dir, folder, archive)
         if not runs:
             continue
         equal = min(points[-1][0] for seeds in runs.values() for points in seeds.values())
@@ -215,11 +232,11 @@ def summary(runs_dir: str, out_dir: str, archive: str = ARCHIVE) -> int:
         ax.axhline(BEHAVIOR_RETURN[task], color='k', ls='--', lw=1, label='behavior data')
         ax.set_xlabel('environment steps')
         ax.set_ylabel('eval return (dense env, deterministic)')
-        ax.set_title(f'{task}: mean over seeds, min-max band')
+        ax.set_title(f'{folder}: mean over seeds, min-max band')
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc='upper center', bbox_to_anchor=(0.5, -0.15), ncol=3)
         fig.tight_layout()
-        fig.savefig(os.path.join(out_dir, f'figure1_{task}.png'), dpi=110)
+        fig.savefig(os.path.join(out_dir, f'figure1_{folder}.png'), dpi=110)
         plt.close(fig)
         keys = sorted({k for r in curves_rows.values() for k in r})
         buf = io.StringIO()
@@ -227,7 +244,7 @@ def summary(runs_dir: str, out_dir: str, archive: str = ARCHIVE) -> int:
         w.writerow(['env_steps'] + keys)
         for s in sorted(curves_rows):
             w.writerow([s] + [f'{curves_rows[s].get(k, math.nan):.2f}' for k in keys])
-        write_text(os.path.join(out_dir, f'figure1_{task}_curves.csv'), buf.getvalue())
+        write_text(os.path.join(out_dir, f'figure1_{folder}_curves.csv'), buf.getvalue())
     if not table:
         print('no runs found under', runs_dir, file=sys.stderr)
         return 1
@@ -235,7 +252,8 @@ def summary(runs_dir: str, out_dir: str, archive: str = ARCHIVE) -> int:
     w = csv.DictWriter(buf, list(table[0]))
     w.writeheader()
     w.writerows(table)
-    write_text(os.path.join(out_dir, 'figure1.csv'), buf.getvalue())
+    name = folder_of('figure1', variant)
+    write_text(os.path.join(out_dir, f'{name}.csv'), buf.getvalue())
     lines = ['| task | method | seeds | steps (equal / own max) | return at equal steps | '
              '% dense expert | % behavior data | mean of last 5 evals | best | seeds reaching '
              '80% of the expert | median steps to 80% |',
@@ -250,7 +268,7 @@ def summary(runs_dir: str, out_dir: str, archive: str = ARCHIVE) -> int:
             f"{f'{steps:,.0f}' if math.isfinite(steps) else '-'} |")
     text = '\n'.join(lines) + '\n'
     print(text)
-    write_text(os.path.join(out_dir, 'figure1_table.md'), text)
+    write_text(os.path.join(out_dir, f'{name}_table.md'), text)
     return 0
 
 
@@ -268,16 +286,24 @@ def main() -> int:
                        help="budget in iterations (default: the config's)")
     p_run.add_argument('--demos-dir', default='',
                        help='folder of Hopper.npz, HalfCheetah.npz, Walker2d.npz')
-    sub.add_parser('summary', help='figures and the table from the runs on disk',
-                   parents=[common])
+    p_run.add_argument('--set', dest='settings', action='append', default=[],
+                       metavar='KEY=VALUE', help='config override of a --variant (repeatable)')
+    p_sum = sub.add_parser('summary', help='figures and the table from the runs on disk',
+                           parents=[common])
+    for p in (p_run, p_sum):
+        p.add_argument('--variant', default='',
+                       help='runs kept apart in <task>_<variant> folders (e.g. other settings)')
     args = parser.parse_args()
+    if args.cmd == 'run' and args.settings and not args.variant:
+        parser.error('--set needs --variant NAME: runs with other settings are kept apart '
+                     'from the main table')
     if args.cmd == 'run':
         for seed in args.seeds:
             print(run(args.task, args.method, seed, args.runs_dir, args.iterations,
-                      args.demos_dir), flush=True)
+                      args.demos_dir, args.variant, args.settings), flush=True)
         return 0
     os.makedirs(args.out, exist_ok=True)
-    return summary(args.runs_dir, args.out)
+    return summary(args.runs_dir, args.out, variant=args.variant)
 
 
 if __name__ == '__main__':

@@ -96,3 +96,35 @@ def test_a_resumed_run_goes_on_with_the_settings_it_started_with(tmp_path, monke
     (cfg0, resume0), (cfg1, resume1) = trained
     assert resume0 and cfg0.algorithm.dtype == older and cfg0.train.iterations == 7
     assert not resume1 and cfg1.algorithm.dtype == current and cfg1.train.iterations == 7
+
+
+def test_a_variant_trains_with_its_settings_apart_from_the_table(tmp_path, monkeypatch):
+    """``--variant fast --set ...``: its own folders for runs, curves and table files."""
+    figure1 = _figure1()
+    trained, archived = [], []
+    monkeypatch.setattr(figure1, 'train', lambda cfg, run_dir, resume: trained.append(
+        (cfg, run_dir)))
+    monkeypatch.setattr(figure1, 'archive_run', lambda run_dir, folder, name: archived.append(
+        (folder, name)))
+    runs = tmp_path / 'runs'
+    figure1.run('idp', 'trpo', 2, str(runs), iterations=3, variant='fast',
+                settings=['algorithm.dtype=float32', 'algorithm.direction_dtype=float64'])
+    (cfg, run_dir), = trained
+    assert run_dir == str(runs / 'idp_fast' / 'trpo_s2')
+    assert (cfg.algorithm.dtype, cfg.algorithm.direction_dtype) == ('float32', 'float64')
+    assert archived == [('idp_fast', 'trpo_s2')]
+
+    figure1 = _figure1()
+    archive = tmp_path / 'archive'
+    for folder, evals in (('idp', [100.0, 200.0]), ('idp_fast', [100.0, 150.0])):
+        for name in ('expert_trpo_s0', 'logo_s0'):
+            _write_metrics(tmp_path / folder / name, evals)
+            figure1.archive_run(str(tmp_path / folder / name), folder, name, str(archive))
+    out = tmp_path / 'out'
+    out.mkdir()
+    assert figure1.summary(str(tmp_path / 'no_runs'), str(out), str(archive), 'fast') == 0
+    assert sorted(os.listdir(out)) == ['figure1_fast.csv', 'figure1_fast_table.md',
+                                       'figure1_idp_fast.png', 'figure1_idp_fast_curves.csv']
+    with open(out / 'figure1_fast.csv', encoding='utf-8') as f:
+        assert {r['method']: float(r['return_at_equal_steps'])
+                for r in csv.DictReader(f)} == {'logo': 150.0, 'expert_trpo': 150.0}
