@@ -152,14 +152,13 @@ class AlgoConfig:
     @property
     def torch_dtype(self):
         import torch  # lazy: the policy node reads configs without torch
-        return torch.float64 if self.dtype == 'float64' else torch.float32
+        return getattr(torch, self.dtype)  # validated: 'float32' or 'float64'
 
     @property
     def torch_direction_dtype(self):
         """The torch dtype of the step direction (``direction_dtype``, else ``dtype``)."""
         import torch  # lazy: the policy node reads configs without torch
-        name = self.direction_dtype or self.dtype
-        return torch.float64 if name == 'float64' else torch.float32
+        return getattr(torch, self.direction_dtype or self.dtype)
 
 
 @dataclasses.dataclass(frozen=True)
