@@ -11,6 +11,7 @@ from logo_agent.core.checkpoint import load_checkpoint
 from logo_agent.core.config import load_config
 from logo_agent.core.policies import Policy, RunningMeanStd
 from logo_agent.envs import register_all
+from logo_agent.envs.vector import InProcessEnvs
 from logo_agent.training.rollout import split_step_env, VectorRollout
 from logo_agent.training.rundir import read_metrics, TrainError
 from logo_agent.training.trainer import Trainer
@@ -64,6 +65,7 @@ def sequential_collect(rollout, policy, rms, steps_per_env, generator):
 @pytest.mark.parametrize('env_id, kwargs, split', [
     ('logo_agent/KinematicWaypoint-v0', {'task_overrides': SHORT}, True),
     ('logo_agent/BulletWaypoint-v0', {'task_overrides': SHORT}, True),
+    ('logo_agent/BulletObstacle-v0', {'task_overrides': {'episode_seconds': 2.0}}, True),
     ('CartPole-v1', {}, False),
     ('Pendulum-v1', {'max_episode_steps': 30}, False),
     ('DelayedInvertedDoublePendulum-v5', {}, False),
@@ -79,7 +81,9 @@ def test_collect_is_bit_identical_to_stepping_the_envs_in_turn(env_id, kwargs, s
             assert fast.envs == [] and len(fast.vec.processes) == 2
         else:
             assert [s is not None for s in fast.split] == [split] * 3
-        assert ref.split == [None] * 3
+            # PyBullet robots in this process share one physics world (stepped together).
+            assert fast.vec.shared_physics == env_id.startswith('logo_agent/Bullet')
+        assert ref.split == [None] * 3 and not ref.vec.shared_physics
         obs_dim = fast.obs.shape[1]
         n_out = int(fast.space.n) if fast.discrete else int(fast.space.shape[0])
         torch.manual_seed(3)
@@ -136,6 +140,23 @@ def test_robot_envs_get_every_command_before_any_reply_is_awaited(record_backend
     assert batch.size == 90 and finished  # episodes ended (resets in between)
     round_ = [('send', i) for i in range(3)] + [('receive', i) for i in range(3)]
     assert events == round_ * 30
+
+
+def test_robots_of_a_shared_physics_world_step_only_together():
+    envs = InProcessEnvs('logo_agent/BulletWaypoint-v0', {}, 2)
+    try:
+        envs.reset([0, 1])
+        first, second = envs.split
+        first.send_action(0)
+        with pytest.raises(RuntimeError, match=r'robots \[1\] .* sent no command'):
+            first.finish_step()
+        second.send_action(0)
+        first.finish_step()
+        with pytest.raises(RuntimeError, match=r'robots \[1\] .* had not received'):
+            first.send_action(0)
+        assert second.finish_step()[4]['steps'] == 1
+    finally:
+        envs.close()
 
 
 def test_envs_under_other_wrappers_keep_the_plain_step():

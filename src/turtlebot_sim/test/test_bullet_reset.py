@@ -154,6 +154,7 @@ def test_resets_do_not_grow_memory() -> None:
     def rebuild(sim: BulletSim) -> None:
         pybullet.resetSimulation(physicsClientId=sim.physics_client)
         sim._build()
+        sim._load_robot()
         sim._place(np.asarray(sim.start_pose))
 
     in_place = run(BulletSim(world='empty', lidar=False), BulletSim.reset)

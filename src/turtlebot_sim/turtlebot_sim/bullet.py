@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 import sys
 import tempfile
-from typing import Any, Iterator, List, Optional, Tuple, Union
+from typing import Any, Iterator, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import pybullet
@@ -35,10 +35,16 @@ _CASTER_LINK = 'caster_back_link'
 #: the per-physics-step contact query is skipped.
 _ROBOT_REACH = 0.13 + 0.02
 
-#: Collision filter of the robot's links: what the URDF loader gives a movable body's links
-#: (btBroadphaseProxy::DefaultFilter, AllFilter); re-applied on reset to drop cached contacts.
+#: Collision filter of the robot's links: the group the URDF loader gives a movable body's
+#: links (btBroadphaseProxy::DefaultFilter), and every group but that one, so a robot meets the
+#: floor and the obstacles (StaticFilter) and never another robot of a shared world (its own
+#: links never collide with each other anyway: no self-collision). Re-applied on reset to drop
+#: cached contacts.
 _ROBOT_FILTER_GROUP = 1
-_ROBOT_FILTER_MASK = -1
+_ROBOT_FILTER_MASK = -1 ^ 1
+#: What two sims must agree on to share one PyBullet world (``physics_host``).
+_SHARED_SETTINGS = ('control_period', 'physics_timestep', 'solver', 'solver_iterations',
+                    'start_pose')
 
 _SOLVERS = {'dantzig': pybullet.CONSTRAINT_SOLVER_LCP_DANTZIG,
             'pgs': pybullet.CONSTRAINT_SOLVER_LCP_SI}
@@ -113,6 +119,13 @@ class BulletSim:
     rebuild leaked ~20 KiB (a Dantzig solver that has stepped is never freed when replaced;
     README, "Memory").
 
+    Shared worlds: ``physics_host=other`` puts this robot into ``other``'s PyBullet world
+    (its floor and obstacles, which must be the same world) instead of a world of its own.
+    The robots pass through each other, and a physics step moves them all, so they step
+    together, with :meth:`step_together`; each moves, collides and scans exactly as it would
+    alone (bit for bit, tested), at about 20% less physics per robot. ``step`` is for a
+    robot alone in its world.
+
     Determinism: the physics is deterministic (no contact history across resets,
     deterministic overlapping pairs) and so are the closed-form ray casts; the lidar noise
     comes from a numpy Generator seeded by ``seed`` and by ``reset(seed=...)``. Same seed,
@@ -138,6 +151,8 @@ class BulletSim:
             ideal 360-beam scan whatever the model.
         lidar_model_seed: seed of the lidar model's own generator (it never touches the
             physics or the noise stream).
+        physics_host: another BulletSim whose PyBullet world this robot joins (see "Shared
+            worlds"); None: a world of its own.
     """
 
     num_robots = 1
@@ -148,7 +163,8 @@ class BulletSim:
                  physics_timestep: float = DEFAULT_PHYSICS_TIMESTEP,
                  solver_iterations: int = 50, start_pose: Optional[Any] = None,
                  solver: str = 'dantzig', lidar_model: str = 'ideal',
-                 lidar_model_seed: Optional[int] = 0) -> None:
+                 lidar_model_seed: Optional[int] = 0,
+                 physics_host: Optional['BulletSim'] = None) -> None:
         for name, value in (('control_period', control_period),
                             ('physics_timestep', physics_timestep)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -196,19 +212,50 @@ class BulletSim:
         self._scan_offset = np.asarray(self.robot.base_scan_offset)
         self._no_noise = np.zeros(0)
         self._footprint_z = self.robot.base_footprint_to_base_link_z
-        self._client = pybullet.connect(pybullet.GUI if gui else pybullet.DIRECT)
-        if self._client < 0:
-            raise RuntimeError('cannot connect to PyBullet (%s)' % ('GUI' if gui else 'DIRECT'))
         self._robot_id = -1
         self._obstacle_ids: List[int] = []
         self._state: Optional[SimState] = None
-        self._build()
+        self._time = 0.0
+        if physics_host is None:
+            self._client = pybullet.connect(pybullet.GUI if gui else pybullet.DIRECT)
+            if self._client < 0:
+                raise RuntimeError('cannot connect to PyBullet (%s)'
+                                   % ('GUI' if gui else 'DIRECT'))
+            #: The sims of this PyBullet world, in the order their robots were loaded.
+            self._members: List['BulletSim'] = [self]
+            self._build()
+        else:
+            self._join(physics_host, gui)
+        self._load_robot()
         self._place(as_poses(None, 1, self.start_pose)[0])
         self._state = self._observe(collision=False)
 
     # -- construction -----------------------------------------------------------------------
+    def _join(self, host: 'BulletSim', gui: bool) -> None:
+        """Share ``host``'s PyBullet world: its client, floor and obstacles."""
+        if not isinstance(host, BulletSim) or host._client < 0:
+            raise ValueError('physics_host must be an open BulletSim, got %r' % (host,))
+        if gui:
+            raise ValueError("gui: a robot that joins another sim's world uses its client; "
+                             'open the GUI on the host')
+        for name in _SHARED_SETTINGS:
+            if getattr(self, name) != getattr(host, name):
+                raise ValueError('physics_host: %s differs (%r here, %r on the host): only '
+                                 'sims with the same settings share a world'
+                                 % (name, getattr(self, name), getattr(host, name)))
+        if self.world.obstacles != host.world.obstacles:
+            raise ValueError('physics_host: the host has other obstacles; only sims of the '
+                             'same world share one')
+        self._client = host._client
+        self._members = host._members
+        self._members.append(self)
+        self._plane_id = host._plane_id
+        self._obstacle_ids = host._obstacle_ids
+        self._obstacle_set = host._obstacle_set
+        self._field = host._field
+
     def _build(self) -> None:
-        """Create the whole world: floor, obstacles, robot (once, by the constructor)."""
+        """Create the world: floor and obstacles (once, by the constructor of its host)."""
         cid = self._client
         pybullet.setGravity(0, 0, -9.81, physicsClientId=cid)
         pybullet.setPhysicsEngineParameter(
@@ -242,6 +289,10 @@ class BulletSim:
             self._obstacle_ids.append(body)
         self._obstacle_set = frozenset(self._obstacle_ids)
         self._field = ObstacleField(self.world.obstacles)
+
+    def _load_robot(self) -> None:
+        """Load the robot into the world and set its friction and collision filter."""
+        cid = self._client
         x, y, yaw = self.start_pose
         with tempfile.TemporaryDirectory(prefix='turtlebot_sim_') as folder:
             # PyBullet loads files only: the physics subset of the URDF, read once here.
@@ -296,10 +347,10 @@ class BulletSim:
         Setting a link's collision filter makes PyBullet replace its broadphase proxy, which
         deletes every overlapping pair of that link with its cached contact points (a point
         still valid at the new pose would otherwise survive the reset and push the robot on the
-        first step). Group and mask are the ones the URDF loader gives the links of a movable
-        body without ``<contact>`` groups (Bullet's DefaultFilter and AllFilter), so what
-        collides with what is unchanged; links are refreshed in load order, so the new proxies
-        are ordered as in a fresh world.
+        first step). The group is the one the URDF loader gives the links of a movable body
+        (Bullet's DefaultFilter), the mask every other group, so the robot meets the floor and
+        the obstacles and no other robot; links are refreshed in load order, so the new
+        proxies are ordered as in a fresh world.
         """
         for link in self._robot_links:
             pybullet.setCollisionFilterGroupMask(self._robot_id, link, _ROBOT_FILTER_GROUP,
@@ -340,39 +391,80 @@ class BulletSim:
 
     def step(self, commands: np.ndarray) -> SimState:
         """Advance one control period with commands (1, 2) = (v [m/s], omega [rad/s])."""
-        goal_v, goal_w = self._goal(commands)
-        cid = self._client
-        dt = self.physics_timestep
-        max_step = self._max_ramp
-        check_contacts = False
-        if self._obstacle_ids:
-            travel = self.substeps * dt * (self.robot.max_linear_velocity + 0.1)
-            pose = self._state.pose
-            clearance = self._field.point_clearance(float(pose[0, 0]), float(pose[0, 1]))
-            check_contacts = clearance < _ROBOT_REACH + travel
-        collided = False
-        target = self._target
-        for _ in range(self.substeps):
-            if target[0] != goal_v or target[1] != goal_w:
-                target = (target[0] + min(max(goal_v - target[0], -max_step[0]), max_step[0]),
-                          target[1] + min(max(goal_w - target[1], -max_step[1]), max_step[1]))
-                self._apply_wheels(target)
+        if len(self._members) > 1:
+            raise RuntimeError('this robot shares its PyBullet world with %d others: step them '
+                               'all at once with BulletSim.step_together'
+                               % (len(self._members) - 1))
+        return BulletSim.step_together([self], [commands])[0]
+
+    @staticmethod
+    def step_together(sims: Sequence['BulletSim'], commands: Sequence[Any]) -> List[SimState]:
+        """Advance every robot of one PyBullet world one control period; their new states.
+
+        ``sims``: all the sims of the world (the host and those that joined it), in any
+        order; ``commands[i]``: the (1, 2) command of ``sims[i]``. Each robot gets exactly the
+        wheel commands, physics steps and contact checks that :meth:`step` gives a robot
+        alone in its world.
+        """
+        if not sims or len(commands) != len(sims):
+            raise ValueError('step_together: one command per sim, got %d sims and %d commands'
+                             % (len(sims), len(commands)))
+        first = sims[0]
+        if len(sims) != len(first._members) or any(
+                s._client != first._client or s not in first._members for s in sims):
+            raise ValueError('step_together: pass every sim of one PyBullet world, once each '
+                             '(%d sims share this one)' % len(first._members))
+        cid = first._client
+        dt = first.physics_timestep
+        goals = [sim._goal(c) for sim, c in zip(sims, commands)]
+        checks = [sim._near_obstacle() for sim in sims]
+        targets = [sim._target for sim in sims]
+        collided = [False] * len(sims)
+        for _ in range(first.substeps):
+            for i, sim in enumerate(sims):
+                target, (goal_v, goal_w) = targets[i], goals[i]
+                if target[0] != goal_v or target[1] != goal_w:
+                    ramp_v, ramp_w = sim._max_ramp
+                    target = (target[0] + min(max(goal_v - target[0], -ramp_v), ramp_v),
+                              target[1] + min(max(goal_w - target[1], -ramp_w), ramp_w))
+                    sim._apply_wheels(target)
+                    targets[i] = target
             pybullet.stepSimulation(physicsClientId=cid)
-            if check_contacts and not collided:
-                collided = self._touching_obstacle()
-        self._target = target
-        self._time += self.substeps * dt
-        self._state = self._observe(collision=collided, previous=self._state.pose[0])
-        return self._state
+            for i, sim in enumerate(sims):
+                if checks[i] and not collided[i]:
+                    collided[i] = sim._touching_obstacle()
+        states = []
+        for sim, target, hit in zip(sims, targets, collided):
+            sim._target = target
+            sim._time += sim.substeps * dt
+            sim._state = sim._observe(collision=hit, previous=sim._state.pose[0])
+            states.append(sim._state)
+        return states
+
+    def _near_obstacle(self) -> bool:
+        """Whether an obstacle is within reach this period (else no contact query is needed)."""
+        if not self._obstacle_ids:
+            return False
+        travel = self.substeps * self.physics_timestep * (self.robot.max_linear_velocity + 0.1)
+        pose = self._state.pose
+        clearance = self._field.point_clearance(float(pose[0, 0]), float(pose[0, 1]))
+        return clearance < _ROBOT_REACH + travel
 
     def close(self) -> None:
-        """Disconnect the PyBullet client (idempotent)."""
-        if self._client >= 0:
-            try:
+        """Remove the robot from a shared world, or disconnect the client (idempotent)."""
+        if self._client < 0:
+            return
+        members = self._members
+        if self in members:
+            members.remove(self)
+        try:
+            if members:  # the others go on: take only this robot out
+                pybullet.removeBody(self._robot_id, physicsClientId=self._client)
+            else:
                 pybullet.disconnect(physicsClientId=self._client)
-            except pybullet.error:
-                pass
-            self._client = -1
+        except pybullet.error:
+            pass
+        self._client = -1
 
     def __enter__(self) -> 'BulletSim':
         return self

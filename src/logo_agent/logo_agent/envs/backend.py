@@ -53,6 +53,7 @@ class SimBackend:
     def __init__(self, sim: Any, lidar_models: Sequence[str] = ()) -> None:
         self.sim = sim
         self._command = np.zeros((1, 2))
+        self._lockstep: Optional[Tuple['Lockstep', int]] = None
         self.lidar_models = tuple(lidar_models)
         self._lidar = None
         if self.lidar_models:
@@ -82,9 +83,52 @@ class SimBackend:
 
     def send(self, command: np.ndarray) -> None:
         self._command = np.asarray(command, dtype=np.float64).reshape(1, 2)
+        if self._lockstep is not None:
+            self._lockstep[0].send(self._lockstep[1], self._command)
 
     def receive(self) -> Reading:
+        if self._lockstep is not None:
+            return self._reading(self._lockstep[0].receive(self._lockstep[1]))
         return self._reading(self.sim.step(self._command))
+
+    def join(self, lockstep: 'Lockstep', index: int) -> None:
+        """Step from now on as robot ``index`` of ``lockstep`` (robots of one world)."""
+        self._lockstep = (lockstep, index)
 
     def close(self) -> None:
         self.sim.close()
+
+
+class Lockstep:
+    """The robots of one shared PyBullet world, stepped together (``BulletSim.step_together``).
+
+    A physics step moves every robot of a world, so a step is a round: every robot sends its
+    command, then each receives its state. The first receive of a round steps them all; a
+    receive before every robot has sent, or a second one in the same round, raises instead
+    of moving a robot on another's schedule.
+    """
+
+    def __init__(self, sims: Sequence[Any]) -> None:
+        self.sims = list(sims)
+        self._commands: list = [None] * len(self.sims)
+        self._states: Optional[list] = None
+        self._unread: set = set()
+
+    def send(self, index: int, command: np.ndarray) -> None:
+        if self._unread:
+            raise RuntimeError(f'robot {index} sent a command while robots '
+                               f'{sorted(self._unread)} of its shared world had not received '
+                               'the last step: they step together')
+        self._commands[index] = command
+
+    def receive(self, index: int) -> Any:
+        if self._states is None or index not in self._unread:
+            missing = [i for i, c in enumerate(self._commands) if c is None]
+            if missing:
+                raise RuntimeError(f'robot {index} waits for a step, but robots {missing} of '
+                                   'its shared world sent no command: they step together')
+            self._states = type(self.sims[0]).step_together(self.sims, self._commands)
+            self._commands = [None] * len(self.sims)
+            self._unread = set(range(len(self.sims)))
+        self._unread.discard(index)
+        return self._states[index]

@@ -8,7 +8,9 @@ observation). ``infos`` holds the ``info`` of the ended episodes only (by env in
 
 - :class:`InProcessEnvs`: the envs live in this process. Envs that step in two halves
   (:func:`split_step_env`, the robot envs) get every command before any reply is awaited, so
-  robots in other processes (ROS sim nodes, real robots) move at the same time.
+  robots in other processes (ROS sim nodes, real robots) move at the same time. The robots
+  of PyBullet envs share one physics world (``BulletSim(physics_host=...)``): one physics
+  step moves them all, each exactly as alone (bit for bit), for about 20% less physics.
 - :class:`SubprocessEnvs`: the envs are cut into ``workers + 1`` contiguous shares, one
   stepped in this process and one by each of ``workers`` worker processes, all at the same
   time. For simulators in this process (MuJoCo, PyBullet, kinematic) whose step costs more
@@ -35,6 +37,7 @@ from gymnasium import Wrapper
 from gymnasium.wrappers import OrderEnforcing, PassiveEnvChecker
 from logo_agent.core.config import ConfigError
 from logo_agent.envs import register_all
+from logo_agent.envs.backend import Lockstep, SimBackend
 import numpy as np
 
 LOG = logging.getLogger(__name__)
@@ -133,6 +136,22 @@ def _env_action(action: Any, discrete: bool) -> Any:
     return int(action) if discrete else action
 
 
+def _physics_host(env: Any) -> Optional[Any]:
+    """Return the BulletSim under a robot env that steps in two halves, or None."""
+    backend = getattr(split_step_env(env), 'backend', None)
+    sim = getattr(backend, 'sim', None)
+    if isinstance(backend, SimBackend) and callable(getattr(sim, 'step_together', None)):
+        return sim
+    return None
+
+
+def _joining(kwargs: Optional[Dict[str, Any]], host: Any) -> Dict[str, Any]:
+    """``kwargs`` for an env whose BulletSim joins ``host``'s PyBullet world."""
+    joined = dict(kwargs or {})
+    joined['backend_kwargs'] = dict(joined.get('backend_kwargs') or {}, physics_host=host)
+    return joined
+
+
 class InProcessEnvs:
     """``num_envs`` envs in this process (see the module docstring).
 
@@ -143,14 +162,25 @@ class InProcessEnvs:
     """
 
     def __init__(self, env_id: str, kwargs: Optional[Dict[str, Any]], num_envs: int,
-                 concurrent: bool = True) -> None:
+                 concurrent: bool = True, share_physics: bool = True) -> None:
         self.envs: List[Any] = []
+        host = None
         try:
             for _ in range(num_envs):
-                self.envs.append(make_env(env_id, kwargs))
+                self.envs.append(make_env(env_id, kwargs if host is None
+                                          else _joining(kwargs, host)))
+                if len(self.envs) == 1 and concurrent and share_physics and num_envs > 1:
+                    host = _physics_host(self.envs[0])
         except BaseException:
             self.close()
             raise
+        #: Whether the envs' robots share one PyBullet world (see the module docstring).
+        self.shared_physics = host is not None
+        if host is not None:
+            backends = [split_step_env(env).backend for env in self.envs]
+            lockstep = Lockstep([b.sim for b in backends])
+            for i, backend in enumerate(backends):
+                backend.join(lockstep, i)
         self.spec = EnvSpec.of(self.envs[0])
         self.discrete = hasattr(self.spec.action_space, 'n')
         self.split: List[Optional[Any]] = [
