@@ -42,6 +42,7 @@ are not the targets' numbers). Writes benchmarks/results/throughput.json and thr
 """
 import argparse
 import copy
+import math
 import multiprocessing
 import os
 from pathlib import Path
@@ -228,10 +229,16 @@ def bench_task(name: str, path: Path, args: argparse.Namespace, workdir: str
             trainer.close()
         trainers = {}
         split = not out['env_workers'] and cfg.env.num_envs > 1
+        # Where the envs step: all in the trainer's process; in two shares stepped at once
+        # (actions sent each step); two shares each collected whole, the second by a worker
+        # with its own copy of the policy (env.collect_in_workers).
+        placements = [('', [])] + ([('w1_', ['env.workers=1']),
+                                    ('c1_', ['env.workers=1', 'env.collect_in_workers=true'])]
+                                   if split else [])
         for v, extra in variants.items():
-            for workers in ([0, 1] if split else [0]):
-                tag = ('' if v == 'config' else 'fast_') + ('w1_' if workers else '')
-                more = extra + (['env.workers=1'] if workers else [])
+            for place, where in placements:
+                tag = ('' if v == 'config' else 'fast_') + place
+                more = extra + where
                 out.update(time_iterations(path, overrides + more, batch, args.iterations,
                                            os.path.join(workdir, f'{name}-{tag or "config"}'),
                                            f'iteration_{tag}'))
@@ -287,21 +294,24 @@ def table(results: Dict[str, Any]) -> str:
     """Markdown table of the results (one row per task)."""
     lines = ['| task | env 1 core | env 2 cores | rollout n=1 | rollout n=N (N) | update, '
              'config s | update, fast s | sb3 train() s | update / sb3: config, fast | '
-             'iteration steps/s (config) | iteration / 1-core stepping: config, fast |',
-             '|---|---|---|---|---|---|---|---|---|---|---|']
+             'iteration steps/s (config) | iteration / 1-core stepping: config, fast | '
+             'the same, fast, shares collected whole in two processes |',
+             '|---|---|---|---|---|---|---|---|---|---|---|---|']
     for name, r in results['tasks'].items():
         if 'error' in r:
-            lines.append(f"| {name} | {r['error']} |" + ' |' * 9)
+            lines.append(f"| {name} | {r['error']} |" + ' |' * 10)
             continue
         fast = _fast(r)
         it_fast = r.get('iteration_fast_over_env_1core', r['iteration_over_env_1core'])
+        shares = r.get('iteration_fast_c1_over_env_1core',
+                       r.get('iteration_c1_over_env_1core', math.nan))
         lines.append(
             f"| {name} | {r['env_1core']:.0f} | {r['env_2cores']:.0f} | {r['rollout_n1']:.0f} "
             f"| {r['rollout_nN']:.0f} ({r['num_envs']}) | {r['update_config_median_s']:.3f} "
             f"| {r[f'{fast}_median_s']:.3f} | {r['sb3_median_s']:.3f} | "
             f"{r['update_config_over_sb3']:.2f}, {r[f'{fast}_over_sb3']:.2f} "
             f"| {r['iteration_steps_per_s']:.0f} | {r['iteration_over_env_1core']:.2f}, "
-            f'{it_fast:.2f} |')
+            f'{it_fast:.2f} | {shares:.2f} |')
     return '\n'.join(lines)
 
 
@@ -327,12 +337,15 @@ def breakdown(results: Dict[str, Any]) -> str:
         if 'error' in r:
             continue
         one = r['batch'] / r['env_1core']
-        for tag, what in (('', 'config'), ('w1_', 'config'), ('fast_', 'fast'),
-                          ('fast_w1_', 'fast')):
+        for tag, what in (('', 'config'), ('w1_', 'config'), ('c1_', 'config'),
+                          ('fast_', 'fast'), ('fast_w1_', 'fast'), ('fast_c1_', 'fast')):
             key = f'iteration_{tag}'
             if f'{key}median_s' not in r:
                 continue
-            if 'w1' in tag:
+            if 'c1' in tag:
+                where = (f"{r['num_envs']}, `env.workers=1`, `env.collect_in_workers` (two "
+                         'shares collected whole, one by a worker)')
+            elif 'w1' in tag:
                 where = f"{r['num_envs']}, `env.workers=1` (trainer's process + 1 worker)"
             elif r['env_workers']:
                 where = f"{r['num_envs']}, {r['env_workers']} worker(s)"

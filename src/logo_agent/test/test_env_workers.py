@@ -20,6 +20,7 @@ from logo_agent.training.evaluation import EvaluationWorker
 from logo_agent.training.rollout import VectorRollout
 from logo_agent.training.rundir import read_metrics, TrainError
 from logo_agent.training.trainer import Trainer
+import numpy as np
 import pytest
 import torch
 import yaml
@@ -68,8 +69,11 @@ def _policy(rollout):
     return Policy(rollout.obs.shape[1], int(rollout.space.n), True, (16, 16))
 
 
-def test_workers_exit_on_close_and_the_rollout_cannot_be_used_after_a_worker_dies():
-    rollout = VectorRollout(KINEMATIC, {}, 4, seed=0, workers=2)
+@pytest.mark.parametrize('collect_in_workers', [False, True])
+def test_workers_exit_on_close_and_the_rollout_cannot_be_used_after_a_worker_dies(
+        collect_in_workers):
+    rollout = VectorRollout(KINEMATIC, {}, 4, seed=0, workers=2,
+                            collect_in_workers=collect_in_workers)
     pids = list(rollout.vec.pids)
     try:
         assert len(pids) == 2 and not any(_gone(p) for p in pids)
@@ -137,6 +141,50 @@ def test_env_workers_must_fit_the_env_count(tmp_path):
     path.write_text('env: {num_envs: 2, workers: -1}\n')
     with pytest.raises(ConfigError, match='env.workers'):
         load_config(str(path))
+
+
+def test_collecting_in_workers_needs_env_workers(tmp_path):
+    path = tmp_path / 'bad.yaml'
+    path.write_text('env: {num_envs: 2, collect_in_workers: true}\n')
+    with pytest.raises(ConfigError, match=r'^env.collect_in_workers: needs env.workers >= 1'):
+        load_config(str(path))
+    path.write_text('env: {num_envs: 2, workers: 1, collect_in_workers: 1}\n')
+    with pytest.raises(ConfigError, match='env.collect_in_workers: must be true or false'):
+        load_config(str(path))
+
+
+def test_a_run_whose_workers_collect_whole_shares_trains_and_resumes_alike(tmp_path):
+    # Two runs of 3 iterations: straight through, and 2 then resumed for the third. The
+    # workers' batches come from per-env streams seeded from the run's generator, which the
+    # checkpoint carries: the resumed run's rows equal the straight one's.
+    def run(name, iterations, resume=False):
+        path = tmp_path / f'{name}.yaml'
+        path.write_text(yaml.safe_dump({
+            'name': name, 'env': {'id': KINEMATIC, 'num_envs': 3, 'workers': 2,
+                                  'collect_in_workers': True,
+                                  'kwargs': {'reward': 'dense',
+                                             'task_overrides': {'episode_seconds': 2.0}}},
+            'algorithm': {'name': 'trpo', 'hidden': [16, 16], 'value_iters': 3},
+            'train': {'iterations': iterations, 'batch_size': 96, 'eval_every': 1000,
+                      'eval_episodes': 1, 'eval_worker': False, 'tensorboard': False,
+                      'plot': False, 'progress': False}}))
+        trainer = Trainer(load_config(str(path)), str(tmp_path / name), resume=resume)
+        try:
+            trainer.run()
+        finally:
+            trainer.close()
+        return read_metrics(str(tmp_path / name))
+
+    straight = run('straight', 3)
+    run('resumed', 2)
+    (tmp_path / 'resumed.yaml').write_text(
+        (tmp_path / 'resumed.yaml').read_text().replace('iterations: 2', 'iterations: 3'))
+    resumed = run('resumed', 3, resume=True)
+    keys = ('env_steps', 'train_return', 'improve_kl', 'value_loss')
+    assert len(straight) == len(resumed) == 3
+    np.testing.assert_array_equal([[float(r[k]) for k in keys] for r in resumed],
+                                  [[float(r[k]) for k in keys] for r in straight])
+    assert all(r['train_episodes'] > 0 for r in straight)
 
 
 def _train_config(tmp_path: Path, **train) -> Path:

@@ -12,7 +12,8 @@ from logo_agent.core.config import load_config
 from logo_agent.core.policies import Policy, RunningMeanStd
 from logo_agent.envs import register_all
 from logo_agent.envs.vector import InProcessEnvs
-from logo_agent.training.rollout import split_step_env, VectorRollout
+from logo_agent.training.rollout import (collect_steps, env_seeds, split_step_env,
+                                         VectorRollout)
 from logo_agent.training.rundir import read_metrics, TrainError
 from logo_agent.training.trainer import Trainer
 import numpy as np
@@ -122,6 +123,74 @@ def test_collect_is_bit_identical_to_stepping_the_envs_in_turn(env_id, kwargs, s
     finally:
         fast.close()
         ref.close()
+
+
+@pytest.mark.parametrize('env_id, kwargs', [
+    ('DelayedInvertedDoublePendulum-v5', {}),
+    ('logo_agent/KinematicWaypoint-v0', {'task_overrides': SHORT}),
+    ('logo_agent/BulletObstacle-v0', {'task_overrides': {'episode_seconds': 2.0}}),
+])
+def test_workers_collecting_whole_shares_give_each_share_collected_here(env_id, kwargs):
+    # Five envs over this process and two workers (shares of 1, 2 and 2 envs), each worker
+    # collecting its whole share with its own policy copy and one action stream per env.
+    # The reference collects each share in this process with the same per-env streams.
+    register_all()
+    n, seed, steps = 5, 11, 40
+    fast = VectorRollout(env_id, kwargs, n, seed=seed, workers=2, collect_in_workers=True)
+    bounds = fast.vec.bounds
+    shares = list(zip(bounds[:-1], bounds[1:]))
+    refs = [InProcessEnvs(env_id, kwargs, hi - lo) for lo, hi in shares]
+    try:
+        assert [hi - lo for lo, hi in shares] == [1, 2, 2] and len(fast.vec.processes) == 2
+        obs_dim = fast.obs.shape[1]
+        n_out = int(fast.space.n) if fast.discrete else int(fast.space.shape[0])
+        torch.manual_seed(3)
+        policy = Policy(obs_dim, n_out, fast.discrete, (16, 16), log_std_init=-0.5)
+        rms = RunningMeanStd(obs_dim)
+        rms.update(np.random.default_rng(0).normal(size=(50, obs_dim)))
+        gen_fast, gen_ref = torch.Generator().manual_seed(7), torch.Generator().manual_seed(7)
+        state = [(ref.reset([seed + lo + j for j in range(hi - lo)]), np.zeros(hi - lo))
+                 for ref, (lo, hi) in zip(refs, shares)]
+        ended = 0
+        for it in range(2):   # the second batch goes on from where the first stopped
+            batch, finished, _ = fast.collect(policy, rms, steps, gen_fast)
+            seeds = env_seeds(gen_ref, n)
+            parts = []
+            for p, (ref, (lo, hi)) in enumerate(zip(refs, shares)):
+                gens = [torch.Generator().manual_seed(s) for s in seeds[lo:hi]]
+                part = collect_steps(ref, state[p][0], state[p][1], policy, rms, steps, gens)
+                state[p] = (part.obs, part.episode_return)
+                parts.append(part)
+            np.testing.assert_array_equal(batch.raw_obs,
+                                          np.concatenate([p.raw_obs for p in parts], 1))
+            for name, field in (('actions', 'actions'), ('log_probs', 'log_probs'),
+                                ('rewards', 'rewards'), ('terminated', 'terminated')):
+                np.testing.assert_array_equal(
+                    getattr(batch, name).numpy(),
+                    np.concatenate([getattr(p, field) for p in parts], 1).astype(
+                        getattr(batch, name).numpy().dtype))
+            trunc = np.concatenate([p.truncated for p in parts], 1)
+            trunc[-1] |= ~batch.terminated.numpy()[-1]
+            np.testing.assert_array_equal(batch.truncated.numpy(), trunc)
+            # Episodes that ended, by step then env (global index), as one vector would list
+            # them.
+            events = sorted((t, lo + i, r) for p, (lo, _) in zip(parts, shares)
+                            for t, i, r in p.ended)
+            assert finished == [r for _, _, r in events]
+            np.testing.assert_array_equal(fast.obs, np.concatenate([p.obs for p in parts]))
+            np.testing.assert_array_equal(fast.episode_return,
+                                          np.concatenate([p.episode_return for p in parts]))
+            ended += len(events)
+        assert ended > 0   # resets happened inside the compared batches
+    finally:
+        fast.close()
+        for ref in refs:
+            ref.close()
+
+
+def test_collecting_in_workers_needs_workers():
+    with pytest.raises(ValueError, match='needs workers >= 1'):
+        VectorRollout('CartPole-v1', {}, 2, seed=0, collect_in_workers=True)
 
 
 def test_robot_envs_get_every_command_before_any_reply_is_awaited(record_backend_calls):

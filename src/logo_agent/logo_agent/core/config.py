@@ -41,6 +41,13 @@ class EnvConfig:
     # (same batches bit for bit). Pays off when an env step costs more than a pipe round trip
     # (benchmarks/results/rollout_workers.md); ROS envs always step in the trainer's process.
     workers: int = 0
+    # With workers >= 1: each worker collects its whole share of the batch with its own copy
+    # of the policy (one message per batch instead of one per step), and every env draws
+    # its actions from a stream of its own, seeded from the run's. Other batches than with
+    # false (one stream for all envs), the same statistics; the policy's forward pass on a
+    # share of the envs rounds differently from one on all, so the batch depends on the
+    # share sizes. Pays off where one env step is cheap next to a pipe round trip (MuJoCo).
+    collect_in_workers: bool = False
     # Task name written into checkpoints (robot tasks); None for MuJoCo.
     task: Optional[str] = None
 
@@ -50,6 +57,10 @@ class EnvConfig:
         _require(0 <= self.workers <= self.num_envs, 'env.workers',
                  'must be 0 (envs in the trainer process) or 1..env.num_envs '
                  f'({self.num_envs}) worker processes, got {self.workers}')
+        _require(isinstance(self.collect_in_workers, bool), 'env.collect_in_workers',
+                 f'must be true or false, got {self.collect_in_workers!r}')
+        _require(not self.collect_in_workers or self.workers >= 1, 'env.collect_in_workers',
+                 'needs env.workers >= 1 (the processes that collect the shares)')
 
 
 @dataclasses.dataclass(frozen=True)

@@ -26,7 +26,7 @@ forward pass once and doing the few matrix products by hand costs about half wha
 """
 import math
 import os
-from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
+from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import torch
@@ -253,9 +253,12 @@ class Policy(nn.Module):
         return self._sample_from(self.net(obs), generator)
 
     def sample_with_log_prob(self, obs: torch.Tensor,
-                             generator: Optional[torch.Generator] = None
+                             generator: Union[None, torch.Generator,
+                                              Sequence[torch.Generator]] = None
                              ) -> Tuple[torch.Tensor, torch.Tensor]:
         """Return (a ~ pi(.|s), log pi(a|s)) from one forward pass.
+
+        ``generator``: one stream for the whole batch, or a list of one per row (per env).
 
         The same numbers as :meth:`sample` then :meth:`log_prob` on the same ``obs`` (the
         network's output is deterministic), at one forward pass instead of two: a rollout
@@ -266,7 +269,15 @@ class Policy(nn.Module):
         return actions, self._log_prob_of(out, actions)
 
     def _sample_from(self, out: torch.Tensor,
-                     generator: Optional[torch.Generator]) -> torch.Tensor:
+                     generator: Union[None, torch.Generator, Sequence[torch.Generator]]
+                     ) -> torch.Tensor:
+        if isinstance(generator, (list, tuple)):
+            # One generator per row (per env): each row's draw depends on its own stream only.
+            if len(generator) != out.shape[0]:
+                raise ValueError(f'one generator per row: got {len(generator)} for '
+                                 f'{out.shape[0]} rows')
+            return torch.cat([self._sample_from(out[i:i + 1], g)
+                              for i, g in enumerate(generator)])
         if self.discrete:
             probs = torch.softmax(out, -1).reshape(-1, out.shape[-1])
             draw = torch.multinomial(probs, 1, generator=generator)

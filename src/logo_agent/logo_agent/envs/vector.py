@@ -284,12 +284,12 @@ def serve(conn: Connection, open_resource: Callable[[], Any],
         conn.close()
 
 
-def _env_worker(conn: Connection, env_id: str, kwargs: Optional[Dict[str, Any]], count: int
-                ) -> None:
-    """Run a worker: make ``count`` envs, then serve reset / step / close messages."""
-    serve(conn, lambda: InProcessEnvs(env_id, kwargs, count, concurrent=False),
+def _env_worker(conn: Connection, env_id: str, kwargs: Optional[Dict[str, Any]], count: int,
+                handlers: Dict[str, Callable[[Any, Any], Any]]) -> None:
+    """Run a worker: make ``count`` envs, then serve reset / step / ``handlers`` / close."""
+    serve(conn, lambda: InProcessEnvs(env_id, kwargs, count),
           {'step': lambda envs, actions: envs.step(actions),
-           'reset': lambda envs, seeds: envs.reset(seeds)},
+           'reset': lambda envs, seeds: envs.reset(seeds), **handlers},
           hello=lambda envs: envs.spec)
 
 
@@ -352,12 +352,16 @@ class SubprocessEnvs:
     """
 
     def __init__(self, env_id: str, kwargs: Optional[Dict[str, Any]], num_envs: int,
-                 workers: int, context: Any = None) -> None:
+                 workers: int, context: Any = None,
+                 handlers: Optional[Dict[str, Callable[[Any, Any], Any]]] = None) -> None:
         if not 1 <= workers <= num_envs:
             raise ValueError(f'workers must be in 1..{num_envs} (the env count), got '
                              f'{workers}')
         ctx = context or worker_context()
         self.env_id = env_id
+        #: Further commands: ``name -> fn(envs, arg)``, run on each share's InProcessEnvs
+        #: (module-level functions: they reach the workers by reference).
+        self.handlers = dict(handlers or {})
         self.bounds = [p * num_envs // (workers + 1) for p in range(workers + 2)]
         self.conns: List[Connection] = []
         self.processes: List[Any] = []
@@ -367,7 +371,8 @@ class SubprocessEnvs:
             for w in range(workers):
                 parent, child = ctx.Pipe()
                 count = self.bounds[w + 2] - self.bounds[w + 1]
-                proc = ctx.Process(target=_env_worker, args=(child, env_id, kwargs, count),
+                proc = ctx.Process(target=_env_worker,
+                                   args=(child, env_id, kwargs, count, self.handlers),
                                    name=f'env-worker-{w}', daemon=True)
                 proc.start()
                 child.close()  # the worker holds the only other end: its death is our EOF
@@ -412,11 +417,25 @@ class SubprocessEnvs:
             raise EnvWorkerError(f'{self._what(w)} died (exit code '
                                  f'{self.processes[w].exitcode})') from None
         try:
-            here = [] if self.local is None else [getattr(self.local, command)(args[0])]
+            if self.local is None:
+                here = []
+            elif command in self.handlers:
+                here = [self.handlers[command](self.local, args[0])]
+            else:
+                here = [getattr(self.local, command)(args[0])]
         except BaseException:
             self._broken = True  # the workers' replies are never read: out of step
             raise
         return here + [self._receive(w) for w in range(len(self.conns))]
+
+    def call_shares(self, command: str, args: Sequence[Any]) -> List[Any]:
+        """Run handler ``command`` on every share at once, ``args[p]`` for share ``p``.
+
+        Returns the results in share order (share 0's only when it is in this process).
+        """
+        if command not in self.handlers:
+            raise ValueError(f'no handler for {command!r}: pass it in handlers')
+        return self._call(command, args)
 
     def _shares(self, values: Sequence[Any]) -> List[Any]:
         return [values[self.bounds[p]:self.bounds[p + 1]] for p in range(len(self.bounds) - 1)]

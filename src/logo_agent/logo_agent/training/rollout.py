@@ -9,7 +9,7 @@ the batch is the same as stepping the envs one after the other (tested bit for b
 """
 import logging
 import math
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple, Union
 
 from logo_agent.algo.logo import Batch
 from logo_agent.core.policies import Policy, RunningMeanStd
@@ -20,6 +20,142 @@ import numpy as np
 import torch
 
 LOG = logging.getLogger(__name__)
+
+
+class Steps(NamedTuple):
+    """``steps_per_env`` steps of a set of envs, as plain arrays (time-major, (T, n, ...)).
+
+    ``ended``, ``successes`` and ``collisions`` list ``(t, env, value)`` per ended episode
+    (its return, ``info['is_success']``, ``info['collision']``), in the order the episodes
+    ended, env order within a step. ``obs`` and ``episode_return`` are where the envs stand
+    after the last step (the next collect goes on from there).
+    """
+
+    raw_obs: np.ndarray
+    raw_next_obs: np.ndarray
+    actions: np.ndarray
+    log_probs: np.ndarray
+    rewards: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray       # the envs' own truncations (not the batch cut)
+    succeeded: np.ndarray
+    reports_success: bool
+    ended: List[Tuple[int, int, float]]
+    successes: List[Tuple[int, int, float]]
+    collisions: List[Tuple[int, int, float]]
+    obs: np.ndarray
+    episode_return: np.ndarray
+
+
+def collect_steps(vec: Any, obs: np.ndarray, episode_return: np.ndarray, policy: Policy,
+                  rms: RunningMeanStd, steps_per_env: int,
+                  generator: Union[torch.Generator, Sequence[torch.Generator]]) -> Steps:
+    """Step the envs of ``vec`` (standing at ``obs``) ``steps_per_env`` times with ``policy``.
+
+    One batched forward pass per step for all envs; actions from ``generator``, or from
+    ``generator[i]`` for env ``i``. ``episode_return`` is not modified (the result has the
+    new one).
+    """
+    n, dtype = vec.num_envs, next(policy.parameters()).dtype
+    spec = vec.spec
+    space = spec.action_space
+    discrete = hasattr(space, 'n')
+    raw = np.zeros((steps_per_env, n) + obs.shape[1:])
+    raw_next = np.zeros_like(raw)
+    rewards = np.zeros((steps_per_env, n))
+    term = np.zeros((steps_per_env, n), dtype=bool)
+    trunc = np.zeros((steps_per_env, n), dtype=bool)
+    succeeded = np.zeros((steps_per_env, n), dtype=bool)
+    reports_success = False
+    acts, logps = [], []
+    ended: List[Tuple[int, int, float]] = []
+    successes: List[Tuple[int, int, float]] = []
+    collisions: List[Tuple[int, int, float]] = []
+    episode_return = np.array(episode_return, dtype=np.float64)
+    for t in range(steps_per_env):
+        raw[t] = obs
+        x = torch.as_tensor(rms.normalize(obs), dtype=dtype)
+        with torch.no_grad():
+            a, logp = policy.sample_with_log_prob(x, generator=generator)
+        logps.append(logp)
+        acts.append(a)
+        a_np = a.numpy()
+        step = vec.step(a_np if discrete else np.clip(a_np, space.low, space.high))
+        rewards[t], term[t], trunc[t] = step.reward, step.terminated, step.truncated
+        raw_next[t] = step.obs
+        episode_return += step.reward
+        for i in np.flatnonzero(step.terminated | step.truncated):
+            i = int(i)
+            info = step.infos[i]
+            ended.append((t, i, float(episode_return[i])))
+            if 'is_success' in info:
+                reports_success = True
+                successes.append((t, i, float(info['is_success'])))
+                succeeded[t, i] = bool(step.terminated[i] and info['is_success'])
+            if 'collision' in info:
+                collisions.append((t, i, float(bool(info['collision']))))
+            episode_return[i] = 0.0
+        obs = step.next_obs
+    return Steps(raw, raw_next, torch.stack(acts).numpy(), torch.stack(logps).numpy(), rewards,
+                 term, trunc, succeeded, reports_success, ended, successes, collisions, obs,
+                 episode_return)
+
+
+def env_seeds(generator: torch.Generator, count: int) -> List[int]:
+    """Seeds of ``count`` per-env action streams, drawn from ``generator``."""
+    return [int(s) for s in torch.randint(0, 2 ** 62, (count,), generator=generator)]
+
+
+def policy_blob(policy: Policy) -> Dict[str, Any]:
+    """Return the policy as plain data (architecture, parameters) for a worker process."""
+    return {'args': (policy.obs_dim, policy.action_dim, policy.discrete, tuple(policy.hidden),
+                     policy.activation),
+            'state': {k: v.detach().numpy().copy() for k, v in policy.state_dict().items()}}
+
+
+def policy_from_blob(blob: Dict[str, Any]) -> Policy:
+    """Rebuild :func:`policy_blob`'s policy: the same parameters, bit for bit."""
+    policy = Policy(*blob['args'])
+    state = {k: torch.from_numpy(v) for k, v in blob['state'].items()}
+    policy = policy.to(next(iter(state.values())).dtype)
+    policy.load_state_dict(state)
+    return policy
+
+
+def collect_share(vec: Any, arg: Tuple[Any, ...]) -> Steps:
+    """Collect one share of the batch (the ``collect`` command of an env worker).
+
+    ``arg``: (policy blob, (rms mean, rms var), steps per env, the share's env seeds, its
+    envs' observations, their episode returns).
+    """
+    blob, (mean, var), steps_per_env, seeds, obs, episode_return = arg
+    rms = RunningMeanStd(len(mean))
+    rms.mean, rms.var = np.asarray(mean, dtype=np.float64), np.asarray(var, dtype=np.float64)
+    generators = [torch.Generator().manual_seed(int(s)) for s in seeds]
+    with torch.no_grad():
+        return collect_steps(vec, np.asarray(obs), episode_return, policy_from_blob(blob),
+                             rms, steps_per_env, generators)
+
+
+def merge_steps(parts: Sequence[Steps], starts: Sequence[int]) -> Steps:
+    """One :class:`Steps` from shares of the envs (share ``p``'s envs start at ``starts[p]``).
+
+    Arrays are joined along the env axis; ended episodes are listed by step, then env, as
+    if all envs had been stepped together.
+    """
+    def joined(field: str) -> np.ndarray:
+        return np.concatenate([getattr(p, field) for p in parts], axis=1)
+
+    def events(field: str) -> List[Tuple[int, int, float]]:
+        return sorted((t, start + i, v) for p, start in zip(parts, starts)
+                      for t, i, v in getattr(p, field))
+
+    return Steps(joined('raw_obs'), joined('raw_next_obs'), joined('actions'),
+                 joined('log_probs'), joined('rewards'), joined('terminated'),
+                 joined('truncated'), joined('succeeded'),
+                 any(p.reports_success for p in parts), events('ended'), events('successes'),
+                 events('collisions'), np.concatenate([p.obs for p in parts]),
+                 np.concatenate([p.episode_return for p in parts]))
 
 
 class VectorRollout:
@@ -44,13 +180,21 @@ class VectorRollout:
     """
 
     def __init__(self, env_id: str, kwargs: Dict[str, Any], num_envs: int, seed: int,
-                 concurrent: bool = True, workers: int = 0, context: Any = None) -> None:
+                 concurrent: bool = True, workers: int = 0, context: Any = None,
+                 collect_in_workers: bool = False) -> None:
         if workers and uses_ros(env_id, kwargs):
             LOG.info('env.workers ignored for %s: ROS envs step concurrently in this process',
                      env_id)
-            workers = 0
+            workers, collect_in_workers = 0, False
+        if collect_in_workers and not workers:
+            raise ValueError('collect_in_workers needs workers >= 1 (the processes that '
+                             'collect the shares)')
         self.workers = int(workers)
-        self.vec: Any = (SubprocessEnvs(env_id, kwargs, num_envs, self.workers, context)
+        #: Each share of the envs collects its whole part of a batch, with its own copy of
+        #: the policy and one action stream per env (see :meth:`collect`).
+        self.collect_in_workers = bool(collect_in_workers)
+        self.vec: Any = (SubprocessEnvs(env_id, kwargs, num_envs, self.workers, context,
+                                        handlers={'collect': collect_share})
                          if self.workers else InProcessEnvs(env_id, kwargs, num_envs,
                                                             concurrent))
         try:
@@ -91,7 +235,8 @@ class VectorRollout:
                 generator: torch.Generator) -> Tuple[Batch, List[float], Dict[str, float]]:
         """Step every env ``steps_per_env`` times with ``policy``; return the batch.
 
-        Actions are drawn from ``generator``. Returns (batch, the returns of the episodes
+        Actions are drawn from ``generator`` (with ``collect_in_workers``: from one stream
+        per env, each seeded from ``generator``). Returns (batch, the returns of the episodes
         that ended in it, in the order they ended, env order within a step, and the
         training success/collision rates of those episodes: NaN when none ended or the env
         does not report them).
@@ -101,54 +246,44 @@ class VectorRollout:
         ``truncated`` stay apart, and the last step is marked truncated where it did not
         terminate (the batch is cut there).
         """
-        n, dtype = self.num_envs, next(policy.parameters()).dtype
-        raw = np.zeros((steps_per_env, n) + self.obs.shape[1:])
-        raw_next = np.zeros_like(raw)
-        rewards = np.zeros((steps_per_env, n))
-        term = np.zeros((steps_per_env, n), dtype=bool)
-        trunc = np.zeros((steps_per_env, n), dtype=bool)
-        succeeded = np.zeros((steps_per_env, n), dtype=bool)
-        reports_success = False
-        acts, logps, finished = [], [], []
-        successes, collisions = [], []
-        for t in range(steps_per_env):
-            raw[t] = self.obs
-            x = torch.as_tensor(rms.normalize(self.obs), dtype=dtype)
-            with torch.no_grad():
-                a, logp = policy.sample_with_log_prob(x, generator=generator)
-            logps.append(logp)
-            acts.append(a)
-            a_np = a.numpy()
-            step = self.vec.step(a_np if self.discrete
-                                 else np.clip(a_np, self.space.low, self.space.high))
-            rewards[t], term[t], trunc[t] = step.reward, step.terminated, step.truncated
-            raw_next[t] = step.obs
-            self.episode_return += step.reward
-            for i in np.flatnonzero(step.terminated | step.truncated):
-                info = step.infos[int(i)]
-                finished.append(float(self.episode_return[i]))
-                if 'is_success' in info:
-                    reports_success = True
-                    successes.append(float(info['is_success']))
-                    succeeded[t, i] = bool(step.terminated[i] and info['is_success'])
-                if 'collision' in info:
-                    collisions.append(float(bool(info['collision'])))
-                self.episode_return[i] = 0.0
-            self.obs = step.next_obs
+        if self.collect_in_workers:
+            steps = self._collect_shares(policy, rms, steps_per_env, generator)
+        else:
+            steps = collect_steps(self.vec, self.obs, self.episode_return, policy, rms,
+                                  steps_per_env, generator)
+        self.obs, self.episode_return = steps.obs, steps.episode_return
+        dtype = next(policy.parameters()).dtype
         # The rollout is cut after steps_per_env: GAE bootstraps there (like truncation).
-        trunc[-1] |= ~term[-1]
+        trunc = steps.truncated.copy()
+        trunc[-1] |= ~steps.terminated[-1]
         batch = Batch(
-            obs=torch.as_tensor(rms.normalize(raw), dtype=dtype),
-            next_obs=torch.as_tensor(rms.normalize(raw_next), dtype=dtype),
-            raw_obs=raw,
-            actions=torch.stack(acts),
-            log_probs=torch.stack(logps),
-            rewards=torch.as_tensor(rewards, dtype=dtype),
-            terminated=torch.as_tensor(term), truncated=torch.as_tensor(trunc),
-            succeeded=torch.as_tensor(succeeded) if reports_success else None)
+            obs=torch.as_tensor(rms.normalize(steps.raw_obs), dtype=dtype),
+            next_obs=torch.as_tensor(rms.normalize(steps.raw_next_obs), dtype=dtype),
+            raw_obs=steps.raw_obs,
+            actions=torch.as_tensor(steps.actions),
+            log_probs=torch.as_tensor(steps.log_probs),
+            rewards=torch.as_tensor(steps.rewards, dtype=dtype),
+            terminated=torch.as_tensor(steps.terminated), truncated=torch.as_tensor(trunc),
+            succeeded=torch.as_tensor(steps.succeeded) if steps.reports_success else None)
+        successes, collisions = [e[2] for e in steps.successes], [e[2] for e in steps.collisions]
         extra = {'train_success_rate': float(np.mean(successes)) if successes else math.nan,
                  'train_collision_rate': float(np.mean(collisions)) if collisions else math.nan}
-        return batch, finished, extra
+        return batch, [e[2] for e in steps.ended], extra
+
+    def _collect_shares(self, policy: Policy, rms: RunningMeanStd, steps_per_env: int,
+                        generator: torch.Generator) -> 'Steps':
+        """Each share of the envs collects its whole part of the batch, the workers' at once."""
+        vec = self.vec
+        seeds = env_seeds(generator, self.num_envs)
+        bounds = vec.bounds
+        shares = [(lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:])]
+        blob = policy_blob(policy)
+        args = [(blob, (rms.mean, rms.var), steps_per_env, seeds[lo:hi], self.obs[lo:hi],
+                 self.episode_return[lo:hi]) for lo, hi in shares]
+        parts = vec.call_shares('collect', args)
+        if vec.local is None:
+            shares = shares[1:]
+        return merge_steps(parts, [lo for lo, _ in shares])
 
     def close(self) -> None:
         """Close the envs (and their workers); idempotent."""

@@ -159,7 +159,8 @@ class Trainer:
         context = worker_context(PRELOAD)
         try:
             self.rollout = VectorRollout(cfg.env.id, cfg.env.kwargs, cfg.env.num_envs, tr.seed,
-                                         workers=cfg.env.workers, context=context)
+                                         workers=cfg.env.workers, context=context,
+                                         collect_in_workers=cfg.env.collect_in_workers)
         except EnvWorkerError as exc:
             raise TrainError(str(exc)) from None
         #: In-process evaluation env (serial evaluation), or None with an evaluation worker.
