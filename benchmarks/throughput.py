@@ -22,7 +22,9 @@ logo_waypoint.yaml). For each, in one run:
   evaluation) at the config's batch size, steps/s, with the config's settings and the fast
   ones; where the config keeps its envs in the trainer's process, each also with
   ``env.workers=1`` (the envs in two shares, the trainer's process and one worker: stepping
-  on two cores, the same batches);
+  on two cores, the same batches) and with ``env.workers=1`` and ``env.collect_in_workers``
+  (each share collects its whole part of the batch with its own copy of the policy: one
+  exchange per batch; other action draws, the same statistics);
 - ratios: ``update / sb3`` (target <= 0.6) and ``iteration time / (batch / env_1core)``, the
   whole iteration against what one core needs just to step the env for that batch with random
   actions (target <= 1.5).

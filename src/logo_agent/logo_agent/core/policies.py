@@ -272,17 +272,26 @@ class Policy(nn.Module):
                      generator: Union[None, torch.Generator, Sequence[torch.Generator]]
                      ) -> torch.Tensor:
         if isinstance(generator, (list, tuple)):
-            # One generator per row (per env): each row's draw depends on its own stream only.
-            if len(generator) != out.shape[0]:
-                raise ValueError(f'one generator per row: got {len(generator)} for '
-                                 f'{out.shape[0]} rows')
-            return torch.cat([self._sample_from(out[i:i + 1], g)
-                              for i, g in enumerate(generator)])
+            return self._sample_rows(out, generator)
         if self.discrete:
             probs = torch.softmax(out, -1).reshape(-1, out.shape[-1])
             draw = torch.multinomial(probs, 1, generator=generator)
             return draw.reshape(out.shape[:-1])
         noise = torch.randn(out.shape, generator=generator, dtype=out.dtype)
+        return out + self.log_std.exp() * noise
+
+    def _sample_rows(self, out: torch.Tensor, generators: Sequence[torch.Generator]
+                     ) -> torch.Tensor:
+        """Draw row ``i`` of ``out`` (one env) from ``generators[i]`` alone."""
+        if len(generators) != out.shape[0]:
+            raise ValueError(f'one generator per row: got {len(generators)} for '
+                             f'{out.shape[0]} rows')
+        if self.discrete:
+            probs = torch.softmax(out, -1)
+            return torch.cat([torch.multinomial(probs[i:i + 1], 1, generator=g)
+                              for i, g in enumerate(generators)]).reshape(out.shape[:-1])
+        noise = torch.cat([torch.randn((1,) + out.shape[1:], generator=g, dtype=out.dtype)
+                           for g in generators])
         return out + self.log_std.exp() * noise
 
 

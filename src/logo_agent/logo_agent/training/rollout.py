@@ -6,6 +6,14 @@ in ``workers`` worker processes (:class:`~logo_agent.envs.vector.SubprocessEnvs`
 in-process simulators: each worker steps its share of the envs while the others step
 theirs). Either way each step is one batched forward pass of the policy for all N envs, and
 the batch is the same as stepping the envs one after the other (tested bit for bit).
+
+With ``collect_in_workers`` each share of the envs (the trainer's and each worker's)
+collects its whole part of the batch with its own copy of the policy, one forward pass per
+step for the share's envs, and every env draws its actions from a stream of its own
+(:func:`env_seeds`): the processes exchange one message per batch instead of one per step.
+The shares are merged (:func:`merge_steps`) into the batch all envs stepped together would
+give with those streams and that rounding (tested bit for bit against each share collected
+in this process).
 """
 import logging
 import math
@@ -183,7 +191,8 @@ class VectorRollout:
                  concurrent: bool = True, workers: int = 0, context: Any = None,
                  collect_in_workers: bool = False) -> None:
         if workers and uses_ros(env_id, kwargs):
-            LOG.info('env.workers ignored for %s: ROS envs step concurrently in this process',
+            LOG.info('env.workers%s ignored for %s: ROS envs step concurrently in this '
+                     'process', ' and env.collect_in_workers' if collect_in_workers else '',
                      env_id)
             workers, collect_in_workers = 0, False
         if collect_in_workers and not workers:
