@@ -170,6 +170,16 @@ def value_at(points: List[Tuple[int, float]], steps: int) -> float:
     return before[-1] if before else math.nan
 
 
+def _pct(value: float) -> str:
+    """Format a percentage for the table: '-' without the reference runs (NaN)."""
+    return f'{value:.0f}%' if math.isfinite(value) else '-'
+
+
+def _count(value: float) -> str:
+    """Format a count for the table: '-' where it is unknown (NaN)."""
+    return '-' if isinstance(value, float) and math.isnan(value) else str(value)
+
+
 def _median_steps(runs, target: float) -> float:
     """Median over seeds of the first env step whose evaluation reached ``target``.
 
@@ -226,8 +236,10 @@ def summary(runs_dir: str, out_dir: str, archive: str = ARCHIVE, variant: str = 
                                              for p in seeds.values()])),
                 'final_mean': float(np.mean([p[-1][1] for p in seeds.values()])),
                 'best_mean': float(np.mean([max(v for _, v in p) for p in seeds.values()])),
+                # Unknown (NaN) without expert runs to set the target, not 0.
                 'seeds_reaching_80pct': sum(
-                    1 for p in seeds.values() if any(v >= target for _, v in p)),
+                    1 for p in seeds.values() if any(v >= target for _, v in p))
+                if math.isfinite(target) else math.nan,
                 'median_steps_to_80pct': _median_steps(seeds.values(), target)})
         ax.axhline(BEHAVIOR_RETURN[task], color='k', ls='--', lw=1, label='behavior data')
         ax.set_xlabel('environment steps')
@@ -263,8 +275,8 @@ def summary(runs_dir: str, out_dir: str, archive: str = ARCHIVE, variant: str = 
         lines.append(
             f"| {r['task']} | {r['method']} | {r['seeds']} | {r['equal_steps']:,} / "
             f"{r['max_steps']:,} | {r['return_at_equal_steps']:.0f} ± {r['std']:.0f} | "
-            f"{r['pct_expert']:.0f}% | {r['pct_behavior']:.0f}% | {r['last5_mean']:.0f} | "
-            f"{r['best_mean']:.0f} | {r['seeds_reaching_80pct']} | "
+            f"{_pct(r['pct_expert'])} | {_pct(r['pct_behavior'])} | {r['last5_mean']:.0f} | "
+            f"{r['best_mean']:.0f} | {_count(r['seeds_reaching_80pct'])} | "
             f"{f'{steps:,.0f}' if math.isfinite(steps) else '-'} |")
     text = '\n'.join(lines) + '\n'
     print(text)

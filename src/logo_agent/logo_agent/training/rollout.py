@@ -180,7 +180,8 @@ class VectorRollout:
     (:class:`~logo_agent.envs.vector.SubprocessEnvs`; ``envs`` is empty). Robot envs on
     the ROS backend always live in this process (their robots already run elsewhere and step
     concurrently); for them ``workers`` is ignored, with a log line. ``context``: the
-    multiprocessing context of the workers.
+    multiprocessing context of the workers. ``collect_in_workers`` (with ``workers``): each
+    share collects its whole part of a batch (see the module docstring).
 
     Episodes run on across :meth:`collect` calls until :meth:`reseed` (the trainer reseeds
     before every batch: fresh episodes). :attr:`spec` describes the env (spaces, the robot
