@@ -199,15 +199,22 @@ def _train_config(tmp_path: Path, **train) -> Path:
     return path
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start_training(tmp_path: Path):
     cfg = _train_config(tmp_path)
     log = open(tmp_path / 'train.log', 'w', encoding='utf-8')
     env = dict(os.environ, OMP_NUM_THREADS='1')
     # A session of its own: SIGINT to its process group is what a terminal's Ctrl-C sends.
+    # SIGINT as a terminal leaves it: a suite started as a background job of a script
+    # inherits SIGINT ignored, and a trainer that inherits that rightly ignores Ctrl-C.
     proc = subprocess.Popen([sys.executable, '-X', 'faulthandler', '-m', 'logo_agent.cli',
                              'train', str(cfg),
                              '--run-dir', str(tmp_path / 'run')], stdout=log,
-                            stderr=subprocess.STDOUT, env=env, start_new_session=True)
+                            stderr=subprocess.STDOUT, env=env, start_new_session=True,
+                            preexec_fn=_default_sigint)
     metrics = tmp_path / 'run' / 'metrics.csv'
     end = time.monotonic() + 120
     while time.monotonic() < end and proc.poll() is None:
