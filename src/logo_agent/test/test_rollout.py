@@ -62,6 +62,17 @@ def sequential_collect(rollout, policy, rms, steps_per_env, generator):
             finished, successes)
 
 
+def _policy_and_normaliser(rollout):
+    """Return a small seeded policy for the rollout's spaces and a normaliser fit to N(0, 1)."""
+    obs_dim = rollout.obs.shape[1]
+    n_out = int(rollout.space.n) if rollout.discrete else int(rollout.space.shape[0])
+    torch.manual_seed(3)
+    policy = Policy(obs_dim, n_out, rollout.discrete, (16, 16), log_std_init=-0.5)
+    rms = RunningMeanStd(obs_dim)
+    rms.update(np.random.default_rng(0).normal(size=(50, obs_dim)))
+    return policy, rms
+
+
 @pytest.mark.parametrize('workers', [0, 2])
 @pytest.mark.parametrize('env_id, kwargs, split', [
     ('logo_agent/KinematicWaypoint-v0', {'task_overrides': SHORT}, True),
@@ -85,12 +96,7 @@ def test_collect_is_bit_identical_to_stepping_the_envs_in_turn(env_id, kwargs, s
             # PyBullet robots in this process share one physics world (stepped together).
             assert fast.vec.shared_physics == env_id.startswith('logo_agent/Bullet')
         assert ref.split == [None] * 3 and not ref.vec.shared_physics
-        obs_dim = fast.obs.shape[1]
-        n_out = int(fast.space.n) if fast.discrete else int(fast.space.shape[0])
-        torch.manual_seed(3)
-        policy = Policy(obs_dim, n_out, fast.discrete, (16, 16), log_std_init=-0.5)
-        rms = RunningMeanStd(obs_dim)
-        rms.update(np.random.default_rng(0).normal(size=(50, obs_dim)))
+        policy, rms = _policy_and_normaliser(fast)
         gen_fast, gen_ref = torch.Generator().manual_seed(7), torch.Generator().manual_seed(7)
         ended = {'terminated': 0, 'truncated': 0}
         for it in range(3):  # episodes run on across iterations, then fresh ones
@@ -142,12 +148,7 @@ def test_workers_collecting_whole_shares_give_each_share_collected_here(env_id, 
     refs = [InProcessEnvs(env_id, kwargs, hi - lo) for lo, hi in shares]
     try:
         assert [hi - lo for lo, hi in shares] == [1, 2, 2] and len(fast.vec.processes) == 2
-        obs_dim = fast.obs.shape[1]
-        n_out = int(fast.space.n) if fast.discrete else int(fast.space.shape[0])
-        torch.manual_seed(3)
-        policy = Policy(obs_dim, n_out, fast.discrete, (16, 16), log_std_init=-0.5)
-        rms = RunningMeanStd(obs_dim)
-        rms.update(np.random.default_rng(0).normal(size=(50, obs_dim)))
+        policy, rms = _policy_and_normaliser(fast)
         gen_fast, gen_ref = torch.Generator().manual_seed(7), torch.Generator().manual_seed(7)
         state = [(ref.reset([seed + lo + j for j in range(hi - lo)]), np.zeros(hi - lo))
                  for ref, (lo, hi) in zip(refs, shares)]

@@ -162,25 +162,18 @@ class InProcessEnvs:
     """
 
     def __init__(self, env_id: str, kwargs: Optional[Dict[str, Any]], num_envs: int,
-                 concurrent: bool = True, share_physics: bool = True) -> None:
+                 concurrent: bool = True) -> None:
         self.envs: List[Any] = []
         host = None
         try:
             for _ in range(num_envs):
                 self.envs.append(make_env(env_id, kwargs if host is None
                                           else _joining(kwargs, host)))
-                if len(self.envs) == 1 and concurrent and share_physics and num_envs > 1:
+                if len(self.envs) == 1 and concurrent and num_envs > 1:
                     host = _physics_host(self.envs[0])
         except BaseException:
             self.close()
             raise
-        #: Whether the envs' robots share one PyBullet world (see the module docstring).
-        self.shared_physics = host is not None
-        if host is not None:
-            backends = [split_step_env(env).backend for env in self.envs]
-            lockstep = Lockstep([b.sim for b in backends])
-            for i, backend in enumerate(backends):
-                backend.join(lockstep, i)
         self.spec = EnvSpec.of(self.envs[0])
         self.discrete = hasattr(self.spec.action_space, 'n')
         self.split: List[Optional[Any]] = [
@@ -190,6 +183,13 @@ class InProcessEnvs:
         for i, robot in enumerate(robots):
             if robot is not None and robots.count(robot) > 1:
                 self.split[i] = None
+        #: Whether the envs' robots share one PyBullet world (see the module docstring).
+        self.shared_physics = host is not None
+        if host is not None:
+            backends = [inner.backend for inner in self.split]
+            lockstep = Lockstep([b.sim for b in backends])
+            for i, backend in enumerate(backends):
+                backend.join(lockstep, i)
 
     @property
     def num_envs(self) -> int:
