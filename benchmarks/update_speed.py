@@ -144,7 +144,8 @@ PROFILE_HEADER = '''# Where one LOGO update spends its time
 
 Written by `python benchmarks/update_speed.py --profile` (cProfile, the standard-library
 deterministic profiler; one update after a warm-up, batch 5000, the 128x128 tanh networks,
-one torch thread, guidance step with delta_k 0.2). `idp`: DelayedInvertedDoublePendulum-v5
+one torch thread, guidance step with delta_k 0.2, the value fits in turn rather than on threads
+of their own, so that the profiler sees them). `idp`: DelayedInvertedDoublePendulum-v5
 batch (9 observations, 1 action); `hopper`: SparseHopper-v5 batch (11 observations, 3
 actions). cProfile adds overhead per Python call, so shares matter, not the absolute times.
 Machine load (`uptime`) when written: `{uptime}`; torch {torch}.
@@ -154,7 +155,8 @@ Machine load (`uptime`) when written: `{uptime}`; torch {torch}.
 
 def profile_update(task: str, dtype: str, top: int) -> str:
     """Markdown: the stages and the ``top`` functions (own time) of one cProfiled update."""
-    run, learner, batch = make_logo(task, dtype, 'analytic')
+    # The value fits in the caller's thread: cProfile sees only the thread it runs in.
+    run, learner, batch = make_logo(task, dtype, 'analytic', overlap=False)
     run()  # warm-up
     wall = min(run() for _ in range(3))
     trial = copy.deepcopy(learner)

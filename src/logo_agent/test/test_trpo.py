@@ -3,7 +3,7 @@ from logo_agent.algo.trpo import (conjugate_gradient, fisher_vector_product, fit
                                   flat_params, gae, line_search, set_flat_params,
                                   trust_region_step)
 from logo_agent.core.policies import (detach_distribution, kl_divergence, mlp, mlp_jvp,
-                                      mlp_trace, mlp_vjp, Policy, ValueNet)
+                                      mlp_trace, mlp_vjp, Policy, tanh, ValueNet)
 import pytest
 import torch
 
@@ -155,6 +155,27 @@ def test_hand_derivatives_of_the_mlp_equal_autograd(activation):
     got = [g for pair in mlp_vjp(net, trace, u) for g in pair]
     for g, e in zip(got, expected):
         torch.testing.assert_close(g, e)
+
+
+@pytest.mark.parametrize('dtype, bound', [(torch.float32, 2e-7), (torch.float64, 4e-16)])
+def test_the_networks_tanh_is_tanh_to_a_few_ulps_and_the_trace_repeats_it(dtype, bound):
+    x = torch.cat([torch.linspace(-20.0, 20.0, 400001, dtype=dtype),
+                   torch.randn(100000, generator=torch.Generator().manual_seed(0),
+                               dtype=dtype)])
+    y = tanh(x)
+    assert (y.double() - torch.tanh(x.double())).abs().max().item() <= bound
+    assert y.abs().max().item() <= 1.0
+    assert torch.equal(tanh(torch.zeros(3, dtype=dtype)), torch.zeros(3, dtype=dtype))
+    xg = x[:1000].clone().requires_grad_(True)
+    (grad,) = torch.autograd.grad(tanh(xg).sum(), xg)
+    torch.testing.assert_close(grad, 1.0 - torch.tanh(xg.detach()) ** 2,
+                               atol=10 * bound, rtol=0.0)
+    # The module forward pass and mlp_trace (in place) compute the same numbers, bit for bit.
+    torch.manual_seed(3)
+    net = mlp(9, 3, (128, 128), 'tanh').to(dtype)
+    obs = torch.randn(2000, 9, dtype=dtype)
+    with torch.no_grad():
+        assert torch.equal(mlp_trace(net, obs).output, net(obs))
 
 
 def test_fit_value_reaches_the_ridge_regression_solution_of_a_linear_value():
