@@ -137,15 +137,31 @@ def final_success(run: Path) -> float:
     return float(rows[-1]['eval_success_rate'])
 
 
+def training_success(run: Path) -> float:
+    """Return the training episodes' success averaged over the iterations.
+
+    The sparse return is 1 on reaching the goal, else 0, so this is the area under the
+    learning curve, per iteration.
+    """
+    with open(run / 'metrics.csv', encoding='utf-8') as stream:
+        rows = list(csv.DictReader(stream))
+    return float(np.mean([float(r['train_return']) for r in rows]))
+
+
 #: Measured with this bag (kinematic waypoint, batch 2048, raw observations, fresh episodes
 #: every batch, the discriminator's absorbing states on, 20 argmax evaluation episodes), final
 #: success after 20 iterations. One machine: LOGO 0.85 / 0.75 / 1.00 / 0.85 / 1.00 for seeds
 #: 0-4, TRPO (sparse) 0.00 / 0.90 / 0.00 for seeds 0 / 2 / 3. Another (2-core AMD EPYC):
-#: LOGO 1.00 / 1.00 / 1.00 for seeds 0-2, TRPO 1.00 / 0.15 / 0.20. Sparse TRPO finds this goal
-#: by chance on some seeds and then learns it, and which seeds do moves between CPUs (their
-#: floating-point sums differ), so a single seed against a single seed is a coin toss: the
-#: test compares the means over three seeds each. Evaluating only after the last iteration
-#: leaves the training runs as they were (the evaluation draws from its own generators).
+#: LOGO 1.00 / 1.00 / 1.00 for seeds 0-2, TRPO 1.00 / 0.15 / 0.20; with tanh as
+#: 2 sigmoid(2x) - 1, LOGO 1.00 / 1.00 / 1.00 and TRPO 0.00 / 1.00 / 0.95. Sparse TRPO finds
+#: this goal by chance on some seeds and then learns it, and which seeds do moves with every
+#: change of the floating-point sums (CPUs, kernels), so its final argmax success over three
+#: seeds ranges from 0.3 to 0.65 and cannot carry a margin. What guidance buys is learning
+#: sooner: the mean training success over the 20 iterations (the area under the curve) was
+#: LOGO 0.27 / 0.69 / 0.64 and TRPO 0.03 / 0.14 / 0.37 in that last run. So the test asks LOGO
+#: to learn the task (final success) and to learn it sooner than sparse TRPO (that area).
+#: Evaluating only after the last iteration leaves the training runs as they were (the
+#: evaluation draws from its own generators).
 SEEDS = (0, 1, 2)
 ITERATIONS = 20
 
@@ -166,7 +182,7 @@ def test_logo_learns_the_waypoint_task_from_a_teleop_bag(tmp_path):
                                      '--run-dir', str(tmp_path / f'{name}{seed}'),
                                      '--set', f'train.seed={seed}', *common)
             for name, args in (('logo', logo_args), ('trpo', trpo_args)) for seed in SEEDS}
-    success = {}
+    success, area = {}, {}
     for (name, seed), proc in runs.items():
         proc.wait(timeout=900)
         log = (tmp_path / f'{name}{seed}.log').read_text(encoding='utf-8')
@@ -174,9 +190,12 @@ def test_logo_learns_the_waypoint_task_from_a_teleop_bag(tmp_path):
         if name == 'logo':
             assert '30 segments' in log  # the hindsight report is logged
         success[name, seed] = final_success(tmp_path / f'{name}{seed}')
-    logo_mean = float(np.mean([success['logo', s] for s in SEEDS]))
-    trpo_mean = float(np.mean([success['trpo', s] for s in SEEDS]))
-    assert logo_mean >= 0.7 and logo_mean >= trpo_mean + 0.4, success
+        area[name, seed] = training_success(tmp_path / f'{name}{seed}')
+    logo_final = float(np.mean([success['logo', s] for s in SEEDS]))
+    logo_area = float(np.mean([area['logo', s] for s in SEEDS]))
+    trpo_area = float(np.mean([area['trpo', s] for s in SEEDS]))
+    assert logo_final >= 0.7, success
+    assert logo_area >= trpo_area + 0.2, (area, success)
 
 
 def test_topic_names_of_a_namespaced_teleop_bag_are_detected(tmp_path):

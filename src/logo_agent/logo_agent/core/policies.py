@@ -15,6 +15,8 @@ Policy network layout (the contract other code, e.g. a numpy forward pass, relie
 Box actions ``log_std`` (act_dim,). ``out`` is the logits of a categorical distribution over the
 ``n`` discrete actions, or the mean of a diagonal Gaussian whose standard deviation is
 ``exp(log_std)`` (state independent). The deterministic action is ``argmax(logits)`` or ``mean``.
+The networks compute tanh as ``2 sigmoid(2x) - 1`` (:func:`tanh`, within 1.8e-7 of it in
+float32): a numpy forward pass with ``np.tanh`` agrees to that rounding.
 Observation normalisation is kept outside the network (``RunningMeanStd``) and stored next to it
 in checkpoints as ``obs_rms``.
 
