@@ -97,8 +97,11 @@ class RunningMeanStd:
         self.mean, self.var, self.count = mean, var, float(np.asarray(state['count']))
 
 
-def tanh(x: torch.Tensor) -> torch.Tensor:
+def tanh(x: torch.Tensor, inplace: bool = False) -> torch.Tensor:
     """Return the hyperbolic tangent as ``2 sigmoid(2x) - 1`` (differentiable; a new tensor).
+
+    ``inplace`` (outside autograd only, e.g. :func:`mlp_trace` on a layer's fresh output)
+    doubles ``x`` in place instead of allocating a copy: the same numbers.
 
     On the CPU ``torch.tanh`` costs about as much as the 128x128 matrix product before it
     (2.2-2.5 ms on 5000 x 128 float32 values against 0.6 ms for ``torch.sigmoid``, one
@@ -107,6 +110,9 @@ def tanh(x: torch.Tensor) -> torch.Tensor:
     with the same range [-1, 1]. Every network here uses it, in the module forward pass and
     in :func:`mlp_trace`, so both give the same numbers.
     """
+    if inplace:
+        return torch.sigmoid(x.mul_(2.0)).mul_(2.0).sub_(1.0)
+    # Out of place: sigmoid keeps its output for the backward pass.
     return torch.sigmoid(x * 2.0).mul(2.0).sub_(1.0)
 
 
@@ -165,9 +171,7 @@ def mlp_trace(net: nn.Sequential, x: torch.Tensor) -> MlpTrace:
                 h = torch.addmm(module.bias, h, module.weight.t())
             elif type(module) in _ACTIVATIONS:
                 names.append(_ACTIVATIONS[type(module)])
-                # In place on the layer's fresh output; the same numbers as tanh(h).
-                h = (torch.sigmoid(h.mul_(2.0)).mul_(2.0).sub_(1.0) if names[-1] == 'tanh'
-                     else torch.relu(h))
+                h = tanh(h, inplace=True) if names[-1] == 'tanh' else torch.relu(h)
             else:
                 raise TypeError(f'mlp_trace: unsupported layer {module!r}')
     return MlpTrace(inputs, names, h)
