@@ -11,6 +11,7 @@ import os
 from pathlib import Path
 import subprocess
 import sys
+from typing import Dict, List
 
 from demo_recorder.hindsight import hindsight_segments, HindsightRules, load_task_parameters
 from demo_recorder.reader import AlignedSample, TopicNames
@@ -131,20 +132,18 @@ def logo_start(log: Path, *args: str) -> subprocess.Popen:
                                 env=dict(os.environ, OMP_NUM_THREADS='1'))
 
 
-def final_success(run: Path) -> float:
+def metrics(run: Path) -> List[Dict[str, str]]:
+    """Return the rows of a run's metrics.csv."""
     with open(run / 'metrics.csv', encoding='utf-8') as stream:
-        rows = list(csv.DictReader(stream))
-    return float(rows[-1]['eval_success_rate'])
+        return list(csv.DictReader(stream))
 
 
-def training_success(run: Path) -> float:
+def training_success(rows: List[Dict[str, str]]) -> float:
     """Return the training episodes' success averaged over the iterations.
 
     The sparse return is 1 on reaching the goal, else 0, so this is the area under the
     learning curve, per iteration.
     """
-    with open(run / 'metrics.csv', encoding='utf-8') as stream:
-        rows = list(csv.DictReader(stream))
     return float(np.mean([float(r['train_return']) for r in rows]))
 
 
@@ -189,8 +188,9 @@ def test_logo_learns_the_waypoint_task_from_a_teleop_bag(tmp_path):
         assert proc.returncode == 0, log[-2000:]
         if name == 'logo':
             assert '30 segments' in log  # the hindsight report is logged
-        success[name, seed] = final_success(tmp_path / f'{name}{seed}')
-        area[name, seed] = training_success(tmp_path / f'{name}{seed}')
+        rows = metrics(tmp_path / f'{name}{seed}')
+        success[name, seed] = float(rows[-1]['eval_success_rate'])
+        area[name, seed] = training_success(rows)
     logo_final = float(np.mean([success['logo', s] for s in SEEDS]))
     logo_area = float(np.mean([area['logo', s] for s in SEEDS]))
     trpo_area = float(np.mean([area['trpo', s] for s in SEEDS]))

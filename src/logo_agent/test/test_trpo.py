@@ -166,7 +166,7 @@ def test_the_networks_tanh_is_tanh_to_a_few_ulps_and_the_trace_repeats_it(dtype,
     assert (y.double() - torch.tanh(x.double())).abs().max().item() <= bound
     assert y.abs().max().item() <= 1.0
     assert torch.equal(tanh(torch.zeros(3, dtype=dtype)), torch.zeros(3, dtype=dtype))
-    xg = x[:1000].clone().requires_grad_(True)
+    xg = x[-1000:].clone().requires_grad_(True)  # the random values: mostly unsaturated
     (grad,) = torch.autograd.grad(tanh(xg).sum(), xg)
     torch.testing.assert_close(grad, 1.0 - torch.tanh(xg.detach()) ** 2,
                                atol=10 * bound, rtol=0.0)
