@@ -120,7 +120,7 @@ def test_an_exception_in_the_parent_then_close_leaves_no_worker():
     pids = list(rollout.vec.pids)
 
     class Broken(Policy):
-        def sample_with_log_prob(self, *args, **kwargs):  # what a rollout calls
+        def action_sampler(self, *args, **kwargs):  # what a rollout calls
             raise RuntimeError('policy broke')
 
     try:

@@ -4,8 +4,10 @@ The envs live in this process (``workers=0``; robot envs that step in two halves
 command before any reply is awaited, so robots in other processes move at the same time) or
 in ``workers`` worker processes (:class:`~logo_agent.envs.vector.SubprocessEnvs`, for
 in-process simulators: each worker steps its share of the envs while the others step
-theirs). Either way each step is one batched forward pass of the policy for all N envs, and
-the batch is the same as stepping the envs one after the other (tested bit for bit).
+theirs). Either way each step is one batched forward pass of the policy for all N envs (in
+numpy: :class:`~logo_agent.core.policies.ActionSampler`; the batch's log-probabilities are
+then computed in one torch pass), and the batch is the same as stepping the envs one after
+the other (tested bit for bit).
 
 With ``collect_in_workers`` each share of the envs (the trainer's and each worker's)
 collects its whole part of the batch with its own copy of the policy, one forward pass per
@@ -42,7 +44,6 @@ class Steps(NamedTuple):
     raw_obs: np.ndarray
     raw_next_obs: np.ndarray
     actions: np.ndarray
-    log_probs: np.ndarray
     rewards: np.ndarray
     terminated: np.ndarray
     truncated: np.ndarray       # the envs' own truncations (not the batch cut)
@@ -60,11 +61,12 @@ def collect_steps(vec: Any, obs: np.ndarray, episode_return: np.ndarray, policy:
                   generator: Union[torch.Generator, Sequence[torch.Generator]]) -> Steps:
     """Step the envs of ``vec`` (standing at ``obs``) ``steps_per_env`` times with ``policy``.
 
-    One batched forward pass per step for all envs; actions from ``generator``, or from
-    ``generator[i]`` for env ``i``. ``episode_return`` is not modified (the result has the
-    new one).
+    One batched forward pass per step for all envs, in numpy (:class:`~logo_agent.core.
+    policies.ActionSampler`); actions from ``generator``, or from ``generator[i]`` for env
+    ``i``. ``episode_return`` is not modified (the result has the new one).
     """
-    n, dtype = vec.num_envs, next(policy.parameters()).dtype
+    n = vec.num_envs
+    sampler = policy.action_sampler(rms)
     spec = vec.spec
     space = spec.action_space
     discrete = hasattr(space, 'n')
@@ -75,20 +77,16 @@ def collect_steps(vec: Any, obs: np.ndarray, episode_return: np.ndarray, policy:
     trunc = np.zeros((steps_per_env, n), dtype=bool)
     succeeded = np.zeros((steps_per_env, n), dtype=bool)
     reports_success = False
-    acts, logps = [], []
+    acts = []
     ended: List[Tuple[int, int, float]] = []
     successes: List[Tuple[int, int, float]] = []
     collisions: List[Tuple[int, int, float]] = []
     episode_return = np.array(episode_return, dtype=np.float64)
     for t in range(steps_per_env):
         raw[t] = obs
-        x = torch.as_tensor(rms.normalize(obs), dtype=dtype)
-        with torch.no_grad():
-            a, logp = policy.sample_with_log_prob(x, generator=generator)
-        logps.append(logp)
+        a = sampler.sample(obs, generator)
         acts.append(a)
-        a_np = a.numpy()
-        step = vec.step(a_np if discrete else np.clip(a_np, space.low, space.high))
+        step = vec.step(a if discrete else np.clip(a, space.low, space.high))
         rewards[t], term[t], trunc[t] = step.reward, step.terminated, step.truncated
         raw_next[t] = step.obs
         episode_return += step.reward
@@ -104,9 +102,8 @@ def collect_steps(vec: Any, obs: np.ndarray, episode_return: np.ndarray, policy:
                 collisions.append((t, i, float(bool(info['collision']))))
             episode_return[i] = 0.0
         obs = step.next_obs
-    return Steps(raw, raw_next, torch.stack(acts).numpy(), torch.stack(logps).numpy(), rewards,
-                 term, trunc, succeeded, reports_success, ended, successes, collisions, obs,
-                 episode_return)
+    return Steps(raw, raw_next, np.stack(acts), rewards, term, trunc, succeeded,
+                 reports_success, ended, successes, collisions, obs, episode_return)
 
 
 def env_seeds(generator: torch.Generator, count: int) -> List[int]:
@@ -159,7 +156,7 @@ def merge_steps(parts: Sequence[Steps], starts: Sequence[int]) -> Steps:
                       for t, i, v in getattr(p, field))
 
     return Steps(joined('raw_obs'), joined('raw_next_obs'), joined('actions'),
-                 joined('log_probs'), joined('rewards'), joined('terminated'),
+                 joined('rewards'), joined('terminated'),
                  joined('truncated'), joined('succeeded'),
                  any(p.reports_success for p in parts), events('ended'), events('successes'),
                  events('collisions'), np.concatenate([p.obs for p in parts]),
@@ -266,12 +263,16 @@ class VectorRollout:
         # The rollout is cut after steps_per_env: GAE bootstraps there (like truncation).
         trunc = steps.truncated.copy()
         trunc[-1] |= ~steps.terminated[-1]
+        obs = torch.as_tensor(rms.normalize(steps.raw_obs), dtype=dtype)
+        actions = torch.as_tensor(steps.actions)
+        with torch.no_grad():  # one pass over the batch: the update's own numbers
+            log_probs = policy.log_prob(obs, actions)
         batch = Batch(
-            obs=torch.as_tensor(rms.normalize(steps.raw_obs), dtype=dtype),
+            obs=obs,
             next_obs=torch.as_tensor(rms.normalize(steps.raw_next_obs), dtype=dtype),
             raw_obs=steps.raw_obs,
-            actions=torch.as_tensor(steps.actions),
-            log_probs=torch.as_tensor(steps.log_probs),
+            actions=actions,
+            log_probs=log_probs,
             rewards=torch.as_tensor(steps.rewards, dtype=dtype),
             terminated=torch.as_tensor(steps.terminated), truncated=torch.as_tensor(trunc),
             succeeded=torch.as_tensor(steps.succeeded) if steps.reports_success else None)
