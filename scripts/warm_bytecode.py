@@ -11,6 +11,9 @@ imported here.
 Usage (inside the venv, with the workspace overlay sourced)::
 
     python scripts/warm_bytecode.py
+
+``--third-party`` imports only the libraries (:data:`THIRD_PARTY`), which needs neither the
+overlay nor the built workspace: the bootstrap runs it beside ``colcon build``.
 """
 import sys
 
@@ -20,17 +23,17 @@ import importlib  # noqa: E402  (after the switch above: these imports write .py
 import os  # noqa: E402
 import pkgutil  # noqa: E402
 import tempfile  # noqa: E402
-
-import gymnasium  # noqa: E402
-from logo_agent.core.plots import pyplot, save_figure  # noqa: E402
-from logo_agent.envs import register_all  # noqa: E402
-import torch  # noqa: E402
+from typing import List  # noqa: E402
 
 PACKAGES = ('turtlebot_sim', 'demo_recorder', 'logo_agent')
-#: Imported on demand at run time, not by any module of the packages at import.
-ALSO = ('matplotlib.backends.backend_agg', 'torch.utils.tensorboard',
-        'gymnasium.envs.mujoco.hopper_v5', 'gymnasium.envs.mujoco.half_cheetah_v5',
-        'gymnasium.envs.mujoco.walker2d_v5', 'gymnasium.envs.mujoco.inverted_double_pendulum_v5')
+#: The libraries the packages import (at import or on demand), heaviest first.
+THIRD_PARTY = ('torch', 'torch._dynamo', 'torch.utils.tensorboard', 'matplotlib.pyplot',
+               'matplotlib.backends.backend_agg', 'PIL.PngImagePlugin', 'gymnasium',
+               'gymnasium.envs.mujoco.hopper_v5', 'gymnasium.envs.mujoco.half_cheetah_v5',
+               'gymnasium.envs.mujoco.walker2d_v5',
+               'gymnasium.envs.mujoco.inverted_double_pendulum_v5', 'numba', 'pybullet',
+               'rclpy', 'rosbags.rosbag2', 'rosbags.typesys', 'sb3_contrib',
+               'yaml', 'tqdm', 'psutil')
 
 
 def exercise() -> None:
@@ -42,45 +45,54 @@ def exercise() -> None:
     env loads (in a fresh clone: compiles and caches) the lidar's numba functions, which
     import numba's typing and lowering modules.
     """
+    torch = importlib.import_module('torch')
     torch.optim.LBFGS([torch.zeros(1, requires_grad=True)])
-    register_all()
-    env = gymnasium.make('logo_agent/BulletObstacle-v0')
+    importlib.import_module('logo_agent.envs').register_all()
+    env = importlib.import_module('gymnasium').make('logo_agent/BulletObstacle-v0')
     try:
         env.reset(seed=0)
         env.step(0)
     finally:
         env.close()
-    plt = pyplot()
+    plots = importlib.import_module('logo_agent.core.plots')
+    plt = plots.pyplot()
     fig, ax = plt.subplots()
     ax.plot([0.0, 1.0], [1.0, 0.0], label='warm')
     ax.legend()
     with tempfile.TemporaryDirectory() as tmp:
-        save_figure(fig, os.path.join(tmp, 'warm.png'))
+        plots.save_figure(fig, os.path.join(tmp, 'warm.png'))
     plt.close(fig)
 
 
-def main() -> int:
+def import_all(names: List[str]) -> List[str]:
+    """Import each module; return one line per module that failed."""
     failed = []
-    for name in PACKAGES:
-        package = importlib.import_module(name)
-        for info in pkgutil.walk_packages(package.__path__, name + '.'):
-            try:
-                importlib.import_module(info.name)
-            except Exception as exc:  # noqa: BLE001 - reported, the rest still compiles
-                failed.append(f'{info.name}: {type(exc).__name__}: {exc}')
-    for name in ALSO:
+    for name in names:
         try:
             importlib.import_module(name)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - reported, the rest still compiles
             failed.append(f'{name}: {type(exc).__name__}: {exc}')
-    try:
-        exercise()
-    except Exception as exc:  # noqa: BLE001
-        failed.append(f'(first calls): {type(exc).__name__}: {exc}')
+    return failed
+
+
+def main(argv: List[str]) -> int:
+    failed = import_all(list(THIRD_PARTY))
+    if '--third-party' in argv:
+        torch = importlib.import_module('torch')
+        torch.optim.LBFGS([torch.zeros(1, requires_grad=True)])
+    else:
+        for name in PACKAGES:
+            package = importlib.import_module(name)
+            failed += import_all([info.name for info in
+                                  pkgutil.walk_packages(package.__path__, name + '.')])
+        try:
+            exercise()
+        except Exception as exc:  # noqa: BLE001
+            failed.append(f'(first calls): {type(exc).__name__}: {exc}')
     for line in failed:
         print(f'warm_bytecode: cannot import {line}', file=sys.stderr)
     return 1 if failed else 0
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(main(sys.argv[1:]))
