@@ -120,7 +120,7 @@ def test_an_exception_in_the_parent_then_close_leaves_no_worker():
     pids = list(rollout.vec.pids)
 
     class Broken(Policy):
-        def action_sampler(self, *args, **kwargs):  # what a rollout calls
+        def parameters(self, *args, **kwargs):  # what a rollout's sampler reads first
             raise RuntimeError('policy broke')
 
     try:

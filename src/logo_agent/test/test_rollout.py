@@ -12,8 +12,8 @@ from logo_agent.core.config import load_config
 from logo_agent.core.policies import Policy, RunningMeanStd
 from logo_agent.envs import register_all
 from logo_agent.envs.vector import InProcessEnvs
-from logo_agent.training.rollout import (collect_steps, env_seeds, split_step_env,
-                                         VectorRollout)
+from logo_agent.training.rollout import (ActionSampler, collect_steps, env_seeds,
+                                         split_step_env, VectorRollout)
 from logo_agent.training.rundir import read_metrics, TrainError
 from logo_agent.training.trainer import Trainer
 import numpy as np
@@ -36,7 +36,7 @@ def sequential_collect(rollout, policy, rms, steps_per_env, generator):
     term = np.zeros((steps_per_env, n), dtype=bool)
     trunc = np.zeros((steps_per_env, n), dtype=bool)
     acts, finished, successes = [], [], []
-    sampler = policy.action_sampler(rms)
+    sampler = ActionSampler(policy, rms)
     for t in range(steps_per_env):
         raw[t] = rollout.obs
         a = sampler.sample(rollout.obs, generator)

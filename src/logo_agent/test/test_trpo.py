@@ -5,6 +5,7 @@ from logo_agent.algo.trpo import (conjugate_gradient, fisher_vector_product, fit
 from logo_agent.core.policies import (detach_distribution, kl_divergence, mlp, mlp_jvp,
                                       mlp_trace, mlp_vjp, Policy, RunningMeanStd, tanh,
                                       ValueNet)
+from logo_agent.training.rollout import ActionSampler
 import numpy as np
 import pytest
 import torch
@@ -255,7 +256,7 @@ def test_the_rollouts_numpy_sampler_draws_from_the_policys_distribution(discrete
     raw = np.array([[1.0, -2.0, 4.0, 0.5], [3.0, 0.0, -1.0, 2.0]])
     n = 20000
     obs = np.repeat(raw, n, axis=0)
-    actions = policy.action_sampler(rms).sample(obs, torch.Generator().manual_seed(3))
+    actions = ActionSampler(policy, rms).sample(obs, torch.Generator().manual_seed(3))
     x = torch.as_tensor(rms.normalize(raw), dtype=torch.float32)
     with torch.no_grad():
         out = policy.net(x).double().numpy()
@@ -279,7 +280,7 @@ def test_the_rollouts_numpy_sampler_draws_from_the_policys_distribution(discrete
 def test_the_rollouts_sampler_repeats_its_draws_and_each_env_follows_its_own_stream(discrete):
     policy, rms = _sampled_policy(discrete)
     obs = np.random.default_rng(2).normal(2.0, 3.0, size=(3, 4))
-    sampler = policy.action_sampler(rms)
+    sampler = ActionSampler(policy, rms)
 
     def draws(seeds, rows=slice(None), steps=50):
         gens = [torch.Generator().manual_seed(s) for s in seeds]
@@ -304,7 +305,7 @@ def test_the_rollouts_sampler_draws_what_the_torch_policy_draws_from_the_same_st
     # seeds give the same actions (exactly, barring a float32-rounding tie).
     policy, rms = _sampled_policy(discrete)
     obs = np.random.default_rng(3).normal(2.0, 3.0, size=(200, 3, 4))
-    sampler = policy.action_sampler(rms)
+    sampler = ActionSampler(policy, rms)
 
     def streams():
         return ([torch.Generator().manual_seed(20 + i) for i in range(3)] if per_env

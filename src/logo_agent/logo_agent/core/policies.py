@@ -30,12 +30,13 @@ import math
 import os
 from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple, Union
 
-from logo_agent.core.inference import NumpyPolicy, OBS_CLIP, OBS_EPS
 import numpy as np
 import torch
 from torch import nn
 
+OBS_CLIP = 10.0
 LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
+OBS_EPS = 1e-8
 
 
 def limit_torch_threads() -> int:
@@ -279,10 +280,6 @@ class Policy(nn.Module):
             return self.mean_action(obs)
         return self._sample_from(self.net(obs), generator)
 
-    def action_sampler(self, rms: 'RunningMeanStd') -> 'ActionSampler':
-        """Return an :class:`ActionSampler` of this policy as it is now, on raw observations."""
-        return ActionSampler(self, rms)
-
     def _sample_from(self, out: torch.Tensor,
                      generator: Union[None, torch.Generator, Sequence[torch.Generator]]
                      ) -> torch.Tensor:
@@ -308,78 +305,6 @@ class Policy(nn.Module):
         noise = torch.cat([torch.randn((1,) + out.shape[1:], generator=g, dtype=out.dtype)
                            for g in generators])
         return out + self.log_std.exp() * noise
-
-
-Generators = Union[torch.Generator, Sequence[torch.Generator]]
-
-
-class ActionSampler:
-    """Draws a rollout's actions from a snapshot of a :class:`Policy`, in numpy.
-
-    A rollout asks for the actions of a few envs at every step. In torch that is a dozen
-    small operator calls of 10-20 us of dispatch each: about 330 us for 4 rows of the
-    128x128 network, against about 30 us for the same forward pass in numpy
-    (:class:`~logo_agent.core.inference.NumpyPolicy`, float64). The snapshot (the
-    parameters, and ``rms``'s normalisation of the raw observations) is taken at
-    construction: build one per batch.
-
-    The randomness comes from the torch generators the trainer seeds and checkpoints
-    (``generator``: one stream for all rows, or one per row, i.e. per env):
-
-    - categorical: ``argmax_i p_i / e_i`` with ``e_i ~ Exp(1)`` drawn by ``exponential_`` in
-      the policy's dtype: the race ``torch.multinomial`` runs for one draw, so the actions
-      are the ones :meth:`Policy.sample` draws from the same stream (an action of
-      probability 0 is never drawn);
-    - Gaussian: ``mean + exp(log_std) * noise``, ``noise`` from ``torch.randn`` in the
-      policy's dtype, as :meth:`Policy.sample` draws it.
-
-    So a rollout draws what it drew with the torch forward pass, except where two actions'
-    ratios ``p_i / e_i`` (or a Gaussian mean) differ by less than float32 rounding, which
-    this float64 forward pass settles its own way. The log-probabilities of the drawn
-    actions are the policy's (:meth:`Policy.log_prob`, one torch pass over the whole batch
-    afterwards).
-    """
-
-    def __init__(self, policy: Policy, rms: RunningMeanStd) -> None:
-        layers = [(layer.weight.detach().double().numpy(), layer.bias.detach().double().numpy())
-                  for layer in mlp_linears(policy.net)]
-        self.discrete = policy.discrete
-        self.dtype = next(policy.parameters()).dtype
-        self._np_dtype = torch.empty(0, dtype=self.dtype).numpy().dtype
-        self._net = NumpyPolicy(layers, policy.activation, rms.mean, rms.var, {})
-        self._std = None if self.discrete else policy.log_std.detach().double().exp().numpy()
-
-    def sample(self, obs: np.ndarray, generator: Generators) -> np.ndarray:
-        """Return one action per row of the raw observations ``obs`` (n, obs_dim).
-
-        int64 indices (categorical) or (n, action_dim) arrays in the policy's dtype.
-        """
-        out = self._net.forward(obs)
-        if self.discrete:
-            race = self._draw(_exponential, out.shape, self.dtype, generator)
-            with np.errstate(divide='ignore', invalid='ignore'):  # e_i = 0, as in torch
-                return np.argmax(np.exp(out - out.max(axis=-1, keepdims=True)) / race,
-                                 axis=-1)
-        noise = self._draw(torch.randn, out.shape, self.dtype, generator)
-        return (out + self._std * noise).astype(self._np_dtype)
-
-    @staticmethod
-    def _draw(draw, shape: Tuple[int, ...], dtype: torch.dtype,
-              generator: Generators) -> np.ndarray:
-        """``draw(shape)`` from one generator, or row ``i`` from ``generator[i]`` alone."""
-        if not isinstance(generator, (list, tuple)):
-            return draw(shape, generator=generator, dtype=dtype).numpy().astype(np.float64)
-        if len(generator) != shape[0]:
-            raise ValueError(f'one generator per row: got {len(generator)} for {shape[0]} '
-                             f'rows')
-        return np.concatenate([draw((1,) + tuple(shape[1:]), generator=g, dtype=dtype).numpy()
-                               for g in generator]).astype(np.float64)
-
-
-def _exponential(shape: Tuple[int, ...], generator: Optional[torch.Generator],
-                 dtype: torch.dtype) -> torch.Tensor:
-    """Exp(1) draws, as ``torch.multinomial`` makes them for one sample per row."""
-    return torch.empty(shape, dtype=dtype).exponential_(generator=generator)
 
 
 def kl_divergence(old: torch.distributions.Distribution,
