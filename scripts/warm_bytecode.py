@@ -36,6 +36,12 @@ THIRD_PARTY = ('torch', 'torch._dynamo', 'torch.utils.tensorboard', 'matplotlib.
                'yaml', 'tqdm', 'psutil')
 
 
+def first_optimizer() -> None:
+    """Construct a torch optimizer: the first one imports ``torch._dynamo`` (see below)."""
+    torch = importlib.import_module('torch')
+    torch.optim.LBFGS([torch.zeros(1, requires_grad=True)])
+
+
 def exercise() -> None:
     """Make the calls that import more on their first use, in every run.
 
@@ -45,8 +51,7 @@ def exercise() -> None:
     env loads (in a fresh clone: compiles and caches) the lidar's numba functions, which
     import numba's typing and lowering modules.
     """
-    torch = importlib.import_module('torch')
-    torch.optim.LBFGS([torch.zeros(1, requires_grad=True)])
+    first_optimizer()
     importlib.import_module('logo_agent.envs').register_all()
     env = importlib.import_module('gymnasium').make('logo_agent/BulletObstacle-v0')
     try:
@@ -78,8 +83,7 @@ def import_all(names: List[str]) -> List[str]:
 def main(argv: List[str]) -> int:
     failed = import_all(list(THIRD_PARTY))
     if '--third-party' in argv:
-        torch = importlib.import_module('torch')
-        torch.optim.LBFGS([torch.zeros(1, requires_grad=True)])
+        first_optimizer()
     else:
         for name in PACKAGES:
             package = importlib.import_module(name)

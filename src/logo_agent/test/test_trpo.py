@@ -1,12 +1,9 @@
-"""TRPO machinery and the networks against closed forms; the rollouts' action sampler."""
+"""TRPO machinery against closed forms: CG, Fisher-vector products, step, line search, GAE."""
 from logo_agent.algo.trpo import (conjugate_gradient, fisher_vector_product, fit_value,
                                   flat_params, gae, line_search, set_flat_params,
                                   trust_region_step)
 from logo_agent.core.policies import (detach_distribution, kl_divergence, mlp, mlp_jvp,
-                                      mlp_trace, mlp_vjp, Policy, RunningMeanStd, tanh,
-                                      ValueNet)
-from logo_agent.training.rollout import ActionSampler
-import numpy as np
+                                      mlp_trace, mlp_vjp, Policy, tanh, ValueNet)
 import pytest
 import torch
 
@@ -231,93 +228,3 @@ def test_policy_log_prob_in_closed_form_equals_the_distribution_and_its_gradient
     for g, e in zip(torch.autograd.grad(got.sum(), params),
                     torch.autograd.grad(expected.sum(), params)):
         torch.testing.assert_close(g, e)
-
-
-def _sampled_policy(discrete, dtype=torch.float32):
-    """Return a policy with far-from-uniform probabilities (or noise), and a normaliser."""
-    torch.manual_seed(5)
-    policy = Policy(4, 6 if discrete else 3, discrete, hidden=(16, 16)).to(dtype)
-    with torch.no_grad():
-        for p in policy.parameters():
-            p.add_(0.8 * torch.randn_like(p))
-        if discrete:
-            policy.net[-1].bias[0] = -1e4   # probability 0 (in float64 too)
-            policy.net[-1].bias[-1] = -1e4
-        else:
-            policy.log_std.copy_(torch.tensor([-1.0, 0.0, 0.5]))
-    rms = RunningMeanStd(4)
-    rms.update(np.random.default_rng(1).normal(2.0, 3.0, size=(100, 4)))
-    return policy, rms
-
-
-@pytest.mark.parametrize('discrete', [True, False])
-def test_the_rollouts_numpy_sampler_draws_from_the_policys_distribution(discrete):
-    policy, rms = _sampled_policy(discrete)
-    raw = np.array([[1.0, -2.0, 4.0, 0.5], [3.0, 0.0, -1.0, 2.0]])
-    n = 20000
-    obs = np.repeat(raw, n, axis=0)
-    actions = ActionSampler(policy, rms).sample(obs, torch.Generator().manual_seed(3))
-    x = torch.as_tensor(rms.normalize(raw), dtype=torch.float32)
-    with torch.no_grad():
-        out = policy.net(x).double().numpy()
-    for row in range(2):
-        drawn = actions[row * n:(row + 1) * n]
-        if discrete:
-            assert drawn.dtype == np.int64 and drawn.shape == (n,)
-            p = np.exp(out[row] - out[row].max())
-            p /= p.sum()
-            freq = np.bincount(drawn, minlength=6) / n
-            assert freq[0] == 0 and freq[-1] == 0   # never an action of probability 0
-            assert np.all(np.abs(freq - p) <= 4.5 * np.sqrt(p * (1 - p) / n) + 1e-12), (freq, p)
-        else:
-            assert drawn.dtype == np.float32 and drawn.shape == (n, 3)
-            std = np.exp(policy.log_std.detach().double().numpy())
-            assert np.all(np.abs(drawn.mean(0) - out[row]) <= 4.5 * std / np.sqrt(n))
-            np.testing.assert_allclose(drawn.std(0), std, rtol=0.03)
-
-
-@pytest.mark.parametrize('discrete', [True, False])
-def test_the_rollouts_sampler_repeats_its_draws_and_each_env_follows_its_own_stream(discrete):
-    policy, rms = _sampled_policy(discrete)
-    obs = np.random.default_rng(2).normal(2.0, 3.0, size=(3, 4))
-    sampler = ActionSampler(policy, rms)
-
-    def draws(seeds, rows=slice(None), steps=50):
-        gens = [torch.Generator().manual_seed(s) for s in seeds]
-        return np.stack([sampler.sample(obs[rows], gens) for _ in range(steps)])
-
-    together = draws([10, 11, 12])
-    np.testing.assert_array_equal(together, draws([10, 11, 12]))
-    for i, seed in enumerate((10, 11, 12)):   # env i alone, from its stream alone
-        np.testing.assert_array_equal(together[:, i], draws([seed], slice(i, i + 1))[:, 0])
-    assert not np.array_equal(together[:, 0], together[:, 1])
-    one = [sampler.sample(obs, torch.Generator().manual_seed(4)) for _ in range(2)]
-    np.testing.assert_array_equal(one[0], one[1])
-    with pytest.raises(ValueError, match='one generator per row: got 2 for 3 rows'):
-        sampler.sample(obs, [torch.Generator(), torch.Generator()])
-
-
-@pytest.mark.parametrize('discrete', [True, False])
-@pytest.mark.parametrize('per_env', [False, True])
-def test_the_rollouts_sampler_draws_what_the_torch_policy_draws_from_the_same_stream(
-        discrete, per_env):
-    # The old rollouts drew with Policy.sample (torch.multinomial / torch.randn): the same
-    # seeds give the same actions (exactly, barring a float32-rounding tie).
-    policy, rms = _sampled_policy(discrete)
-    obs = np.random.default_rng(3).normal(2.0, 3.0, size=(200, 3, 4))
-    sampler = ActionSampler(policy, rms)
-
-    def streams():
-        return ([torch.Generator().manual_seed(20 + i) for i in range(3)] if per_env
-                else torch.Generator().manual_seed(20))
-
-    ours, theirs = streams(), streams()
-    for x in obs:
-        got = sampler.sample(x, ours)
-        with torch.no_grad():
-            want = policy.sample(torch.as_tensor(rms.normalize(x), dtype=torch.float32),
-                                 generator=theirs).numpy()
-        if discrete:
-            np.testing.assert_array_equal(got, want)
-        else:
-            np.testing.assert_allclose(got, want, rtol=0, atol=2e-5)

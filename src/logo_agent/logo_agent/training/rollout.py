@@ -5,9 +5,9 @@ command before any reply is awaited, so robots in other processes move at the sa
 in ``workers`` worker processes (:class:`~logo_agent.envs.vector.SubprocessEnvs`, for
 in-process simulators: each worker steps its share of the envs while the others step
 theirs). Either way each step is one batched forward pass of the policy for all N envs (in
-numpy: :class:`ActionSampler`; the batch's log-probabilities are
-then computed in one torch pass), and the batch is the same as stepping the envs one after
-the other (tested bit for bit).
+numpy: :class:`ActionSampler`; the batch's log-probabilities are then computed in one torch
+pass), and the batch is the same as stepping the envs one after the other (tested bit for
+bit).
 
 With ``collect_in_workers`` each share of the envs (the trainer's and each worker's)
 collects its whole part of the batch with its own copy of the policy, one forward pass per
@@ -93,7 +93,7 @@ class ActionSampler:
         self.discrete = policy.discrete
         self.dtype = next(policy.parameters()).dtype
         self._np_dtype = torch.empty(0, dtype=self.dtype).numpy().dtype
-        self._net = NumpyPolicy(layers, policy.activation, rms.mean, rms.var, {})
+        self._net = NumpyPolicy(layers, policy.activation, rms.mean.copy(), rms.var.copy(), {})
         self._std = None if self.discrete else policy.log_std.detach().double().exp().numpy()
 
     def sample(self, obs: np.ndarray, generator: Generators) -> np.ndarray:
@@ -131,7 +131,7 @@ def _exponential(shape: Tuple[int, ...], generator: Optional[torch.Generator],
 
 def collect_steps(vec: Any, obs: np.ndarray, episode_return: np.ndarray, policy: Policy,
                   rms: RunningMeanStd, steps_per_env: int,
-                  generator: Union[torch.Generator, Sequence[torch.Generator]]) -> Steps:
+                  generator: Generators) -> Steps:
     """Step the envs of ``vec`` (standing at ``obs``) ``steps_per_env`` times with ``policy``.
 
     One batched forward pass per step for all envs, in numpy (:class:`ActionSampler`);
@@ -210,9 +210,8 @@ def collect_share(vec: Any, arg: Tuple[Any, ...]) -> Steps:
     rms = RunningMeanStd(len(mean))
     rms.mean, rms.var = np.asarray(mean, dtype=np.float64), np.asarray(var, dtype=np.float64)
     generators = [torch.Generator().manual_seed(int(s)) for s in seeds]
-    with torch.no_grad():
-        return collect_steps(vec, np.asarray(obs), episode_return, policy_from_blob(blob),
-                             rms, steps_per_env, generators)
+    return collect_steps(vec, np.asarray(obs), episode_return, policy_from_blob(blob), rms,
+                         steps_per_env, generators)
 
 
 def merge_steps(parts: Sequence[Steps], starts: Sequence[int]) -> Steps:
