@@ -25,9 +25,13 @@ logo_waypoint.yaml). For each, in one run:
   on two cores, the same batches) and with ``env.workers=1`` and ``env.collect_in_workers``
   (each share collects its whole part of the batch with its own copy of the policy: one
   exchange per batch; other action draws, the same statistics);
-- ratios: ``update / sb3`` (target <= 0.6) and ``iteration time / (batch / env_1core)``, the
-  whole iteration against what one core needs just to step the env for that batch with random
-  actions (target <= 1.5).
+- ratios: ``update / sb3`` (target <= 0.6) and ``iteration time / (batch x one random step)``,
+  the whole iteration against what one core needs just to step the env for that batch with
+  random actions (target <= 1.5). The random stepping of the ratio is timed in the trainer's
+  process right after each timed iteration (``STEPPING_SAMPLE`` steps of a raw env of its
+  own, the median over the iterations), so the two sides of the ratio see the same machine:
+  a VM's speed drifts by a quarter within minutes, and one stepping measurement at the start
+  moved the ratio by as much.
 
 Threads: ``OMP_NUM_THREADS=1`` and ``torch.set_num_threads(1)`` are set here, before torch is
 imported, for this process and the stepping workers. Ratios come from one run; absolute
@@ -81,6 +85,9 @@ TARGET_ITERATION_RATIO = 1.5
 #: is then within cosine 0.985 (IDP) and 0.998 (Hopper) of the whole batch's
 #: (benchmarks/results/update_value_iters.md).
 FAST_FISHER_SAMPLES = 2500
+#: Random steps timed after each timed iteration (the ratio's 1-core stepping; capped below
+#: the batch, so Hopper's 20000-step batch costs a quarter of it in stepping).
+STEPPING_SAMPLE = 5000
 
 
 def random_steps(env_id: str, kwargs: Dict[str, Any], steps: int, seed: int
@@ -101,6 +108,27 @@ def random_steps(env_id: str, kwargs: Dict[str, Any], steps: int, seed: int
     elapsed = time.perf_counter() - t0
     env.close()
     return steps, elapsed
+
+
+class Stepper:
+    """One raw env in this process, stepped with random actions on demand (resets included)."""
+
+    def __init__(self, env_id: str, kwargs: Dict[str, Any], seed: int = 0) -> None:
+        self.env = make_env(env_id, kwargs)
+        self.env.reset(seed=seed)
+        self.env.action_space.seed(seed)
+
+    def seconds_per_step(self, steps: int) -> float:
+        env = self.env
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+            if terminated or truncated:
+                env.reset()
+        return (time.perf_counter() - t0) / steps
+
+    def close(self) -> None:
+        self.env.close()
 
 
 def _random_steps_job(args: Tuple[str, Dict[str, Any], int, int]) -> Tuple[int, float]:
@@ -212,6 +240,8 @@ def bench_task(name: str, path: Path, args: argparse.Namespace, workdir: str
             fns[f'update_{v}'], _ = make_update(trainer)
         fns['sb3'], env = make_sb3(cfg, batch)
         envs.append(env)
+        stepper = Stepper(cfg.env.id, cfg.env.kwargs)
+        envs.append(stepper)
         for fn in fns.values():  # warm-up
             fn()
         times: Dict[str, List[float]] = {k: [] for k in fns}
@@ -243,9 +273,13 @@ def bench_task(name: str, path: Path, args: argparse.Namespace, workdir: str
                 more = extra + where
                 out.update(time_iterations(path, overrides + more, batch, args.iterations,
                                            os.path.join(workdir, f'{name}-{tag or "config"}'),
-                                           f'iteration_{tag}'))
+                                           f'iteration_{tag}', stepper,
+                                           min(batch, STEPPING_SAMPLE)))
                 out[f'iteration_{tag}over_env_1core'] = out[f'iteration_{tag}median_s'] / (
-                    batch / out['env_1core'])
+                    batch * out[f'iteration_{tag}step_s'])
+                # The same iteration against the stepping timed once, at the task's start.
+                out[f'iteration_{tag}over_env_1core_at_start'] = (
+                    out[f'iteration_{tag}median_s'] / (batch / out['env_1core']))
     finally:
         for trainer in trainers.values():
             trainer.close()
@@ -255,22 +289,29 @@ def bench_task(name: str, path: Path, args: argparse.Namespace, workdir: str
 
 
 def time_iterations(path: Path, overrides: List[str], batch: int, iterations: int,
-                    run_dir: str, prefix: str) -> Dict[str, Any]:
-    """Time ``Trainer.iterate`` (after one warm-up iteration); keys start with ``prefix``."""
+                    run_dir: str, prefix: str, stepper: Stepper, stepping: int
+                    ) -> Dict[str, Any]:
+    """Time ``Trainer.iterate`` (after one warm-up iteration); keys start with ``prefix``.
+
+    After each timed iteration ``stepper`` takes ``stepping`` random steps: ``step_s`` is
+    the median seconds per step, the 1-core stepping the iteration is compared with.
+    """
     trainer = Trainer(load_task(path, overrides), run_dir)
     try:
         trainer.iterate()
-        times = []
+        times, steps = [], []
         for _ in range(iterations):
             t0 = time.perf_counter()
             row = trainer.iterate()
             times.append(time.perf_counter() - t0)
+            steps.append(stepper.seconds_per_step(stepping))
     finally:
         trainer.close()
     return {f'{prefix}median_s': statistics.median(times), f'{prefix}all_s': times,
             f'{prefix}rollout_s': float(row['rollout_time']),
             f'{prefix}update_s': float(row['update_time']),
-            f'{prefix}steps_per_s': batch / statistics.median(times)}
+            f'{prefix}steps_per_s': batch / statistics.median(times),
+            f'{prefix}step_s': statistics.median(steps), f'{prefix}step_all_s': steps}
 
 
 def fast_fisher_stride(batch: int) -> int:
@@ -333,12 +374,12 @@ def settings(results: Dict[str, Any]) -> str:
 def breakdown(results: Dict[str, Any]) -> str:
     """Markdown table: one iteration's seconds, its rollout and update parts (last timed)."""
     lines = ['| task | settings | envs | batch | iteration s | rollout s | update s | '
-             'batch / env 1 core s | iteration / 1-core stepping |',
-             '|---|---|---|---|---|---|---|---|---|']
+             'batch x 1-core random step s (timed beside) | iteration / 1-core stepping | '
+             'the same, against the stepping timed at the start |',
+             '|---|---|---|---|---|---|---|---|---|---|']
     for name, r in results['tasks'].items():
         if 'error' in r:
             continue
-        one = r['batch'] / r['env_1core']
         for tag, what in (('', 'config'), ('w1_', 'config'), ('c1_', 'config'),
                           ('fast_', 'fast'), ('fast_w1_', 'fast'), ('fast_c1_', 'fast')):
             key = f'iteration_{tag}'
@@ -355,8 +396,9 @@ def breakdown(results: Dict[str, Any]) -> str:
                 where = f"{r['num_envs']} in the trainer's process"
             lines.append(f"| {name} | {what} | {where} | {r['batch']} | "
                          f"{r[f'{key}median_s']:.2f} | {r[f'{key}rollout_s']:.2f} | "
-                         f"{r[f'{key}update_s']:.2f} | {one:.2f} | "
-                         f"{r[f'{key}over_env_1core']:.2f} |")
+                         f"{r[f'{key}update_s']:.2f} | {r['batch'] * r[f'{key}step_s']:.2f} | "
+                         f"{r[f'{key}over_env_1core']:.2f} | "
+                         f"{r[f'{key}over_env_1core_at_start']:.2f} |")
     return '\n'.join(lines)
 
 
@@ -368,6 +410,8 @@ def closing(results: Dict[str, Any]) -> str:
     and update in turn, as Algorithm 1 orders them), and the whole work (1-core stepping plus
     the fast update) spread perfectly over the cores, i.e. the update overlapping the
     stepping. Neither counts the policy's forward passes, the copies or the bookkeeping.
+    The 1-core stepping is the one timed beside the config's iterations; the 2-core rate,
+    timed at the start, is scaled by how much the 1-core stepping slowed or sped up since.
     """
     cores = int(results['machine']['cpu_count'] or 1)
     lines = ['| task | target s | now s, config (rollout + update) | stepping on every core s '
@@ -377,9 +421,10 @@ def closing(results: Dict[str, Any]) -> str:
     for name, r in results['tasks'].items():
         if 'error' in r:
             continue
-        one = r['batch'] / r['env_1core']
+        one = r['batch'] * r['iteration_step_s']
         target = TARGET_ITERATION_RATIO * one
-        every = r['batch'] / r['env_2cores']
+        drift = r['iteration_step_s'] * r['env_1core']
+        every = r['batch'] / r['env_2cores'] * drift
         fast = r[f'{_fast(r)}_median_s']
         in_turn = every + fast
         overlapped = (one + fast) / cores
@@ -424,7 +469,11 @@ time step (about {FAST_FISHER_SAMPLES} samples or more), where the config differ
 
 Where an iteration's time goes (rollout and update of the last timed iteration; the rest is
 the metrics row and the latest checkpoint), with the config's envs and, where the config
-keeps them all in the trainer's process, with them in two shares over two processes:
+keeps them all in the trainer's process, with them in two shares over two processes. The
+ratios divide by the random stepping timed in the trainer's process after each timed
+iteration ({STEPPING_SAMPLE} steps at most, the median); the last column divides by the
+stepping timed once at the task's start (the table's "env 1 core"), as runs before this
+one did:
 
 {breakdown(results)}
 
