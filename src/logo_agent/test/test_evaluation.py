@@ -17,10 +17,11 @@ from logo_agent.core.inference import NumpyPolicy
 from logo_agent.core.paths import PRETRAINED_DIR
 from logo_agent.core.policies import Policy, RunningMeanStd
 from logo_agent.envs import register_all
+from logo_agent.envs.vector import InProcessEnvs
 from logo_agent.experiments.pipeline import evaluate as pipeline_evaluate
 from logo_agent.experiments.ship import evaluate_policy
 from logo_agent.training.evaluation import (
-    evaluate, EvaluationWorker, ROW_KEYS, summarize, SUMMARY_KEYS,
+    evaluate, evaluate_side_by_side, EvaluationWorker, ROW_KEYS, summarize, SUMMARY_KEYS,
 )
 import numpy as np
 import pytest
@@ -119,6 +120,30 @@ def test_the_pipelines_numbers(actions, expect):
     # pipeline.evaluate(path, 'obstacle', 10, 1000, actions) at f9c5295:
     got = (out['success_rate'], out['collision_rate'], out['time_to_goal'], out['path_ratio'])
     assert got == pytest.approx(expect, rel=1e-12)
+
+
+@pytest.mark.parametrize('task, actions', [('obstacle', 'argmax'), ('obstacle', 'sample'),
+                                           ('waypoint', 'sample')])
+def test_episodes_side_by_side_give_the_rows_of_one_robot_after_another(task, actions):
+    # 7 episodes on 3 robots of one PyBullet world: each robot takes the next episode when
+    # its own ends, and the last robots idle while the others finish.
+    env_id = f'logo_agent/Bullet{task.capitalize()}-v0'
+    policy = NumpyPolicy.load(str(PRETRAINED_DIR / f'{task}_behavior.npz'))
+    env = gymnasium.make(env_id, reward='sparse')
+    try:
+        alone = evaluate(policy, env, 7, 1000, actions=actions)
+    finally:
+        env.close()
+    envs = InProcessEnvs(env_id, {'reward': 'sparse'}, 3)
+    try:
+        assert envs.shared_physics
+        together = evaluate_side_by_side(policy, envs, 7, 1000, actions=actions)
+        with pytest.raises(ValueError, match='at most one env per episode'):
+            evaluate_side_by_side(policy, envs, 2, 1000)
+    finally:
+        envs.close()
+    assert together == alone
+    assert len({row['length'] for row in alone}) > 1  # episodes of different lengths
 
 
 def test_sampled_episodes_repeat_with_their_seeds():

@@ -78,6 +78,23 @@ def test_train_run_dir_resume_and_eval(tmp_path, tiny_config, capsys):
     assert 'no such checkpoint' in capsys.readouterr().err
 
 
+@pytest.mark.parametrize('interval, draws', [(0.0, 3), (None, 1)])
+def test_the_learning_curve_is_redrawn_by_plot_interval_and_always_at_the_end(
+        tmp_path, tiny_config, monkeypatch, interval, draws):
+    from logo_agent.core.config import load_config
+    from logo_agent.training import trainer as trainer_module
+    drawn = []
+    real_plot = trainer_module.Trainer.plot
+    monkeypatch.setattr(trainer_module.Trainer, 'plot',
+                        lambda self: (drawn.append(self.iteration), real_plot(self)))
+    value = 'null' if interval is None else str(interval)
+    cfg = load_config(str(tiny_config), ['train.iterations=3', 'train.tensorboard=false',
+                                         f'train.plot_interval={value}'])
+    trainer_module.train(cfg, str(tmp_path / 'run'))
+    assert len(drawn) == draws and drawn[-1] == 3
+    assert (tmp_path / 'run' / 'learning_curve.png').is_file()
+
+
 def test_cli_reports_bad_config_in_one_line(tmp_path, capsys):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('env: {num_envs: 0}\n')

@@ -267,9 +267,14 @@ class TrainConfig:
     progress: bool = True
     tensorboard: bool = True
     plot: bool = True
+    # Seconds between redraws of learning_curve.png while training (about 0.35 s a draw); it
+    # is always drawn after the last iteration and on a stop. null: only then.
+    plot_interval: Optional[float] = 20.0
 
     def __post_init__(self) -> None:
         _require(self.iterations >= 1, 'train.iterations', 'must be >= 1')
+        _require(self.plot_interval is None or self.plot_interval >= 0.0,
+                 'train.plot_interval', 'must be >= 0 seconds, or null (only at the end)')
         _require(self.batch_size >= 1, 'train.batch_size', 'must be >= 1')
         _require(self.eval_every >= 1, 'train.eval_every', 'must be >= 1')
         _require(self.eval_episodes >= 1, 'train.eval_episodes', 'must be >= 1')

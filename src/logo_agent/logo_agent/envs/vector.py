@@ -225,6 +225,19 @@ class InProcessEnvs:
             nxt.append(o)
         return Step(np.stack(obs), reward, term, trunc, infos, np.stack(nxt))
 
+    def step_without_reset(self, actions: Sequence[Any]) -> List[tuple]:
+        """Step env ``i`` with ``actions[i]`` as :meth:`step` does, but reset none.
+
+        Returns each env's ``(obs, reward, terminated, truncated, info)``; the caller resets
+        an env whose episode ended before stepping it again (with a seed of its choice).
+        """
+        acts = [_env_action(a, self.discrete) for a in actions]
+        for split, a in zip(self.split, acts):
+            if split is not None:
+                split.send_action(a)
+        return [split.finish_step() if split is not None else env.step(a)
+                for env, split, a in zip(self.envs, self.split, acts)]
+
     def close(self) -> None:
         for env in self.envs:
             env.close()

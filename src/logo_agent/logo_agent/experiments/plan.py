@@ -209,4 +209,7 @@ def run_overrides(task: TaskPlan, method: str, seed: int, behavior: Dict[str, An
             # end, and two runs already keep both cores busy (the fits' threads would only
             # contend with the other run: the same numbers, measured 8% slower updates).
             'train.eval_worker=false', 'algorithm.overlap_value_fits=false',
+            # Each run's learning_curve.png is drawn once, at its end: the report draws the
+            # curves, and redrawing every 20 s cost about 16 s of CPU over the quick preset.
+            'train.plot_interval=null',
             *task.overrides, *sets, *task.method_overrides.get(method, ())]

@@ -47,8 +47,8 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 from logo_agent.core.inference import NumpyPolicy
 from logo_agent.core.policies import RunningMeanStd
 from logo_agent.envs.vector import (
-    check_env_id, EnvWorkerError, make_env, one_line, receive, serve, stop_workers,
-    worker_context,
+    check_env_id, EnvWorkerError, InProcessEnvs, make_env, one_line, receive, serve,
+    stop_workers, worker_context,
 )
 import numpy as np
 import torch
@@ -68,6 +68,81 @@ def _torch_seed(seed: int, episode: int) -> int:
     return int(np.random.default_rng((seed, episode)).integers(2 ** 62))
 
 
+class _Episode:
+    """One evaluation episode in progress: its actor, its sums, and the row it ends with."""
+
+    def __init__(self, runner: '_Runner', env: Any, ep: int) -> None:
+        self.runner, self.env, self.ep = runner, env, ep
+        self.obs, self.info = env.reset(seed=runner.seed + ep)
+        self.rng = self.generator = None
+        if runner.actions == 'sample':
+            if runner.numpy_policy:
+                self.rng = np.random.default_rng((runner.seed, ep))
+            else:
+                self.generator = torch.Generator().manual_seed(_torch_seed(runner.seed, ep))
+        self.total, self.steps, self.length, self.last = 0.0, 0, 0.0, runner.start
+
+    def action(self) -> Any:
+        """Return the env action for the current observation (this episode's stream draws it)."""
+        r, obs = self.runner, self.obs
+        if r.numpy_policy:
+            a = r.policy.act(obs) if self.rng is None else r.policy.sample(obs, self.rng)
+        else:
+            x = torch.as_tensor(r.rms.normalize(obs), dtype=r.dtype).unsqueeze(0)
+            with torch.no_grad():
+                a = (r.policy.mean_action(x) if self.generator is None
+                     else r.policy.sample(x, generator=self.generator))[0].numpy()
+        return int(a) if r.discrete else np.clip(a, r.space.low, r.space.high)
+
+    def record(self, obs: np.ndarray, reward: float, terminated: bool, truncated: bool,
+               info: Dict[str, Any]) -> bool:
+        """Take in one step's outcome; return whether the episode ended."""
+        self.obs, self.info = obs, info
+        self.total += float(reward)
+        self.steps += 1
+        if 'pose' in info and self.last is not None:
+            pose = np.asarray(info['pose'][:2], dtype=float)
+            self.length += float(np.hypot(*(pose - self.last)))
+            self.last = pose
+        return bool(terminated or truncated)
+
+    def row(self) -> Dict[str, Any]:
+        r, info, steps = self.runner, self.info, self.steps
+        success = bool(info['is_success']) if 'is_success' in info else None
+        robot = r.period is not None and 'pose' in info
+        straight = None
+        if robot and 'waypoint' in info:
+            straight = float(np.hypot(*(np.asarray(info['waypoint'], dtype=float)[:2]
+                                        - r.start)))
+        return {
+            'return': self.total, 'length': steps, 'success': success,
+            'collision': bool(info['collision']) if 'collision' in info else None,
+            'time_to_goal': info.get('steps', steps) * r.period if robot and success else None,
+            'path_length': self.length if robot else None, 'straight_line': straight,
+        }
+
+
+class _Runner:
+    """What every episode of one evaluation shares: the policy, the actions, the task."""
+
+    def __init__(self, policy: Any, env: Any, seed: int, rms: Optional[RunningMeanStd],
+                 actions: str) -> None:
+        if actions not in ACTIONS:
+            raise ValueError(f"actions must be 'argmax' or 'sample', got {actions!r}")
+        self.numpy_policy = isinstance(policy, NumpyPolicy)
+        if self.numpy_policy == (rms is not None):
+            raise ValueError('evaluate: a torch Policy needs its normaliser rms, a NumpyPolicy '
+                             'takes none')
+        self.policy, self.rms, self.seed, self.actions = policy, rms, seed, actions
+        self.space = env.action_space
+        self.discrete = hasattr(self.space, 'n')
+        self.dtype = None if self.numpy_policy else next(policy.parameters()).dtype
+        task = getattr(env.unwrapped, 'task', None)
+        self.period = task.config.control_period if task is not None else None
+        self.start = (np.asarray(task.config.start_pose[:2], dtype=float) if task is not None
+                      else None)
+
+
 def evaluate(policy: Any, env: Any, episodes: int, seed: int,
              rms: Optional[RunningMeanStd] = None, actions: str = 'argmax'
              ) -> List[Dict[str, Any]]:
@@ -78,60 +153,52 @@ def evaluate(policy: Any, env: Any, episodes: int, seed: int,
     (which normalises by itself; ``rms`` must then be None). See the module docstring for
     the seeds, ``actions`` and the row's keys.
     """
-    if actions not in ACTIONS:
-        raise ValueError(f"actions must be 'argmax' or 'sample', got {actions!r}")
-    numpy_policy = isinstance(policy, NumpyPolicy)
-    if numpy_policy == (rms is not None):
-        raise ValueError('evaluate: a torch Policy needs its normaliser rms, a NumpyPolicy '
-                         'takes none')
-    space = env.action_space
-    discrete = hasattr(space, 'n')
-    dtype = None if numpy_policy else next(policy.parameters()).dtype
-    task = getattr(env.unwrapped, 'task', None)
-    period = task.config.control_period if task is not None else None
-    start = (np.asarray(task.config.start_pose[:2], dtype=float) if task is not None
-             else None)
+    runner = _Runner(policy, env, seed, rms, actions)
     rows = []
     for ep in range(episodes):
-        obs, info = env.reset(seed=seed + ep)
-        rng = generator = None
-        if actions == 'sample':
-            if numpy_policy:
-                rng = np.random.default_rng((seed, ep))
-            else:
-                generator = torch.Generator().manual_seed(_torch_seed(seed, ep))
-        total, steps, done = 0.0, 0, False
-        length, last = 0.0, start
-        while not done:
-            if numpy_policy:
-                a = policy.act(obs) if rng is None else policy.sample(obs, rng)
-            else:
-                x = torch.as_tensor(rms.normalize(obs), dtype=dtype).unsqueeze(0)
-                with torch.no_grad():
-                    a = (policy.mean_action(x) if generator is None
-                         else policy.sample(x, generator=generator))[0].numpy()
-            env_a = int(a) if discrete else np.clip(a, space.low, space.high)
-            obs, r, te, tr, info = env.step(env_a)
-            total += float(r)
-            steps += 1
-            done = te or tr
-            if 'pose' in info and last is not None:
-                pose = np.asarray(info['pose'][:2], dtype=float)
-                length += float(np.hypot(*(pose - last)))
-                last = pose
-        success = bool(info['is_success']) if 'is_success' in info else None
-        robot = period is not None and 'pose' in info
-        straight = None
-        if robot and 'waypoint' in info:
-            straight = float(np.hypot(*(np.asarray(info['waypoint'], dtype=float)[:2]
-                                        - start)))
-        rows.append({
-            'return': total, 'length': steps, 'success': success,
-            'collision': bool(info['collision']) if 'collision' in info else None,
-            'time_to_goal': info.get('steps', steps) * period if robot and success else None,
-            'path_length': length if robot else None, 'straight_line': straight,
-        })
+        episode = _Episode(runner, env, ep)
+        while not episode.record(*env.step(episode.action())):
+            pass
+        rows.append(episode.row())
     return rows
+
+
+def evaluate_side_by_side(policy: Any, envs: InProcessEnvs, episodes: int, seed: int,
+                          rms: Optional[RunningMeanStd] = None, actions: str = 'argmax'
+                          ) -> List[Dict[str, Any]]:
+    """:func:`evaluate`'s rows, the episodes run side by side on the robots of ``envs``.
+
+    ``envs``: :class:`~logo_agent.envs.vector.InProcessEnvs` of one env id. Robot envs on
+    PyBullet share one physics world there, where a robot's step costs about 45% less CPU
+    than alone in a world of its own, and moves exactly as alone. Each robot runs the next
+    episode not yet started whenever its own ends; episode ``i`` still resets with seed
+    ``seed + i`` and (``sample``) draws from its own generator, so the rows are
+    :func:`evaluate`'s, in episode order (tested bit for bit). A robot with no episode left
+    keeps stepping with action 0 while the others finish (those steps count nowhere).
+    """
+    if not 1 <= envs.num_envs <= episodes:
+        raise ValueError(f'evaluate_side_by_side: {envs.num_envs} envs for {episodes} '
+                         'episodes (make at most one env per episode)')
+    runner = _Runner(policy, envs.envs[0], seed, rms, actions)
+    rows: Dict[int, Dict[str, Any]] = {}
+    slots: List[Optional[_Episode]] = [None] * envs.num_envs
+    started = 0
+    for i, env in enumerate(envs.envs):
+        slots[i] = _Episode(runner, env, i)
+        started += 1
+    idle = 0 if runner.discrete else np.zeros(runner.space.shape, dtype=runner.space.dtype)
+    while any(slot is not None for slot in slots):
+        acts = [idle if slot is None else slot.action() for slot in slots]
+        for i, outcome in enumerate(envs.step_without_reset(acts)):
+            slot = slots[i]
+            if slot is None or not slot.record(*outcome):
+                continue
+            rows[slot.ep] = slot.row()
+            slots[i] = None
+            if started < episodes:
+                slots[i] = _Episode(runner, envs.envs[i], started)
+                started += 1
+    return [rows[ep] for ep in range(episodes)]
 
 
 def _mean(values: Sequence[float]) -> float:

@@ -413,7 +413,9 @@ class Trainer:
                         self.plot()
                     break
                 done(self.iterate())
-                if tr.plot and (time.perf_counter() - last_plot > 20.0 or self.finished):
+                due = (tr.plot_interval is not None
+                       and time.perf_counter() - last_plot > tr.plot_interval)
+                if tr.plot and (due or self.finished):
                     self.plot()
                     last_plot = time.perf_counter()
         finally:
