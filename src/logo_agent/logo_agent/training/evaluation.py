@@ -2,8 +2,10 @@
 
 The one evaluation loop: the trainer (every ``train.eval_every`` iterations; metrics.csv takes
 the summary with an ``eval_`` prefix: ``eval_return``, ``eval_success_rate``...), ``logo
-eval``, ``python -m logo_agent.experiments.ship`` and the pipeline's evaluation stage all call
-:func:`evaluate` and summarise its rows with :func:`summarize`.
+eval`` and ``python -m logo_agent.experiments.ship`` call :func:`evaluate`, the pipeline's
+evaluation stage :func:`evaluate_side_by_side` (the same episodes several at a time, on the
+robots of one PyBullet world, for the same rows); all summarise the rows with
+:func:`summarize`.
 
 Episode ``i`` resets with seed ``seed + i``. Actions (``actions``):
 
@@ -169,10 +171,10 @@ def evaluate_side_by_side(policy: Any, envs: InProcessEnvs, episodes: int, seed:
     """:func:`evaluate`'s rows, the episodes run side by side on the robots of ``envs``.
 
     ``envs``: :class:`~logo_agent.envs.vector.InProcessEnvs` of one env id. Robot envs on
-    PyBullet share one physics world there, where a robot's step costs about 45% less CPU
-    than alone in a world of its own, and moves exactly as alone. Each robot runs the next
-    episode not yet started whenever its own ends; episode ``i`` still resets with seed
-    ``seed + i`` and (``sample``) draws from its own generator, so the rows are
+    PyBullet share one physics world there, where a robot's physics step costs about half
+    of one alone in a world of its own, and each robot moves exactly as alone. Each robot
+    runs the next episode not yet started whenever its own ends; episode ``i`` still resets
+    with seed ``seed + i`` and (``sample``) draws from its own generator, so the rows are
     :func:`evaluate`'s, in episode order (tested bit for bit). A robot with no episode left
     keeps stepping with action 0 while the others finish (those steps count nowhere).
     """
@@ -181,11 +183,9 @@ def evaluate_side_by_side(policy: Any, envs: InProcessEnvs, episodes: int, seed:
                          'episodes (make at most one env per episode)')
     runner = _Runner(policy, envs.envs[0], seed, rms, actions)
     rows: Dict[int, Dict[str, Any]] = {}
-    slots: List[Optional[_Episode]] = [None] * envs.num_envs
-    started = 0
-    for i, env in enumerate(envs.envs):
-        slots[i] = _Episode(runner, env, i)
-        started += 1
+    slots: List[Optional[_Episode]] = [_Episode(runner, env, i)
+                                       for i, env in enumerate(envs.envs)]
+    started = len(slots)
     idle = 0 if runner.discrete else np.zeros(runner.space.shape, dtype=runner.space.dtype)
     while any(slot is not None for slot in slots):
         acts = [idle if slot is None else slot.action() for slot in slots]
