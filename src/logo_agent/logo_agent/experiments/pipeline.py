@@ -198,7 +198,8 @@ def evaluate(policy_path: str, task: str, episodes: int, seed: int,
     register()
     policy = load_policy(policy_path, task)
     # Up to EVAL_ROBOTS episodes at a time, the robots in one PyBullet world: the same rows
-    # as one robot alone, episode after episode, for about 45% less CPU per step.
+    # as one robot alone, episode after episode, for about 11% less CPU (a robot's physics
+    # step costs about half in a shared world; an evaluation step is half physics).
     envs = InProcessEnvs(ENV_IDS[task], {'reward': 'sparse', **(env_kwargs or {})},
                          max(1, min(EVAL_ROBOTS, episodes)))
     try:
