@@ -90,26 +90,6 @@ FAST_FISHER_SAMPLES = 2500
 STEPPING_SAMPLE = 5000
 
 
-def random_steps(env_id: str, kwargs: Dict[str, Any], steps: int, seed: int
-                 ) -> Tuple[int, float]:
-    """Step one env ``steps`` times with random actions (resetting at episode ends).
-
-    Returns (steps, seconds); env creation and the first reset are not timed.
-    """
-    torch.set_num_threads(1)
-    env = make_env(env_id, kwargs)
-    env.reset(seed=seed)
-    env.action_space.seed(seed)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
-        if terminated or truncated:
-            env.reset()
-    elapsed = time.perf_counter() - t0
-    env.close()
-    return steps, elapsed
-
-
 class Stepper:
     """One raw env in this process, stepped with random actions on demand (resets included)."""
 
@@ -129,6 +109,20 @@ class Stepper:
 
     def close(self) -> None:
         self.env.close()
+
+
+def random_steps(env_id: str, kwargs: Dict[str, Any], steps: int, seed: int
+                 ) -> Tuple[int, float]:
+    """Step one env ``steps`` times with random actions (resetting at episode ends).
+
+    Returns (steps, seconds); env creation and the first reset are not timed.
+    """
+    torch.set_num_threads(1)
+    stepper = Stepper(env_id, kwargs, seed)
+    try:
+        return steps, stepper.seconds_per_step(steps) * steps
+    finally:
+        stepper.close()
 
 
 def _random_steps_job(args: Tuple[str, Dict[str, Any], int, int]) -> Tuple[int, float]:

@@ -204,11 +204,7 @@ class InProcessEnvs:
 
     def step(self, actions: Sequence[Any]) -> Step:
         """Step env ``i`` with ``actions[i]``; reset the envs whose episode ended."""
-        acts = [_env_action(a, self.discrete) for a in actions]
-        # Every robot gets its command before any reply is awaited: they move together.
-        for split, a in zip(self.split, acts):
-            if split is not None:
-                split.send_action(a)
+        acts = self._send(actions)
         n = len(self.envs)
         obs, nxt = [], []
         reward = np.zeros(n)
@@ -231,12 +227,20 @@ class InProcessEnvs:
         Returns each env's ``(obs, reward, terminated, truncated, info)``; the caller resets
         an env whose episode ended before stepping it again (with a seed of its choice).
         """
+        acts = self._send(actions)
+        return [split.finish_step() if split is not None else env.step(a)
+                for env, split, a in zip(self.envs, self.split, acts)]
+
+    def _send(self, actions: Sequence[Any]) -> List[Any]:
+        """Hand every split env its action; return the env actions (for the plain steps).
+
+        Every robot gets its command before any reply is awaited: they move together.
+        """
         acts = [_env_action(a, self.discrete) for a in actions]
         for split, a in zip(self.split, acts):
             if split is not None:
                 split.send_action(a)
-        return [split.finish_step() if split is not None else env.step(a)
-                for env, split, a in zip(self.envs, self.split, acts)]
+        return acts
 
     def close(self) -> None:
         for env in self.envs:

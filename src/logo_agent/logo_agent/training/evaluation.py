@@ -74,7 +74,7 @@ class _Episode:
     """One evaluation episode in progress: its actor, its sums, and the row it ends with."""
 
     def __init__(self, runner: '_Runner', env: Any, ep: int) -> None:
-        self.runner, self.env, self.ep = runner, env, ep
+        self.runner, self.ep = runner, ep
         self.obs, self.info = env.reset(seed=runner.seed + ep)
         self.rng = self.generator = None
         if runner.actions == 'sample':
