@@ -74,8 +74,8 @@ def record_demos(out: str, task: str = 'waypoint', episodes: int = 20, seed: int
         'task': task, 'checkpoint': os.path.abspath(policy), 'cmd_vel_stamped': True,
         'sensor_timeout': 1.0, **trigger, **({} if front_stop else {'stop_distance': 0.0})})
     plan = tempfile.NamedTemporaryFile('w', suffix='.json', delete=False)
-    json.dump({'task': task, 'episodes': episodes, 'seed': seed, 'waypoints': waypoints},
-              plan)
+    json.dump({'task': task, 'episodes': episodes, 'seed': seed, 'waypoints': waypoints,
+               'mode': mode}, plan)
     plan.close()
     cycler = [sys.executable, '-m', 'logo_agent.nodes.episode_cycler', plan.name,
               '--ros-args', '-r', f'__ns:={namespace}']

@@ -3,10 +3,19 @@
     python -m logo_agent.nodes.episode_cycler PLAN.json --ros-args -r __ns:=/NS
 
 For each episode of the plan (``task``, ``episodes``, ``seed``, optional fixed
-``waypoints``) it stops the robot (a goal at its own position), calls ``reset_simulation``,
-publishes a seeded waypoint (x_w ~ U[-1, 1], y_w = 1) on ``goal_pose`` and waits until the
-robot is within the task's tolerance, collides, leaves the boundary or the episode's control
-periods have passed. It prints one JSON line with each episode's outcome.
+``waypoints``, the sim node's ``mode``) it stops the robot (a goal at its own position), calls
+``reset_simulation``, publishes a seeded waypoint (x_w ~ U[-1, 1], y_w = 1) on ``goal_pose``
+and waits until the robot is within the task's tolerance, collides, leaves the boundary or the
+episode's control periods have passed. It prints one JSON line with each episode's outcome.
+
+With a lockstep sim (the default) the sim moves only on commands, so a bag is the same
+whatever the machine's load: before the reset and before each goal the cycler waits until the
+sim has stepped past the moment it acted (the policy node answers a new goal at once, with one
+zero command when it is already there) and then stood still for ``QUIET`` seconds. A fixed
+pause instead let a slow answer to the stop arrive after the reset, which then stepped the
+robot once from its start pose before the episode began (seen on a loaded machine: the first
+of 30 recorded episodes differed). A realtime sim never stands still: there the cycler pauses
+``QUIET`` seconds.
 """
 import json
 import sys
@@ -23,6 +32,17 @@ from rclpy.qos import qos_profile_sensor_data
 from std_msgs.msg import Bool
 from std_srvs.srv import Empty
 
+#: Seconds the lockstep sim must stand still (no fresh odom) before the cycler moves on; a
+#: realtime sim's pause instead.
+QUIET = 0.3
+#: Seconds to wait for the sim to step and settle, after a stop goal or a reset.
+SETTLE_TIMEOUT = 10.0
+
+
+def _newer(stamp: Any, than: Any) -> bool:
+    """Whether the builtin_interfaces/Time ``stamp`` is later than ``than`` (None: any)."""
+    return than is None or (stamp.sec, stamp.nanosec) > (than.sec, than.nanosec)
+
 
 def cycle(plan_path: str, ros_args: List[str]) -> int:  # noqa: C901 - one linear script
 
@@ -32,11 +52,15 @@ def cycle(plan_path: str, ros_args: List[str]) -> int:  # noqa: C901 - one linea
     rng = np.random.default_rng(int(plan['seed']))
     rclpy.init(args=['cycler', '--ros-args', *ros_args])
     node = rclpy.create_node('demo_cycler')
-    state: Dict[str, Any] = {'pose': None, 'stamp': None, 'odoms': 0, 'collision': False}
+    lockstep = plan.get('mode', 'lockstep') == 'lockstep'
+    state: Dict[str, Any] = {'pose': None, 'stamp': None, 'odoms': 0, 'collision': False,
+                             'stepped': time.monotonic()}
 
     def on_odom(msg) -> None:
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
+        if state['stamp'] is None or _newer(msg.header.stamp, state['stamp']):
+            state['stepped'] = time.monotonic()  # (a lockstep sim's idle republish is not)
         state.update(pose=(p.x, p.y, yaw), stamp=msg.header.stamp, odoms=state['odoms'] + 1)
 
     def on_collision(msg) -> None:
@@ -63,6 +87,19 @@ def cycle(plan_path: str, ros_args: List[str]) -> int:  # noqa: C901 - one linea
         msg.pose.orientation.w = 1.0
         goal_pub.publish(msg)
 
+    def settle(since: Any, after: str) -> None:
+        """Wait until the sim stepped past ``since`` (a stamp) and then stood still.
+
+        Lockstep only (a realtime sim never stands still: there, pause ``QUIET`` seconds).
+        """
+        if not lockstep:
+            spin_until(lambda: False, QUIET)
+            return
+        if not spin_until(lambda: _newer(state['stamp'], since)
+                          and time.monotonic() - state['stepped'] >= QUIET, SETTLE_TIMEOUT):
+            raise RuntimeError(f'the sim did not step after {after} within '
+                               f'{SETTLE_TIMEOUT:.0f} s (is the policy node answering goals?)')
+
     results = []
     try:
         if not reset.wait_for_service(timeout_sec=30.0):
@@ -75,13 +112,16 @@ def cycle(plan_path: str, ros_args: List[str]) -> int:  # noqa: C901 - one linea
         count = len(fixed) if fixed else int(plan['episodes'])
         for episode in range(count):
             # Stop the robot where it is (a goal at its own position), then reset: the next
-            # goal's tracking frame is anchored at the start pose, like the env's.
+            # goal's tracking frame is anchored at the start pose, like the env's. Each only
+            # once the sim has taken the step it causes and stands still (module docstring).
+            since = state['stamp']
             publish_goal(*state['pose'][:2])
-            spin_until(lambda: False, 0.3)
+            settle(since, 'the stop goal')
+            since = state['stamp']
             future = reset.call_async(Empty.Request())
             if not spin_until(future.done, 10.0):
                 raise RuntimeError('reset_simulation did not answer within 10 s')
-            spin_until(lambda: False, 0.3)
+            settle(since, 'reset_simulation')
             if fixed:
                 goal = (float(fixed[episode][0]), float(fixed[episode][1]))
             else:
