@@ -41,7 +41,7 @@ class SlowStopDriver:
     def __init__(self, node) -> None:
         self.node, self.lock = node, threading.Lock()
         self.stamp, self.pose, self.goal, self.driving = None, None, None, False
-        self.timeline = []
+        self.timeline, self.timers = [], []
         self.pub = node.create_publisher(TwistStamped, 'cmd_vel', 10)
         node.create_subscription(Odometry, 'odom', self.on_odom, 50)  # reliable: every step
         node.create_subscription(PoseStamped, 'goal_pose', self.on_goal, 10)
@@ -76,7 +76,8 @@ class SlowStopDriver:
             self.timeline.append(('goal', None, self.goal))
             if self.reached():
                 self.driving = False
-                threading.Timer(SLOW_STOP, self.late_stop).start()
+                self.timers.append(threading.Timer(SLOW_STOP, self.late_stop))
+                self.timers[-1].start()
             else:
                 self.driving = True
                 self.send(0.2)
@@ -84,6 +85,11 @@ class SlowStopDriver:
     def late_stop(self) -> None:
         with self.lock:
             self.send(0.0)
+
+    def close(self) -> None:
+        """Let the late answers still pending go out (none after the node is gone)."""
+        for timer in self.timers:
+            timer.join()
 
 
 @pytest.fixture
@@ -132,6 +138,7 @@ def session(tmp_path):
         node.destroy_subscription(probe)
         yield json.loads(out.strip().splitlines()[-1]), driver
     finally:
+        driver.close()
         stop_processes(procs)
         executor.shutdown()
         node.destroy_node()

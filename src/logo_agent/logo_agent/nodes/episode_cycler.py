@@ -59,7 +59,7 @@ def cycle(plan_path: str, ros_args: List[str]) -> int:  # noqa: C901 - one linea
     def on_odom(msg) -> None:
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
-        if state['stamp'] is None or _newer(msg.header.stamp, state['stamp']):
+        if _newer(msg.header.stamp, state['stamp']):
             state['stepped'] = time.monotonic()  # (a lockstep sim's idle republish is not)
         state.update(pose=(p.x, p.y, yaw), stamp=msg.header.stamp, odoms=state['odoms'] + 1)
 
@@ -151,7 +151,7 @@ def cycle(plan_path: str, ros_args: List[str]) -> int:  # noqa: C901 - one linea
             results.append({'goal': [float(goal[0]), float(goal[1])], 'outcome': outcome,
                             'steps': state['odoms'] - start})
         publish_goal(*state['pose'][:2])
-        spin_until(lambda: False, 0.3)
+        spin_until(lambda: False, QUIET)
     except (KeyboardInterrupt, RuntimeError) as exc:
         sys.stderr.write(f'cycler: {exc}\n')
         return 1
