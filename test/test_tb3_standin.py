@@ -5,16 +5,20 @@ The stand-in follows ROBOTIS's conventions, not ours: TwistStamped-only ``cmd_ve
 facing +x, best-effort LDS-01 or LDS-02 scans. The policy node gets nothing but ``task`` and
 odom-frame ``waypoints``; each case runs in its own ROS domain (loopback only).
 
-What a test cannot show: a policy node killed with SIGKILL sends no stop, and the robot keeps
-its last command (nothing on a TurtleBot3 times out). That is what a command multiplexer
-with a timeout in front of the robot is for; here the node's own timeout is tested instead:
-odom that stops arriving makes it send a zero within ``sensor_timeout``.
+The stop tests run the documented start commands against the stand-in bringup and a
+stand-in twist_mux (test/helpers/twist_mux_standin.py, rebuilt from ros-teleop/twist_mux:
+forwarding only inside input callbacks) with the zero publisher of cmd_vel_mux.launch.py
+(test/helpers/topic_pub_standin.py, as ``ros2 topic pub``). They signal every process of a
+command at once, as a Ctrl-C in the terminal of ``ros2 launch`` does, and check what the
+base, which holds its last command forever, ends up holding. The policy is started with the
+exact command line docs/DEPLOY.md gives.
 """
 import json
 import math
 import os
 from pathlib import Path
 import random
+import shlex
 import signal
 import subprocess
 import sys
@@ -31,14 +35,18 @@ SENSOR_TIMEOUT = 0.5  # the policy node's default
 
 
 class Process:
-    """A child process in its own ROS domain; stdout parsed as JSON lines, stderr to a file."""
+    """A child process in its own ROS domain; stdout parsed as JSON lines, stderr to a file.
 
-    def __init__(self, cmd, domain, log_path):
+    ``group``: the process group to join (0: lead a new one), as the children of one
+    ``ros2 launch`` share its terminal's foreground group.
+    """
+
+    def __init__(self, cmd, domain, log_path, group=None):
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
         self.log_path = log_path
         self.log = open(log_path, 'w')
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self.log, text=True,
-                                     env=env)
+                                     env=env, process_group=group)
         self.lines = []
         self.thread = threading.Thread(target=self._read, daemon=True)
         self.thread.start()
@@ -98,10 +106,13 @@ def start_fake(dom, tmp_path, *args):
     return Process([sys.executable, str(FAKE), *args], dom, tmp_path / 'fake_tb3.log')
 
 
+def policy_exe():
+    return [str(POLICY)] if POLICY.exists() else [sys.executable, '-m',
+                                                  'logo_agent.nodes.policy_node']
+
+
 def start_policy(dom, tmp_path, *params):
-    exe = [str(POLICY)] if POLICY.exists() else [sys.executable, '-m',
-                                                 'logo_agent.nodes.policy_node']
-    cmd = exe + ['--ros-args'] + [a for kv in params for a in ('-p', kv)]
+    cmd = policy_exe() + ['--ros-args'] + [a for kv in params for a in ('-p', kv)]
     return Process(cmd, dom, tmp_path / 'policy.log')
 
 
@@ -225,3 +236,122 @@ def test_incompatible_endpoints_are_each_logged_once_naming_both_sides(tmp_path)
         status.close()
         policy.stop()
         fake.stop()
+
+
+# -- stopping, however it happens ------------------------------------------------------------
+
+MUX = Path(__file__).resolve().parent / 'helpers' / 'twist_mux_standin.py'
+TOPIC_PUB = Path(__file__).resolve().parent / 'helpers' / 'topic_pub_standin.py'
+DEPLOY = ROOT / 'docs' / 'DEPLOY.md'
+STOP_WITHIN = 1.0  # s: the last command the base receives is zero this soon after the event
+
+
+def deploy_commands():
+    """Return the ``ros2 run logo_agent policy`` command lines of DEPLOY.md, as words."""
+    commands, pending = [], ''
+    for line in DEPLOY.read_text(encoding='utf-8').splitlines():
+        if not line.startswith('    ') or not line.strip():
+            pending = ''
+            continue
+        text = pending + line.strip()
+        if text.endswith('\\'):
+            pending = text[:-1] + ' '
+            continue
+        pending = ''
+        words = shlex.split(text.split(' #')[0])
+        if words[:4] == ['ros2', 'run', 'logo_agent', 'policy'] and '--ros-args' in words:
+            commands.append(words[4:])
+    return commands
+
+
+def deploy_policy_args(through_mux):
+    """Return the arguments DEPLOY.md gives the policy node, with or without twist_mux."""
+    found = [w for w in deploy_commands() if ('cmd_vel_policy' in ' '.join(w)) == through_mux]
+    assert found, f'DEPLOY.md gives no policy command {"for" if through_mux else "without"} ' \
+                  'the twist_mux setup'
+    args = found[0]
+    # The params file path is the robot's install; here it is the repository's config.
+    return [str(ROOT / 'config' / 'policy.yaml') if a.endswith('config/policy.yaml') else a
+            for a in args]
+
+
+def start_setup(dom, tmp_path, through_mux):
+    """Start a documented setup in one process group: [policy] or [policy, mux, idle]."""
+    procs = {'policy': Process(policy_exe() + deploy_policy_args(through_mux), dom,
+                               tmp_path / 'policy.log', group=0)}
+    group = procs['policy'].proc.pid
+    if through_mux:
+        # cmd_vel_mux.launch.py: twist_mux with config/twist_mux.yaml, its output remapped to
+        # the robot's cmd_vel, and zeros on cmd_vel_idle at 10 Hz.
+        procs['mux'] = Process(
+            [sys.executable, str(MUX), '--ros-args', '--params-file',
+             str(ROOT / 'config' / 'twist_mux.yaml'), '-r', 'cmd_vel_out:=cmd_vel'],
+            dom, tmp_path / 'mux.log', group=group)
+        procs['idle'] = Process(
+            [sys.executable, str(TOPIC_PUB), '--rate', '10', '--node-name', 'cmd_vel_idle',
+             'cmd_vel_idle'], dom, tmp_path / 'idle.log', group=group)
+    return procs
+
+
+def assert_base_holds_zero(fake, t_event, procs):
+    """Wait for the signalled processes to exit, then check what the base holds since when."""
+    end = time.monotonic() + 10
+    while time.monotonic() < end and any(p.proc.poll() is None for p in procs):
+        time.sleep(0.05)
+    settle = max(time.monotonic(), t_event + STOP_WITHIN) + 0.6
+    wait_for(lambda: fake.last['t'] > settle, 5, 'the base reports', (fake,))
+    late = [s for s in fake.lines if s['t'] >= t_event + STOP_WITHIN]
+    moving = [s for s in late if s['cmd'] != [0.0, 0.0]]
+    assert late and not moving, (f'the base still holds {moving[-1]["cmd"]} '
+                                 f'{moving[-1]["t"] - t_event:.2f} s after the event')
+
+
+def run_stop_case(tmp_path, through_mux, event):
+    dom = domain()
+    fake = start_fake(dom, tmp_path, '--lidar', 'lds01')
+    procs = start_setup(dom, tmp_path, through_mux)
+    try:
+        wait_for(lambda: fake.last and fake.last['cmd'][0] > 0.1, 30, 'driving',
+                 [fake, *procs.values()])
+        t_event = time.monotonic()
+        signalled = event(procs)
+        assert_base_holds_zero(fake, t_event, signalled)
+        alive = {name for name, proc in procs.items() if proc.proc.poll() is None}
+        return {name: proc.stderr() for name, proc in procs.items()}, alive
+    finally:
+        for proc in procs.values():
+            proc.stop()
+        fake.stop()
+
+
+def signal_all(sig):
+    """Signal every process of the command at once (its process group)."""
+    def event(procs):
+        os.killpg(procs['policy'].proc.pid, sig)
+        return list(procs.values())
+    return event
+
+
+@pytest.mark.parametrize('through_mux', [False, True], ids=['direct', 'twist_mux'])
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM, signal.SIGHUP],
+                         ids=['SIGINT', 'SIGTERM', 'SIGHUP'])
+def test_a_signal_to_every_process_leaves_the_base_holding_zero(tmp_path, through_mux, sig):
+    logs, _ = run_stop_case(tmp_path, through_mux, signal_all(sig))
+    assert '[ERROR]' not in logs['policy'], logs['policy']
+
+
+def test_a_killed_policy_behind_the_mux_leaves_the_base_holding_zero(tmp_path):
+    def kill_policy(procs):
+        procs['policy'].proc.kill()
+        return [procs['policy']]
+    run_stop_case(tmp_path, True, kill_policy)
+
+
+def test_a_mux_that_exits_first_leaves_the_base_holding_zero(tmp_path):
+    # Ctrl-C on cmd_vel_mux.launch.py on the robot while the policy runs on the PC.
+    def stop_mux(procs):
+        for name in ('mux', 'idle'):
+            procs[name].proc.send_signal(signal.SIGINT)
+        return [procs['mux'], procs['idle']]
+    _, alive = run_stop_case(tmp_path, True, stop_mux)
+    assert 'policy' in alive, 'the policy must stay up (and stopped)'

@@ -26,8 +26,9 @@ Three nodes in one process, named and wired like the real bringup:
 The collision check is the Burger's footprint circle (radius 0.105 m around base_link)
 against the cylinder. SIGUSR1 stops odom (the robot keeps moving on the held command: a
 driver that froze); SIGINT/SIGTERM exit. Every 50 ms a JSON line on stdout reports
-``{"t", "pose", "cmd", "cmds", "collided", "clearance", "odom"}`` (clearance: distance from
-the footprint to the cylinder surface, m).
+``{"t", "pose", "cmd", "cmds", "cmd_t", "collided", "clearance", "odom"}`` (``cmd``: the
+held command, ``cmd_t``: the monotonic time it arrived; clearance: distance from the
+footprint to the cylinder surface, m).
 """
 import argparse
 import json
@@ -81,6 +82,7 @@ class FakeTurtleBot3:
         self.pose = np.zeros(3)
         self.cmd = (0.0, 0.0)
         self.cmds = 0
+        self.cmd_t = None   # monotonic time the held command arrived
         self.collided = False
         self.odom_on = True
         self.last_step = time.monotonic()
@@ -105,6 +107,7 @@ class FakeTurtleBot3:
             self.cmd = (_firmware(twist.linear.x, MAX_LINEAR),
                         _firmware(twist.angular.z, MAX_ANGULAR))
             self.cmds += 1
+            self.cmd_t = time.monotonic()
 
     # -- kinematics ---------------------------------------------------------------------
     def step(self) -> None:
@@ -192,7 +195,8 @@ class FakeTurtleBot3:
         with self.lock:
             self.step()
             line = {'t': time.monotonic(), 'pose': [float(v) for v in self.pose],
-                    'cmd': list(self.cmd), 'cmds': self.cmds, 'collided': self.collided,
+                    'cmd': list(self.cmd), 'cmds': self.cmds, 'cmd_t': self.cmd_t,
+                    'collided': self.collided,
                     'clearance': self.clearance(), 'odom': self.odom_on}
         sys.stdout.write(json.dumps(line) + '\n')
         sys.stdout.flush()
