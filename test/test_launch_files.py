@@ -408,11 +408,21 @@ def test_twist_mux_lets_zeros_through_when_the_policy_falls_silent():
     body = yaml.safe_load(words[msg_index + 1])
     assert body == {'header': 'auto'}, 'the idle input must publish an all-zero twist'
 
+    # With the mux the policy drives on its input and sends its final zero to the robot's
+    # cmd_vel itself, both chosen by parameter: a remap of cmd_vel would rewrite both.
     robot = LaunchFile(ROOT / 'src' / 'logo_agent' / 'launch' / 'policy_robot.launch.py')
-    remapped = {t.elts[1].value for t in ast.walk(robot.tree) if isinstance(t, ast.Tuple)
-                and len(t.elts) == 2 and all(isinstance(e, ast.Constant) for e in t.elts)
-                and t.elts[0].value == 'cmd_vel'}
-    assert remapped == {policy['topic']}, 'with the mux, the policy must publish its input'
+    assert not [c for c in robot.calls_to('Node') if _keyword(c, 'remappings') is not None], \
+        'policy_robot.launch.py: choose the policy topics by parameter, not by remapping'
+    routes = {tuple(a.value for a in c.args[1:3]) for c in robot.calls_to('policy_node')}
+    assert routes == {('cmd_vel', ''), (policy['topic'], 'cmd_vel')}, routes
+    mux_runs = [w for w in _doc_commands(ROOT / 'docs' / 'DEPLOY.md')
+                if w[:4] == ['ros2', 'run', 'logo_agent', 'policy']
+                and policy['topic'] in ' '.join(w)]
+    assert mux_runs, 'DEPLOY.md: no policy command for the twist_mux setup'
+    for words in mux_runs:
+        assert '-r' not in words and '--remap' not in words, f'DEPLOY.md remaps: {words}'
+        assert {f'cmd_vel_topic:={policy["topic"]}', 'robot_cmd_vel_topic:=cmd_vel'} <= set(
+            words), f'DEPLOY.md: the mux setup needs both topic parameters: {words}'
 
 
 def _manifest(package: str):

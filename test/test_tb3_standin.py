@@ -355,3 +355,11 @@ def test_a_mux_that_exits_first_leaves_the_base_holding_zero(tmp_path):
         return [procs['mux'], procs['idle']]
     _, alive = run_stop_case(tmp_path, True, stop_mux)
     assert 'policy' in alive, 'the policy must stay up (and stopped)'
+
+
+def test_a_mux_that_dies_without_a_word_leaves_the_base_holding_zero(tmp_path):
+    # SIGKILL: DDS takes its lease time to notice; the silence on cmd_vel tells at once.
+    def kill_mux(procs):
+        procs['mux'].proc.kill()
+        return [procs['mux']]
+    run_stop_case(tmp_path, True, kill_mux)

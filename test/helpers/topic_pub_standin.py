@@ -1,4 +1,4 @@
-"""A stand-in for ``ros2 topic pub --rate R TOPIC geometry_msgs/msg/TwistStamped '{header: auto}'``.
+"""A stand-in for ``ros2 topic pub --rate R TOPIC geometry_msgs/msg/TwistStamped {header: auto}``.
 
     python topic_pub_standin.py --rate 10 --node-name cmd_vel_idle TOPIC [--twist]
 

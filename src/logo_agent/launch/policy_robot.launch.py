@@ -5,19 +5,21 @@
 
 Starts ``logo_agent policy`` (node ``policy``) with ``params_file`` (default: the installed
 config/policy.yaml), then ``task``, ``checkpoint``, ``waypoints`` and ``cmd_vel_stamped`` on
-top of it. Waypoints are odom-frame ``[x1, y1, x2, y2, ...]`` in metres, every number with a
-decimal point; the odom frame starts at the robot's pose at bringup, x straight ahead.
+top of it. Waypoints are odom-frame ``[x1, y1, x2, y2, ...]`` in metres (``[1, 0]`` and
+``[1.0, 0.0]`` are the same; the node reads the list itself); the odom frame starts at the
+robot's pose at bringup, x straight ahead.
 ``cmd_vel_stamped`` defaults to true: the Jazzy bringup subscribes TwistStamped only.
 
 Command routing:
 - ``use_twist_mux:=false`` (default): the policy publishes the robot's ``cmd_vel`` itself.
-- ``use_twist_mux:=true``: the policy publishes ``cmd_vel_policy`` and cmd_vel_mux.launch.py
-  is included: twist_mux forwards teleop (``cmd_vel_teleop``), else the policy, else zeros to
-  ``cmd_vel``, so the robot stops within 0.6 s of the policy falling silent.
+- ``use_twist_mux:=true``: the policy drives on ``cmd_vel_policy`` (parameters
+  ``cmd_vel_topic: cmd_vel_policy``, ``robot_cmd_vel_topic: cmd_vel``; never a remap, which
+  would rewrite both) and cmd_vel_mux.launch.py is included: twist_mux forwards teleop
+  (``cmd_vel_teleop``), else the policy, else zeros to ``cmd_vel``, so the robot stops within
+  0.6 s of the policy falling silent. On Ctrl-C, which reaches all of them at once, the
+  policy sends its final zero to ``cmd_vel`` itself.
 """
 import os
-from typing import List
-
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, IncludeLaunchDescription
@@ -37,16 +39,22 @@ def _arg(name: str, value_type) -> ParameterValue:
     return ParameterValue(LaunchConfiguration(name), value_type=value_type)
 
 
-def policy_node(condition, remappings: list) -> Node:
-    """Return the policy node, started when ``condition`` holds."""
+def policy_node(condition, cmd_vel_topic: str, robot_cmd_vel_topic: str) -> Node:
+    """Return the policy node, started when ``condition`` holds.
+
+    ``waypoints`` goes as its text: the node parses the list, so integers work as they do
+    with ``ros2 run -p`` (launch_ros would refuse ``[1, 0]`` as a List[float]).
+    """
     return Node(
         package='logo_agent', executable='policy', name='policy', output='screen',
-        condition=condition, remappings=remappings,
+        condition=condition,
         parameters=[LaunchConfiguration('params_file'), {
             'task': _arg('task', str),
             'checkpoint': _arg('checkpoint', str),
-            'waypoints': _arg('waypoints', List[float]),
+            'waypoints': _arg('waypoints', str),
             'cmd_vel_stamped': _arg('cmd_vel_stamped', bool),
+            'cmd_vel_topic': cmd_vel_topic,
+            'robot_cmd_vel_topic': robot_cmd_vel_topic,
         }])
 
 
@@ -65,8 +73,8 @@ def generate_launch_description() -> LaunchDescription:
                               description='route cmd_vel through twist_mux (true | false)'),
         DeclareLaunchArgument('params_file', default_value=PARAMS,
                               description='policy node parameters (node name: policy)'),
-        policy_node(UnlessCondition(use_mux), remappings=[]),
-        policy_node(IfCondition(use_mux), remappings=[('cmd_vel', 'cmd_vel_policy')]),
+        policy_node(UnlessCondition(use_mux), 'cmd_vel', ''),
+        policy_node(IfCondition(use_mux), 'cmd_vel_policy', 'cmd_vel'),
         IncludeLaunchDescription(PythonLaunchDescriptionSource(MUX_LAUNCH),
                                  condition=IfCondition(use_mux)),
     ])

@@ -8,14 +8,12 @@ Starts ``turtlebot_sim sim`` (realtime mode, node ``turtlebot_sim``), ``logo_age
 (node ``policy``) and, where the package is installed, ``robot_state_publisher`` with the
 sim's Burger URDF (otherwise one log line says it is skipped; nothing else needs it). Every
 topic is relative, so ``namespace`` gives one robot per namespace. Waypoints are odom-frame
-``[x1, y1, x2, y2, ...]`` in metres, every number written with a decimal point (``[1, 0]``
-is refused as a list of integers). The obstacle task needs ``world:=obstacle`` (or another
+``[x1, y1, x2, y2, ...]`` in metres; ``[1, 0]`` and ``[1.0, 0.0]`` are the same (the policy
+node reads the list from its text). The obstacle task needs ``world:=obstacle`` (or another
 world with obstacles). ``cmd_vel_stamped`` is passed to both nodes, so they always agree on
 the message type.
 """
 import os
-from typing import List
-
 from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, LogInfo
@@ -76,7 +74,7 @@ def generate_launch_description() -> LaunchDescription:
         namespace=namespace, output='screen',
         parameters=[{'task': _arg('task', str),
                      'checkpoint': _arg('checkpoint', str),
-                     'waypoints': _arg('waypoints', List[float]),
+                     'waypoints': _arg('waypoints', str),  # the node parses the list
                      'cmd_vel_stamped': _arg('cmd_vel_stamped', bool),
                      'use_sim_time': _arg('use_sim_time', bool)}])
     return LaunchDescription(

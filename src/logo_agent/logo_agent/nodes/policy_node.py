@@ -3,10 +3,11 @@
 Subscribes ``odom`` (nav_msgs/Odometry) and ``scan`` (sensor_msgs/LaserScan), both
 best effort (sensor-data QoS: receives reliable and best-effort publishers alike), and
 ``goal_pose`` (geometry_msgs/PoseStamped, RViz's goal tool; it replaces the waypoint list).
-Publishes ``cmd_vel`` (geometry_msgs/TwistStamped, the Jazzy TurtleBot3 bringup's type, or
-Twist with ``cmd_vel_stamped: false``; reliable, depth 10) and ``~/status`` (std_msgs/String,
-JSON, transient-local). Serves ``~/reload`` (std_srvs/Trigger) and, with ``checkpoint_topic``
-set, reloads whenever a new path is published there (the learner's latched checkpoint topic).
+Publishes ``cmd_vel`` (parameter ``cmd_vel_topic``; geometry_msgs/TwistStamped, the Jazzy
+TurtleBot3 bringup's type, or Twist with ``cmd_vel_stamped: false``; reliable, depth 10) and
+``~/status`` (std_msgs/String, JSON, transient-local). Serves ``~/reload``
+(std_srvs/Trigger) and, with ``checkpoint_topic`` set, reloads whenever a new path is
+published there (the learner's latched checkpoint topic).
 Inference is numpy only (:mod:`logo_agent.core.inference`).
 
 On a real TurtleBot3 running ROBOTIS's bringup only ``task`` and ``waypoints`` need setting.
@@ -31,6 +32,21 @@ Parameters (config/policy.yaml):
                    +-stop_half_angle degrees ahead is closer than stop_distance m (0 = off)
   cmd_vel_stamped, cmd_vel_frame_id   (TwistStamped: header.stamp = the stamp of the odom
                    the command answers, so bags align commands and states exactly)
+  cmd_vel_topic    the topic the node drives on ('cmd_vel'; behind twist_mux its input,
+                   'cmd_vel_policy')
+  robot_cmd_vel_topic   the robot's own command topic when cmd_vel_topic is a mux input
+                   ('cmd_vel'; '' = cmd_vel_topic). The final zero goes there too, the node
+                   drives only while cmd_vel_topic has a subscriber, and the type of every
+                   endpoint there is checked. Choose both topics by parameter, not by a remap:
+                   ``-r cmd_vel:=cmd_vel_policy`` rewrites both (refused at start-up)
+  mux_timeout      s: behind a mux, while driving, nothing at all heard on
+                   robot_cmd_vel_topic for this long means the mux is gone (a crash gives
+                   no goodbye): the node sends its zero there and stops until traffic returns
+  odom_jump_distance, odom_jump_angle, odom_gap, odom_settle   odom continuity: a step
+                   longer than max_linear * dt + odom_jump_distance m, a turn larger than
+                   max_angular * dt + odom_jump_angle rad, or odom_gap s without odom (an
+                   odometry reset) stops the robot ('odom jump' / 'odom gap') until odom_settle
+                   s of continuous odom followed
   graph_check_period   s between looks at the ROS graph for endpoints that cannot talk to
                    this node (another type on cmd_vel/odom/scan, or QoS that cannot match):
                    each new one is logged once as an error naming both sides and the fix
@@ -40,12 +56,15 @@ Parameters (config/policy.yaml):
                    'sample' (from the policy, seeded by seed)
 
 Commands: while driving, one per control tick. When there is nothing to do (no goal, the
-last waypoint reached, stale or invalid sensor data, goal timeout) the node sends ONE zero
-command and then nothing until there is something to do, so a teleop node can take over
-without a fight; stale or invalid data while driving stops the robot at once. A zero command
-is also sent on shutdown. A robot holds its last command (turtlebot3_node and OpenCR have no
-timeout): if this process dies without a shutdown (SIGKILL, power), nothing stops the robot,
-which is what a command multiplexer with a timeout in front of the robot is for.
+last waypoint reached, stale or invalid sensor data, an odom jump or gap, goal timeout) the
+node sends ONE zero command and then nothing until there is something to do, so a teleop
+node can take over without a fight; stale or invalid data while driving stops the robot at
+once. On shutdown (SIGINT, SIGTERM, SIGHUP) a zero goes to cmd_vel_topic and to
+robot_cmd_vel_topic, so the stop never depends on a mux that may be exiting at the same
+moment; so does one when cmd_vel_topic loses its last subscriber (the mux exited). A robot
+holds its last command (turtlebot3_node and OpenCR have no timeout): if this process dies
+without a shutdown (SIGKILL, power), nothing of it stops the robot, which is what a command
+multiplexer with a timeout and a zero publisher in front of the robot is for.
 """
 import argparse
 import array
@@ -66,6 +85,7 @@ from logo_agent.tasks import load_task, Scan
 from logo_agent.tasks.controller import (
     ControllerConfig, Decision, parse_waypoints, PolicyController,
 )
+from logo_agent.tasks.odom_watch import OdomWatch, OdomWatchConfig
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
@@ -82,6 +102,7 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
+import yaml
 
 
 def default_checkpoint(task: str) -> str:
@@ -145,11 +166,14 @@ def _node_text(info, unnamed_since: Dict[bytes, float], now: float) -> Optional[
 
 
 #: The node's parameters and their defaults (None: a list of numbers, empty by default).
+#: With no params file these are what runs, so every safety stop is on by default.
 PARAMETERS = {
     'checkpoint': '', 'task': 'waypoint', 'control_rate': 10.0, 'trigger': 'timer',
-    'sensor_timeout': 0.5, 'waypoints': None, 'goal_tolerance': 0.0, 'goal_timeout': 0.0,
+    'sensor_timeout': 0.5, 'waypoints': None, 'goal_tolerance': 0.0, 'goal_timeout': 60.0,
     'max_linear': 0.22, 'max_angular': 2.84, 'stop_distance': 0.18, 'stop_half_angle': 30.0,
     'odom_frame': 'odom', 'cmd_vel_stamped': True, 'cmd_vel_frame_id': '',
+    'cmd_vel_topic': 'cmd_vel', 'robot_cmd_vel_topic': '', 'mux_timeout': 0.5,
+    'odom_jump_distance': 0.1, 'odom_jump_angle': 0.5, 'odom_gap': 0.5, 'odom_settle': 0.5,
     'graph_check_period': 1.0, 'checkpoint_topic': '', 'action_selection': 'auto', 'seed': 0,
 }
 
@@ -158,11 +182,19 @@ def coerce_parameter(name: str, value, default):
     """Return a ROS parameter value as its default's kind, or raise a one-line ValueError.
 
     Integers pass as numbers (``-p control_rate:=10``); None (unset) gives the default; a
-    default of None is a list of numbers (``[]`` reads as unset).
+    default of None is a list of numbers (``[]`` reads as unset), also given as its YAML text
+    (``'[1, 0]'``: what a launch file passes, so integers and mixed lists work there too).
     """
     if value is None:
         return [] if default is None else default
     if default is None:
+        if isinstance(value, str):
+            try:
+                value = yaml.safe_load(value) if value.strip() else []
+            except yaml.YAMLError:
+                pass  # reported below as not a list of numbers
+            if value is None:
+                return []
         items = list(value) if isinstance(value, (list, tuple, array.array)) else None
         if items is None or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                     for v in items):
@@ -201,6 +233,10 @@ class PolicyNode(Node):
         params = {name: self._declare(name, default) for name, default in PARAMETERS.items()}
 
         self.task = load_task(params['task'])
+        self.odom_watch = OdomWatch(OdomWatchConfig(
+            max_linear=params['max_linear'], max_angular=params['max_angular'],
+            jump_distance=params['odom_jump_distance'], jump_angle=params['odom_jump_angle'],
+            gap=params['odom_gap'], settle=params['odom_settle']))
         self.controller = PolicyController(self.task, ControllerConfig(
             sensor_timeout=params['sensor_timeout'], max_linear=params['max_linear'],
             max_angular=params['max_angular'], goal_tolerance=params['goal_tolerance'],
@@ -244,9 +280,35 @@ class PolicyNode(Node):
         # QoS overrides (qos_overrides./<topic>.<publisher|subscription>.<policy>) let a
         # user meet an unusual robot; the graph check names them.
         overridable = QoSOverridingOptions.with_default_policies()
-        self.cmd_pub = self.create_publisher(TwistStamped if self.stamped else Twist,
-                                             'cmd_vel', COMMAND_QOS,
+        cmd_type = TwistStamped if self.stamped else Twist
+        cmd_topic = params['cmd_vel_topic']
+        robot_topic = params['robot_cmd_vel_topic'] or cmd_topic
+        if not cmd_topic:
+            raise ValueError('parameter cmd_vel_topic: expected a topic name such as '
+                             "'cmd_vel'")
+        self.cmd_pub = self.create_publisher(cmd_type, cmd_topic, COMMAND_QOS,
                                              qos_overriding_options=overridable)
+        # The robot's own command topic, when cmd_vel_topic is a mux input: the final stop
+        # goes there as well, so it never depends on the mux outliving this node.
+        self.robot_pub = None
+        if robot_topic != cmd_topic:
+            self.robot_pub = self.create_publisher(cmd_type, robot_topic, COMMAND_QOS)
+            if self.robot_pub.topic_name == self.cmd_pub.topic_name:
+                raise ValueError(
+                    f'parameters cmd_vel_topic {cmd_topic!r} and robot_cmd_vel_topic '
+                    f'{robot_topic!r} both resolve to {self.cmd_pub.topic_name} (a remap such '
+                    f'as -r cmd_vel:=... rewrites both): drop the remap and set the topics '
+                    f'with -p cmd_vel_topic:=... -p robot_cmd_vel_topic:=...')
+        self._output_lost = False  # cmd_vel_topic lost its subscriber (mux gone)
+        self.mux_timeout = params['mux_timeout']
+        if not (math.isfinite(self.mux_timeout) and self.mux_timeout > 0):
+            raise ValueError(f'parameter mux_timeout: expected positive seconds, got '
+                             f'{self.mux_timeout}')
+        # Behind a mux, whatever it forwards arrives on the robot's topic; silence there
+        # while this node drives means the mux is gone.
+        self._robot_heard = self._driving_since = self._robot_sent = -math.inf
+        if self.robot_pub is not None:
+            self.create_subscription(cmd_type, robot_topic, self.on_robot_cmd, COMMAND_QOS)
         self.status_pub = self.create_publisher(String, '~/status', LATCHED)
         self._inputs: Dict[str, Tuple[str, str]] = {}
         sub = self.create_subscription(Odometry, 'odom', self.on_odom, qos_profile_sensor_data,
@@ -274,11 +336,14 @@ class PolicyNode(Node):
         self.create_timer(1.0, self.publish_status)
         self.create_timer(graph_period, self.check_graph,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+        route = (f' on {self.cmd_pub.topic_name}, stop also on {self.robot_pub.topic_name}'
+                 if self.robot_pub is not None else f' on {self.cmd_pub.topic_name}')
         self.get_logger().info(
             f'policy {self.policy_path} ({self.controller.action_selection} actions) for task '
             f'{self.task.config.name!r}, '
             f'{len(self.controller.goals)} waypoint(s) in frame {self.odom_frame!r}, trigger '
-            f'{self.trigger}, cmd_vel {TWIST_STAMPED_TYPE if self.stamped else TWIST_TYPE}')
+            f'{self.trigger}, cmd_vel {TWIST_STAMPED_TYPE if self.stamped else TWIST_TYPE}'
+            f'{route}')
 
     # -- policy ---------------------------------------------------------------------
     def load_policy(self, path: str) -> bool:
@@ -338,9 +403,14 @@ class PolicyNode(Node):
         self._odom_wall = time.monotonic()
         self._odom_stamp = msg.header.stamp
         q = pose.orientation
-        self.controller.on_odom(
-            (pose.position.x, pose.position.y, yaw_from_quaternion(q.x, q.y, q.z, q.w)),
-            self.now(), _stamp_ns(msg.header.stamp))
+        xy_yaw = (pose.position.x, pose.position.y, yaw_from_quaternion(q.x, q.y, q.z, q.w))
+        if all(math.isfinite(v) for v in xy_yaw):
+            event = self.odom_watch.update(xy_yaw, _stamp_ns(msg.header.stamp) * 1e-9)
+            if event:
+                self.get_logger().warning(
+                    f'{event} (an odometry reset?): stopped; driving again after '
+                    f'{self.odom_watch.config.settle:g} s of continuous odom')
+        self.controller.on_odom(xy_yaw, self.now(), _stamp_ns(msg.header.stamp))
         if self.trigger == 'odom':
             self.tick()
 
@@ -422,6 +492,7 @@ class PolicyNode(Node):
                     f'{_qos_text(ours_qos)}, {who} subscribes '
                     f"{_qos_text(info.qos_profile)} ({reason.strip()}); set this node's "
                     f'qos_overrides.{topic}.publisher.* parameters to match')
+        problems += self._robot_topic_problems(ours, other)
         for name, (msgtype, topic) in self._inputs.items():
             # Our subscription's QoS as in effect (after any qos_overrides), from the graph.
             mine = [i.qos_profile for i in self.get_subscriptions_info_by_topic(topic)
@@ -451,6 +522,35 @@ class PolicyNode(Node):
                         f'effort receives every publisher)')
         return problems
 
+    def _robot_topic_problems(self, ours: str, other: str) -> List[str]:
+        """Return one line per endpoint of another type where the commands end up.
+
+        Behind a mux that is the robot's own topic: the mux's output publisher and the base's
+        subscription there must both carry this node's type, or nothing (not even the stop
+        this node sends there) reaches the robot.
+        """
+        if self.robot_pub is None:
+            return []
+        topic = self.robot_pub.topic_name
+        flag = str(not self.stamped).lower()
+        fix = (f"make every side agree: this node's cmd_vel_stamped: {flag}, twist_mux's "
+               f"use_stamped: {flag}, or the bringup's enable_stamped_cmd_vel: "
+               f'{str(self.stamped).lower()} (true = TwistStamped)')
+        problems = []
+        endpoints = ([('subscribes', i) for i in self.get_subscriptions_info_by_topic(topic)]
+                     + [('publishes', i) for i in self.get_publishers_info_by_topic(topic)])
+        for verb, info in endpoints:
+            if self._is_self(info) or info.topic_type == ours:
+                continue
+            who = self._owner(info)
+            if who is None:
+                continue
+            problems.append(
+                f'{topic} (where the commands of {self.cmd_pub.topic_name} end up): this node '
+                f'sends {ours}, {who} {verb} {info.topic_type}: the robot will not get them; '
+                + (fix if info.topic_type == other else f'remap {who} to a {ours} topic'))
+        return problems
+
     def check_graph(self) -> None:
         """Log each new incompatible endpoint once, as an error naming both sides."""
         current = set(self.graph_problems())
@@ -462,7 +562,7 @@ class PolicyNode(Node):
             self.publish_status(force=True)
 
     # -- control --------------------------------------------------------------------
-    def publish_command(self, v: float, w: float) -> None:
+    def publish_command(self, v: float, w: float, publisher=None) -> None:
         if self.stamped:
             msg = TwistStamped()
             # The stamp of the odom this command answers: a recorder's reader pairs command
@@ -478,14 +578,58 @@ class PolicyNode(Node):
             msg = twist = Twist()
         twist.linear.x = float(v)
         twist.angular.z = float(w)
-        self.cmd_pub.publish(msg)
+        (publisher or self.cmd_pub).publish(msg)
+        if publisher is not None and publisher is self.robot_pub:
+            self._robot_sent = time.monotonic()
         self.commands_sent += 1
+
+    def on_robot_cmd(self, msg) -> None:
+        now = time.monotonic()
+        if now - self._robot_sent > OWN_ECHO:  # not the echo of this node's own zero
+            self._robot_heard = now
+
+    def _output_problem(self) -> str:
+        """Return why commands on a mux input cannot reach the robot now, or ''.
+
+        Only with robot_cmd_vel_topic set: cmd_vel_topic has no subscriber (the mux exited),
+        or nothing arrived on the robot's topic for mux_timeout s while this node drove (the
+        mux died without a word). When a problem begins, a zero goes straight to the robot.
+        """
+        if self.robot_pub is None:
+            return ''
+        now = time.monotonic()
+        problem = ''
+        if self.cmd_pub.get_subscription_count() == 0:
+            problem = f'no subscriber on {self.cmd_pub.topic_name}'
+        elif now - max(self._robot_heard, self._driving_since) > self.mux_timeout:
+            problem = f'nothing forwarded to {self.robot_pub.topic_name}'
+        if problem and not self._output_lost:
+            self._output_lost = True
+            self.publish_command(0.0, 0.0, self.robot_pub)
+            self.get_logger().warning(
+                f'{problem} (is twist_mux running?): sent a zero to '
+                f'{self.robot_pub.topic_name}; driving again once the mux is back')
+        elif not problem and self._output_lost and now - self._robot_heard < self.mux_timeout:
+            self._output_lost = False  # the mux is back: it forwards (the idle zeros) again
+        return problem if self._output_lost else ''
+
+    def decide(self) -> Decision:
+        """Return the controller's decision, overruled by the node's own stops."""
+        decision = self.controller.decide(self.now())
+        reason = self.odom_watch.holding() or (self._output_problem() if decision.driving
+                                               else '')
+        if reason and decision.driving:
+            decision = Decision((0.0, 0.0), False, reason, decision.goal_index,
+                                decision.goal)
+        return decision
 
     def tick(self) -> None:
         """Decide and command: every tick while driving, one zero when a stop begins."""
-        decision = self.controller.decide(self.now())
+        decision = self.decide()
         self.decision = decision
         if decision.driving:
+            if self._stop_sent or not math.isfinite(self._driving_since):
+                self._driving_since = time.monotonic()
             self.publish_command(*decision.command)
             self._stop_sent = False
             if (self.scan_subscribed and not self.controller.needs_scan()
@@ -512,7 +656,7 @@ class PolicyNode(Node):
         elif self.controller.needs_scan() and wall - self._scan_wall > timeout:
             reason = 'scan stale'
         elif self.trigger == 'odom':
-            decision = self.controller.decide(self.now())
+            decision = self.decide()
             previous = getattr(self, 'decision', None)
             if decision.driving and previous is not None and not previous.driving:
                 # What the last odom's tick lacked (a scan, say) arrived after it: drive
@@ -520,6 +664,9 @@ class PolicyNode(Node):
                 self.tick()
             return
         if reason is None:
+            previous = getattr(self, 'decision', None)
+            if previous is not None and previous.driving and self._output_problem():
+                self.tick()  # the mux went away between two control ticks: stop now
             return
         if not self._stop_sent:
             self.publish_command(0.0, 0.0)
@@ -529,12 +676,29 @@ class PolicyNode(Node):
         self.publish_status()
 
     def stop(self) -> None:
-        """Send a zero command (shutdown) and give DDS a moment to deliver it."""
-        self.publish_command(0.0, 0.0)
-        try:
-            self.cmd_pub.wait_for_all_acked(Duration(seconds=1.0))
-        except Exception:  # noqa: BLE001 - older rmw without acks: best effort
-            time.sleep(0.1)
+        """Send the final zero (shutdown) and give DDS a moment to deliver it.
+
+        Behind a mux the zero also goes straight to the robot's topic: a Ctrl-C in the
+        terminal of ``ros2 launch`` reaches the mux at the same moment, and a mux that has
+        exited forwards nothing. A second zero follows there after STOP_REPEAT s, in case
+        the mux forwarded a last command of ours after the first one.
+        """
+        publishers = [self.cmd_pub] + ([self.robot_pub] if self.robot_pub else [])
+        for pub in publishers:
+            self.publish_command(0.0, 0.0, pub)
+        self._wait_acked(publishers, 1.0)
+        if self.robot_pub is not None:
+            time.sleep(STOP_REPEAT)
+            self.publish_command(0.0, 0.0, self.robot_pub)
+            self._wait_acked([self.robot_pub], 0.5)
+
+    @staticmethod
+    def _wait_acked(publishers, seconds: float) -> None:
+        for pub in publishers:
+            try:
+                pub.wait_for_all_acked(Duration(seconds=seconds / len(publishers)))
+            except Exception:  # noqa: BLE001 - older rmw without acks: best effort
+                time.sleep(0.1)
 
     def publish_status(self, force: bool = False) -> None:
         decision = getattr(self, 'decision', None)
@@ -551,6 +715,12 @@ class PolicyNode(Node):
         if force or key != self._last_status or decision is None:
             self._last_status = key
             self.status_pub.publish(String(data=key))
+
+
+#: s between the final zero and its repetition on the robot's topic (behind a mux).
+STOP_REPEAT = 0.15
+#: s after this node sent on the robot's topic in which what arrives there is its own echo.
+OWN_ECHO = 0.1
 
 
 def _raise_interrupt(signum, frame) -> None:
@@ -576,6 +746,9 @@ def main(args: Optional[List[str]] = None) -> int:
         sys.stderr.write(f'policy: {err}\n')
         code = 2
     finally:
+        # The terminal and ros2 launch may both deliver a signal: none may cut the stop short.
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+            signal.signal(sig, signal.SIG_IGN)
         if node is not None:
             try:
                 node.stop()
