@@ -87,10 +87,14 @@ class Status:
         self.link = RosLink('standin_watcher', domain_id=domain)
         self.node = self.link.node
         self.status = {}
+        self.reasons = []  # every reason in turn
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.node.create_subscription(
-            String, 'policy/status', lambda m: setattr(self, 'status', json.loads(m.data)),
-            latched)
+        self.node.create_subscription(String, 'policy/status', self._on_status, latched)
+
+    def _on_status(self, msg):
+        self.status = json.loads(msg.data)
+        if not self.reasons or self.reasons[-1] != self.status['reason']:
+            self.reasons.append(self.status['reason'])
 
     def close(self):
         self.link.close()
@@ -191,6 +195,41 @@ def test_stale_odom_stops_a_robot_that_holds_its_command(tmp_path):
         time.sleep(1.0)
         assert fake.last['cmds'] == count  # one zero, then nothing (no stream)
     finally:
+        policy.stop()
+        fake.stop()
+
+
+def test_an_odometry_reset_stops_the_robot_until_odom_is_continuous_again(tmp_path):
+    """turtlebot3_node's /reset: 1 s (5 upstream) with nothing read or sent, then odom at 0.
+
+    The policy stops on the stale odom (the base reads that zero when its executor wakes),
+    holds on the gap and the jump, and drives again only after continuous fresh odom.
+    """
+    from std_srvs.srv import Trigger
+    dom = domain()
+    fake = start_fake(dom, tmp_path, '--lidar', 'lds01', '--reset-sleep', '1.0')
+    policy = start_policy(dom, tmp_path, 'task:=waypoint', 'waypoints:=[3.0, 0.0]')
+    status = Status(dom)
+    try:
+        wait_for(lambda: fake.last and fake.last['cmd'][0] > 0.1, 30, 'driving',
+                 (fake, policy))
+        client = status.node.create_client(Trigger, 'reset')
+        assert client.wait_for_service(timeout_sec=10)
+        t_call = time.monotonic()
+        future = client.call_async(Trigger.Request())
+        wait_for(future.done, 10, 'the reset', (fake, policy))
+        wait_for(lambda: fake.last['t'] > t_call + 1.5 and fake.last['cmd'][0] > 0.1, 10,
+                 'driving again', (fake, policy))
+        after = [s for s in fake.lines if s['t'] > t_call]
+        assert any(s['cmd'] == [0.0, 0.0] for s in after), 'the robot never stopped'
+        assert abs(fake.last['pose'][0] - after[0]['pose'][0]) < 3.0
+        reasons = status.reasons[status.reasons.index('odom stale'):]
+        held = [r for r in reasons if r in ('odom gap', 'odom jump')]
+        assert held and reasons.index(held[0]) < reasons.index('tracking'), status.reasons
+        jump = [line for line in policy.stderr().splitlines() if 'an odometry reset?' in line]
+        assert jump, policy.stderr()[-2000:]
+    finally:
+        status.close()
         policy.stop()
         fake.stop()
 
@@ -363,3 +402,28 @@ def test_a_mux_that_dies_without_a_word_leaves_the_base_holding_zero(tmp_path):
         procs['mux'].proc.kill()
         return [procs['mux']]
     run_stop_case(tmp_path, True, kill_mux)
+
+
+def test_a_base_of_another_type_behind_the_mux_is_one_error_naming_it_and_the_fix(tmp_path):
+    # A bringup before turtlebot3 2.2.6 subscribes plain Twist; the policy and twist_mux agree
+    # on TwistStamped, so only the robot's own topic shows the mismatch.
+    dom = domain()
+    fake = start_fake(dom, tmp_path, '--lidar', 'lds01', '--twist')
+    procs = start_setup(dom, tmp_path, True)
+    policy = procs['policy']
+    try:
+        def errors():
+            return [line for line in policy.stderr().splitlines() if '[ERROR]' in line]
+        wait_for(lambda: any('/turtlebot3_node' in e for e in errors()), 15,
+                 'the mismatch error', [fake, *procs.values()])
+        time.sleep(2.5)  # two more graph checks: logged once
+        lines = [e for e in errors() if '/turtlebot3_node' in e]
+        assert len(lines) == 1, lines
+        for needle in ('/cmd_vel', 'cmd_vel_policy', 'subscribes geometry_msgs/msg/Twist',
+                       'enable_stamped_cmd_vel', 'use_stamped'):
+            assert needle in lines[0], lines[0]
+        assert fake.last['cmds'] == 0  # nothing reached the Twist-only base
+    finally:
+        for proc in procs.values():
+            proc.stop()
+        fake.stop()

@@ -1,7 +1,7 @@
 """A stand-in Jazzy TurtleBot3 Burger running ROBOTIS's bringup, built from their conventions.
 
     python fake_tb3.py --lidar lds01|lds02 [--cylinder X Y R] [--twist] [--seed N]
-                       [--ros-args -r __ns:=/ns]
+                       [--reset-sleep S] [--ros-args -r __ns:=/ns]
 
 Three nodes in one process, named and wired like the real bringup:
 
@@ -9,7 +9,11 @@ Three nodes in one process, named and wired like the real bringup:
   (``enable_stamped_cmd_vel: true``; ``--twist``: Twist only, as with it false), reliable,
   depth 10. Like turtlebot3_node + OpenCR it truncates each command to 0.01 m/s and
   0.01 rad/s, clamps it to the Burger firmware's limits (0.2108 m/s, 2.635 rad/s) and HOLDS
-  it forever: there is no command timeout.
+  it forever: there is no command timeout. It serves ``reset`` (std_srvs/Trigger) as
+  turtlebot3_node 2.3.6 does (devices/reset.cpp): the gyro calibration sleeps
+  ``--reset-sleep`` s (5 upstream) INSIDE the one single-threaded executor, so nothing is
+  published or read meanwhile while the robot keeps its command, then odom restarts from
+  (0, 0, 0) (odometry.cpp, reset_odometry).
 * ``diff_drive_controller`` integrates unicycle kinematics at the held (v, omega) and
   publishes ``odom`` (nav_msgs/Odometry, reliable, depth 10) at 20 Hz, ``odom`` ->
   ``base_footprint``, starting at (0, 0, 0) facing +x.
@@ -46,6 +50,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data, QoSProfile
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import LaserScan
+from std_srvs.srv import Trigger
 
 MAX_LINEAR = 0.033 * 2 * math.pi * 61 / 60     # OpenCR Burger: wheel radius, 61 rpm
 MAX_ANGULAR = MAX_LINEAR / 0.080                # over the turning radius
@@ -90,6 +95,8 @@ class FakeTurtleBot3:
         self.base = rclpy.create_node('turtlebot3_node')
         msg_type = Twist if args.twist else TwistStamped
         self.base.create_subscription(msg_type, 'cmd_vel', self.on_cmd, reliable10)
+        self.base.create_service(Trigger, 'reset', self.on_reset)
+        self.odom_origin = np.zeros(3)  # the pose odom counts from (moved by a reset)
         self.drive = rclpy.create_node('diff_drive_controller')
         self.odom_pub = self.drive.create_publisher(Odometry, 'odom', reliable10)
         self.drive.create_timer(ODOM_PERIOD, self.on_odom_timer)
@@ -108,6 +115,15 @@ class FakeTurtleBot3:
                         _firmware(twist.angular.z, MAX_ANGULAR))
             self.cmds += 1
             self.cmd_t = time.monotonic()
+
+    def on_reset(self, request, response):
+        time.sleep(self.args.reset_sleep)  # blocks the executor, as rclcpp::sleep_for does
+        with self.lock:
+            self.step()
+            self.odom_origin = self.pose.copy()
+        response.success = True
+        response.message = 'Calibration End, Odom reset requested'
+        return response
 
     # -- kinematics ---------------------------------------------------------------------
     def step(self) -> None:
@@ -141,7 +157,11 @@ class FakeTurtleBot3:
             self.step()
             if not self.odom_on:
                 return
-            x, y, yaw = self.pose
+            x0, y0, yaw0 = self.odom_origin
+            dx, dy = self.pose[0] - x0, self.pose[1] - y0
+            x = math.cos(yaw0) * dx + math.sin(yaw0) * dy
+            y = -math.sin(yaw0) * dx + math.cos(yaw0) * dy
+            yaw = math.atan2(math.sin(self.pose[2] - yaw0), math.cos(self.pose[2] - yaw0))
             v, w = self.cmd
         msg = Odometry()
         msg.header.stamp = self.drive.get_clock().now().to_msg()
@@ -209,6 +229,8 @@ def main() -> int:
     parser.add_argument('--twist', action='store_true',
                         help='subscribe Twist instead (enable_stamped_cmd_vel: false)')
     parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--reset-sleep', type=float, default=5.0,
+                        help='s the reset service blocks the executor (turtlebot3_node: 5)')
     args = parser.parse_args(remove_ros_args(sys.argv)[1:])
     rclpy.init(args=sys.argv)
     robot = FakeTurtleBot3(args)

@@ -20,6 +20,7 @@ Command routing:
   policy sends its final zero to ``cmd_vel`` itself.
 """
 import os
+
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, IncludeLaunchDescription

@@ -14,6 +14,7 @@ world with obstacles). ``cmd_vel_stamped`` is passed to both nodes, so they alwa
 the message type.
 """
 import os
+
 from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, LogInfo

@@ -42,11 +42,12 @@ Parameters (config/policy.yaml):
   mux_timeout      s: behind a mux, while driving, nothing at all heard on
                    robot_cmd_vel_topic for this long means the mux is gone (a crash gives
                    no goodbye): the node sends its zero there and stops until traffic returns
-  odom_jump_distance, odom_jump_angle, odom_gap, odom_settle   odom continuity: a step
-                   longer than max_linear * dt + odom_jump_distance m, a turn larger than
-                   max_angular * dt + odom_jump_angle rad, or odom_gap s without odom (an
-                   odometry reset) stops the robot ('odom jump' / 'odom gap') until odom_settle
-                   s of continuous odom followed
+  odom_jump_distance, odom_jump_angle, odom_gap, odom_settle   odom continuity (trigger
+                   timer): a step longer than max_linear * dt + odom_jump_distance m, a turn
+                   larger than max_angular * dt + odom_jump_angle rad, or odom_gap s without
+                   odom (an odometry reset) stops the robot ('odom jump' / 'odom gap') until
+                   odom_settle s of continuous odom followed. Off with trigger odom (lockstep
+                   simulators, whose resets are the experiment's own)
   graph_check_period   s between looks at the ROS graph for endpoints that cannot talk to
                    this node (another type on cmd_vel/odom/scan, or QoS that cannot match):
                    each new one is logged once as an error naming both sides and the fix
@@ -404,8 +405,8 @@ class PolicyNode(Node):
         self._odom_stamp = msg.header.stamp
         q = pose.orientation
         xy_yaw = (pose.position.x, pose.position.y, yaw_from_quaternion(q.x, q.y, q.z, q.w))
-        if all(math.isfinite(v) for v in xy_yaw):
-            event = self.odom_watch.update(xy_yaw, _stamp_ns(msg.header.stamp) * 1e-9)
+        if self.trigger == 'timer' and all(math.isfinite(v) for v in xy_yaw):
+            event = self.odom_watch.update(xy_yaw, self._odom_wall)
             if event:
                 self.get_logger().warning(
                     f'{event} (an odometry reset?): stopped; driving again after '
@@ -492,7 +493,6 @@ class PolicyNode(Node):
                     f'{_qos_text(ours_qos)}, {who} subscribes '
                     f"{_qos_text(info.qos_profile)} ({reason.strip()}); set this node's "
                     f'qos_overrides.{topic}.publisher.* parameters to match')
-        problems += self._robot_topic_problems(ours, other)
         for name, (msgtype, topic) in self._inputs.items():
             # Our subscription's QoS as in effect (after any qos_overrides), from the graph.
             mine = [i.qos_profile for i in self.get_subscriptions_info_by_topic(topic)
@@ -522,7 +522,7 @@ class PolicyNode(Node):
                         f'effort receives every publisher)')
         return problems
 
-    def _robot_topic_problems(self, ours: str, other: str) -> List[str]:
+    def robot_topic_problems(self) -> List[str]:
         """Return one line per endpoint of another type where the commands end up.
 
         Behind a mux that is the robot's own topic: the mux's output publisher and the base's
@@ -531,11 +531,13 @@ class PolicyNode(Node):
         """
         if self.robot_pub is None:
             return []
+        ours = TWIST_STAMPED_TYPE if self.stamped else TWIST_TYPE
+        other = TWIST_TYPE if self.stamped else TWIST_STAMPED_TYPE
         topic = self.robot_pub.topic_name
         flag = str(not self.stamped).lower()
-        fix = (f"make every side agree: this node's cmd_vel_stamped: {flag}, twist_mux's "
-               f"use_stamped: {flag}, or the bringup's enable_stamped_cmd_vel: "
-               f'{str(self.stamped).lower()} (true = TwistStamped)')
+        fix = (f"make every side agree: set this node's cmd_vel_stamped: {flag} and "
+               f"twist_mux's use_stamped: {flag}, or the bringup's enable_stamped_cmd_vel: "
+               f'{str(self.stamped).lower()} (true = TwistStamped; turtlebot3 2.2.6 and later)')
         problems = []
         endpoints = ([('subscribes', i) for i in self.get_subscriptions_info_by_topic(topic)]
                      + [('publishes', i) for i in self.get_publishers_info_by_topic(topic)])
@@ -553,7 +555,7 @@ class PolicyNode(Node):
 
     def check_graph(self) -> None:
         """Log each new incompatible endpoint once, as an error naming both sides."""
-        current = set(self.graph_problems())
+        current = set(self.graph_problems()) | set(self.robot_topic_problems())
         for problem in sorted(current - self._graph_problems):
             self.get_logger().error(problem)
         if current != self._graph_problems:
@@ -616,8 +618,8 @@ class PolicyNode(Node):
     def decide(self) -> Decision:
         """Return the controller's decision, overruled by the node's own stops."""
         decision = self.controller.decide(self.now())
-        reason = self.odom_watch.holding() or (self._output_problem() if decision.driving
-                                               else '')
+        reason = self.odom_watch.holding(time.monotonic()) or (
+            self._output_problem() if decision.driving else '')
         if reason and decision.driving:
             decision = Decision((0.0, 0.0), False, reason, decision.goal_index,
                                 decision.goal)
