@@ -46,7 +46,7 @@ def sim_command() -> List[str]:
 class SimProcess:
     """A ``sim`` node in its own process, stderr captured to a file."""
 
-    def __init__(self, tmp: Path, namespace: str, **params) -> None:
+    def __init__(self, tmp: Path, namespace: str, domain: int = None, **params) -> None:
         self.log_path = tmp / ('%s.log' % namespace.strip('/'))
         args = sim_command() + ['--ros-args', '-r', '__ns:=' + namespace,
                                 '--log-level', 'info']
@@ -54,6 +54,8 @@ class SimProcess:
             text = str(value).lower() if isinstance(value, bool) else str(value)
             args += ['-p', '%s:=%s' % (key, text)]
         env = dict(os.environ, RCUTILS_LOGGING_BUFFERED_STREAM='0', PYTHONUNBUFFERED='1')
+        if domain is not None:
+            env['ROS_DOMAIN_ID'] = str(domain)
         self._log = open(self.log_path, 'w')
         self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT, env=env)
 
@@ -707,6 +709,41 @@ def test_an_empty_start_pose_is_the_worlds_own(tmp_path) -> None:
             time.sleep(0.1)
         assert 'start (0, 0, 1.57)' in sim.log()
     finally:
+        sim.stop()
+
+
+def test_the_sim_steps_under_use_sim_time_as_the_only_clock_publisher(tmp_path) -> None:
+    # Gazebo-style launches set use_sim_time for every node; the sim is then its own only
+    # /clock publisher (a domain of its own here), so its loop must not wait for /clock.
+    session = int(os.environ.get('ROS_DOMAIN_ID', '0'))
+    domain = next(d for d in range(150, 230) if d != session)
+    sim = SimProcess(tmp_path, '/simtime', domain=domain, use_sim_time=True)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = rclpy.create_node('simtime_client', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    client = Spinner()
+    client.executor = executor
+    odoms: List[Odometry] = []
+    clocks: List[Clock] = []
+    node.create_subscription(Odometry, '/simtime/odom', odoms.append, 10)
+    node.create_subscription(Clock, '/clock', clocks.append, 10)
+    cmd_pub = node.create_publisher(TwistStamped, '/simtime/cmd_vel', 10)
+    try:
+        assert client.spin_until(lambda: len(odoms) > 10 and len(clocks) > 10, 30.0), \
+            f'no odom or /clock under use_sim_time ({len(odoms)}, {len(clocks)})\n{sim.log()}'
+        assert stamp_ns(odoms[-1]) > stamp_ns(odoms[0])       # sim time advances
+        assert client.spin_until(lambda: cmd_pub.get_subscription_count() > 0, 10.0)
+        msg = TwistStamped()
+        msg.twist.linear.x = 0.2
+        cmd_pub.publish(msg)
+        assert client.spin_until(lambda: odoms[-1].pose.pose.position.x > 0.05, 10.0), \
+            'the robot did not drive under use_sim_time'
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
         sim.stop()
 
 

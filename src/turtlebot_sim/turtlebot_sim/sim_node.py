@@ -46,6 +46,10 @@ Modes:
   newer than the last one it saw. While no command arrives the last state is republished every
   ``idle_republish_period`` wall seconds with unchanged stamps.
 
+Both modes pace themselves on the steady clock, so the node runs the same with
+``use_sim_time: true`` (which Gazebo-style launches set for every node), where it is the only
+``/clock`` publisher.
+
 Sim time is monotonic across resets: a reset takes one control period (so the post-reset odom
 is newer than every earlier one).
 """
@@ -64,6 +68,7 @@ from nav_msgs.msg import Odometry
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
+from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -274,12 +279,17 @@ class SimNode(Node):
         self.cmd_sub = self.create_subscription(msg_type, 'cmd_vel', self._on_cmd_vel,
                                                 RELIABLE)
         self.reset_srv = self.create_service(Empty, 'reset_simulation', self._on_reset)
+        # The sim makes time (it publishes /clock): its timers run on the steady clock, so
+        # with use_sim_time (set for every node by Gazebo-style launches) they do not wait
+        # for a /clock that only the sim itself would publish.
+        steady = RosClock(clock_type=ClockType.STEADY_TIME)
         if cfg.mode == 'realtime':
-            self.timer = self.create_timer(self.period, self._on_realtime_tick)
+            self.timer = self.create_timer(self.period, self._on_realtime_tick, clock=steady)
         else:
             self.timer = self.create_timer(min(cfg.idle_republish_period, 0.25),
-                                           self._on_idle_tick)
-        self.peer_timer = self.create_timer(cfg.cmd_vel_check_period, self.check_cmd_vel_peers)
+                                           self._on_idle_tick, clock=steady)
+        self.peer_timer = self.create_timer(cfg.cmd_vel_check_period, self.check_cmd_vel_peers,
+                                            clock=steady)
         self._state = self._reset_robot()
         self._publish(self._state, scan=True)
         self.get_logger().info(
