@@ -15,7 +15,9 @@ layout that ``ros2 launch`` uses:
   a ``DeclareLaunchArgument('name')`` of the same file, and every declared argument has a
   default and is used;
 - every parameter a node is given (dict keys, params-file keys) is one that node declares, and
-  a params file's top-level key is the node's name.
+  a params file's top-level key is the node's name;
+- no launch argument is coerced to a list type (``List[float]``): launch_ros refuses
+  ``[1, 0]`` there, while the node takes it; lists go as text, which the node parses.
 
 Launch files must keep their path and argument expressions that simple, so this stays sure.
 The manifests must name only rosdep keys or workspace packages, never torch, and must cover
@@ -324,6 +326,12 @@ def check_launch_file(package: str, path: Path) -> None:
                 assert known is None or name in known, \
                     f'{where}: {"/".join(file[1])} sets {name!r}, which {node_name!r} lacks'
 
+    for call in launch.calls_to('ParameterValue', '_arg'):
+        kind = _keyword(call, 'value_type') or (call.args[1] if len(call.args) > 1 else None)
+        assert not isinstance(kind, ast.Subscript), \
+            f'{launch.where(call)}: a launch argument coerced to {ast.unparse(kind)} refuses ' \
+            'integers such as [1, 0]; pass it as str (the node parses the list)'
+
     for call in launch.calls_to('ExecuteProcess'):
         cmd = _keyword(call, 'cmd')
         assert isinstance(cmd, ast.List), f'{launch.where(call)}: cmd must be a list literal'
@@ -363,6 +371,10 @@ def test_launch_file_names_only_real_executables_files_and_arguments(package, pa
      "has no parameter 'mode'"),
     ('logo_agent', 'cmd_vel_mux.launch.py', "package='twist_mux'", "package='twist_mx'",
      'neither ours nor a listed external executable'),
+    ('logo_agent', 'policy_robot.launch.py', "_arg('waypoints', str)",
+     "_arg('waypoints', List[float])", 'refuses integers such as [1, 0]'),
+    ('turtlebot_sim', 'sim_policy.launch.py', "_arg('waypoints', str)",
+     "_arg('waypoints', List[float])", 'refuses integers such as [1, 0]'),
     ('demo_recorder', 'record.launch.py', "LaunchConfiguration('storage')",
      "LaunchConfiguration('storge')", "LaunchConfiguration('storge') has no DeclareLaunch"),
 ])
