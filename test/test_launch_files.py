@@ -75,6 +75,13 @@ ROSDEP_KEYS = {
     'rosgraph_msgs', 'tf2_msgs', 'launch', 'launch_ros', 'python3-numpy', 'python3-yaml',
     'python3-pytest', 'python3-numba',
 }
+# What a robot's `rosdep install` may pull: rclpy and the ROS packages it starts with, the
+# message packages, numpy, PyYAML, and pytest for the tests. Nothing of training or simulation.
+ROBOT_ROS_KEYS = {'rclpy', 'ament_index_python', 'launch', 'launch_ros', 'std_srvs',
+                  'rcl_interfaces', 'builtin_interfaces'}
+ROBOT_SYSTEM_KEYS = {'python3-numpy', 'python3-yaml', 'python3-pytest'}
+# rosdep evaluates manifest conditions against the environment of a sourced Jazzy.
+ROS_ENVIRONMENT = {'ROS_VERSION': '2', 'ROS_DISTRO': 'jazzy', 'ROS_PYTHON_VERSION': '3'}
 # The Python module each system rosdep key installs.
 ROSDEP_MODULES = {'python3-numpy': 'numpy', 'python3-yaml': 'yaml', 'python3-pytest': 'pytest',
                   'python3-numba': 'numba'}
@@ -453,6 +460,48 @@ def test_manifest_names_only_rosdep_keys_and_never_torch(package):
         assert 'torch' not in dep.name, f'{package}/package.xml: rosdep would install torch'
 
 
+def _dependencies(package: str) -> Set[str]:
+    """Return every key `rosdep install --from-paths` resolves for a package (all types)."""
+    manifest = _manifest(package)
+    manifest.evaluate_conditions(ROS_ENVIRONMENT)
+    deps = (manifest.build_depends + manifest.buildtool_depends + manifest.exec_depends
+            + manifest.build_export_depends + manifest.buildtool_export_depends
+            + manifest.test_depends + manifest.doc_depends)
+    return {d.name for d in deps if d.evaluated_condition is not False}
+
+
+def robot_packages() -> Set[str]:
+    """Return the workspace packages a robot needs: logo_agent and what it depends on."""
+    needed, todo = set(), ['logo_agent']
+    while todo:
+        package = todo.pop()
+        if package not in needed:
+            needed.add(package)
+            todo += [d for d in _dependencies(package) if d in PACKAGES]
+    return needed
+
+
+def test_a_robot_rosdep_install_pulls_only_rclpy_messages_numpy_and_yaml():
+    keys = {k for p in robot_packages() for k in _dependencies(p) if k not in PACKAGES}
+    extra = {k for k in keys if k not in ROBOT_ROS_KEYS | ROBOT_SYSTEM_KEYS
+             and not k.endswith('_msgs')}
+    assert not extra, (f'a robot install ({sorted(robot_packages())}) would pull '
+                       f'{sorted(extra)}: keep training and simulation dependencies out of '
+                       'the robot packages')
+
+
+def test_deploy_copies_and_builds_exactly_the_robot_packages():
+    text = (ROOT / 'docs' / 'DEPLOY.md').read_text(encoding='utf-8')
+    commands = [shlex.split(line.strip().split(' #')[0]) for line in text.splitlines()
+                if line.startswith('    rsync ') or line.startswith('    colcon build ')]
+    rsync = [w for w in commands if w[0] == 'rsync']
+    build = [w for w in commands if w[0] == 'colcon']
+    assert len(rsync) == 1 and len(build) == 1, commands
+    copied = {w.split('/', 1)[1] for w in rsync[0] if w.startswith('src/')}
+    assert copied == robot_packages(), f'DEPLOY.md copies {sorted(copied)}'
+    assert set(build[0][build[0].index('--packages-select') + 1:]) == robot_packages()
+
+
 def test_the_policy_node_imports_only_what_the_robot_manifests_install():
     # On a robot only logo_agent and demo_recorder are built and rosdep installs their
     # exec_depends: that must cover every module the policy node imports to drive.
@@ -464,8 +513,8 @@ def test_the_policy_node_imports_only_what_the_robot_manifests_install():
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0, out.stderr
-    provided = {'logo_agent', 'demo_recorder'} | RCLPY_BRINGS | {'cython_runtime'}
-    for package in ('logo_agent', 'demo_recorder'):
+    provided = robot_packages() | RCLPY_BRINGS | {'cython_runtime'}
+    for package in robot_packages():
         for dep in _manifest(package).exec_depends:
             provided.add(ROSDEP_MODULES.get(dep.name, dep.name))
     third_party = {m for m in out.stdout.split() if not m.startswith('_')

@@ -23,8 +23,10 @@
   <!-- The launch files in launch/. -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
-  <!-- Training only (learner node, logo CLI): the in-process simulators. -->
-  <exec_depend>turtlebot_sim</exec_depend>
+  <!-- Not listed, on purpose: turtlebot_sim, the in-process simulators that only training
+       (learner node, logo CLI) imports. A robot copies and builds logo_agent and demo_recorder
+       alone, and rosdep then installs nothing of the simulators (numba, llvmlite); a training
+       machine builds the whole workspace. -->
   <!-- Deliberately not listed: torch, gymnasium, mujoco, stable-baselines3, matplotlib,
        tensorboard, tqdm, rosbags. Training machines install them pinned with
        `pip install -r requirements.txt`. rosdep would put the distribution's python3-torch
