@@ -163,7 +163,7 @@ def _drive(env, seed, steps=60, action=FORWARD_FAST):
     return np.array(out)
 
 
-@pytest.mark.parametrize('model', ['lds01', 'lds02'])
+@pytest.mark.parametrize('model', ['lds01', 'lds02', 'lds03'])
 def test_a_driver_lidar_model_observes_the_same_obstacle(model):
     """Scans in a real driver's conventions read as the same sectors (to a bin) as ideal ones.
 
@@ -188,7 +188,7 @@ def test_random_lidar_model_draws_every_driver_per_episode():
     for seed in range(12):
         env.reset(seed=seed)
         drawn.append(env.unwrapped.backend._lidar.name)
-    assert set(drawn) == {'ideal', 'lds01', 'lds02'}
+    assert set(drawn) == {'ideal', 'lds01', 'lds02', 'lds03'}
     again = gymnasium.make('logo_agent/KinematicObstacle-v0', lidar_model='random')
     for seed, name in enumerate(drawn):
         again.reset(seed=seed)
@@ -198,6 +198,6 @@ def test_random_lidar_model_draws_every_driver_per_episode():
 def test_lidar_model_errors_name_the_problem():
     from logo_agent.envs.robot import RobotEnv
     with pytest.raises(ValueError, match='lidar_model: expected names'):
-        RobotEnv(task='obstacle', lidar_model='lds03')
+        RobotEnv(task='obstacle', lidar_model='lds04')
     with pytest.raises(ValueError, match="sim node's lidar_model parameter"):
         RobotEnv(task='obstacle', backend='ros', lidar_model='lds02')

@@ -96,6 +96,9 @@ def test_an_object_lands_in_its_sector_for_every_driver_layout(bearing, sector):
         'LDS-02: 331 beams': cylinder_scan(
             331, math.radians(0.4), math.radians(359.2 / 331), bearing, 0.8, np.nan,
             range_max=100.0),
+        'LDS-03: 451 beams over 2 pi / 452, NaN': cylinder_scan(
+            451, 0.0, 2 * math.pi / 452, bearing, 0.8, np.nan, range_min=0.10,
+            range_max=100.0),
         'Gazebo: -pi..pi, +inf': cylinder_scan(
             720, -math.pi, math.radians(0.5), bearing, 0.8, np.inf, range_min=0.12,
             range_max=3.5),

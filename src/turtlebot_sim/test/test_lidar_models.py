@@ -1,8 +1,9 @@
 """Lidar models: each one publishes its driver's LaserScan conventions (no ROS graph).
 
 The expectations are the drivers' (hls_lfcd_lds_driver for the LDS-01, ld08_driver for the
-LDS-02), not this package's: 0.0 for no return on the LDS-01, NaN bins and a beam count that
-changes from scan to scan on the LDS-02.
+LDS-02, coin_d4_driver for the LDS-03), not this package's: 0.0 for no return on the LDS-01,
+NaN bins and a beam count that changes from scan to scan on the LDS-02, N - 1 beams over an
+increment of 2 pi / N with NaN for no return on the LDS-03.
 """
 import math
 
@@ -103,6 +104,36 @@ def test_lds02_beam_count_changes_and_empty_bins_are_nan() -> None:
     assert 358.8 < min(maxs) and max(maxs) < 360.0        # last point: about 359.5 degrees
 
 
+def test_lds03_publishes_one_beam_fewer_than_its_increment_and_nan_for_no_return() -> None:
+    scan = room_scan()
+    model = LidarModel('lds03', seed=3)
+    counts = []
+    for _ in range(30):
+        f = model.convert(scan)
+        r = np.asarray(f.ranges, dtype=np.float64)
+        nodes = round(2 * math.pi / f.angle_increment)
+        counts.append(len(r))
+        assert len(r) == nodes - 1 == len(f.intensities)   # the driver's loop skips node 0
+        assert (f.angle_min, f.angle_max) == (0.0, pytest.approx(2 * math.pi))
+        assert (f.range_min, f.range_max) == (0.10, 100.0)
+        assert f.time_increment == pytest.approx(f.scan_time / (nodes - 1))
+        assert 0.09 < f.scan_time < 0.11                      # about 10 Hz
+        # No 0.0 and no inf: nothing returned, or a weak point within 0.15 m, is NaN.
+        assert not (r == 0.0).any() and not np.isinf(r).any()
+        bearing = np.degrees(f.angles)
+        assert np.isnan(r[np.abs(bearing - 90) < 0.5]).all()  # the 0.08 m post
+        assert np.isnan(r[(bearing > 40) & (bearing < 80)]).all()
+        # Read by angle: the wall ahead at 2 m / cos(bearing), the box behind at 0.6 m.
+        wall = ~np.isnan(r) & ((bearing < 25) | (bearing > 335))
+        assert wall.sum() >= 50
+        np.testing.assert_allclose(r[wall], 2.0 / np.cos(np.radians(bearing[wall])), atol=0.04)
+        box = (bearing > 172) & (bearing < 188)
+        np.testing.assert_allclose(r[box], 0.6, atol=1e-3)
+        np.testing.assert_allclose(r[~np.isnan(r)] * 1000, np.round(r[~np.isnan(r)] * 1000),
+                                   atol=1e-3)                 # whole millimetres
+    assert 429 <= min(counts) and max(counts) <= 469 and len(set(counts)) >= 5
+
+
 def test_lds02_angles_span_the_revolution_in_an_open_room() -> None:
     # Open space ahead and behind (no returns), one object at 90..120 degrees: the scan's
     # geometry still comes from the revolution (its first point within a step of 0 degrees),
@@ -131,14 +162,15 @@ def test_models_are_deterministic_per_seed(name) -> None:
         np.testing.assert_array_equal(x.ranges, y.ranges)
         np.testing.assert_array_equal(x.intensities, y.intensities)
         assert x.angle_min == y.angle_min and x.angle_increment == y.angle_increment
-    if name == 'lds02':
+    if name in ('lds02', 'lds03'):
         assert any(len(x.ranges) != len(z.ranges) or x.angle_min != z.angle_min
                    for x, z in zip(runs[0], runs[2]))
 
 
 def test_bad_model_and_bad_scan_are_clear() -> None:
-    with pytest.raises(ValueError, match='lidar_model must be one of ideal, lds01, lds02'):
-        LidarModel('lds03')
+    with pytest.raises(ValueError,
+                       match='lidar_model must be one of ideal, lds01, lds02, lds03'):
+        LidarModel('lds04')
     with pytest.raises(ValueError, match='360 beams'):
         LidarModel('lds01').convert(np.ones(180))
 

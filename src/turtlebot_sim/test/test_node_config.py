@@ -34,7 +34,7 @@ def test_defaults_are_gazebos_burger() -> None:
     ({'control_period': 0.0}, 'control_period'),
     ({'cmd_timeout': -1.0}, 'cmd_timeout'),
     ({'cmd_timeout': math.inf}, 'cmd_timeout'),
-    ({'lidar_model': 'lds03'}, 'lidar_model'),
+    ({'lidar_model': 'lds04'}, 'lidar_model'),
     ({'cmd_vel_check_period': 0.0}, 'cmd_vel_check_period'),
     ({'lidar_noise_std': -0.1}, 'lidar_noise_std'),
     ({'start_pose': (0.0, 1.0)}, 'start_pose'),

@@ -147,8 +147,8 @@ class BulletSim:
             small contact set) or ``pgs`` (PyBullet's default projected Gauss-Seidel).
         start_pose: default reset pose (x, y, yaw); the world's obstacles follow it.
         lidar_model: the driver whose LaserScan :meth:`laser_scan` reproduces (``ideal``,
-            ``lds01``, ``lds02``; :mod:`turtlebot_sim.lidar_models`). ``state.scan`` stays the
-            ideal 360-beam scan whatever the model.
+            ``lds01``, ``lds02``, ``lds03``; :mod:`turtlebot_sim.lidar_models`).
+            ``state.scan`` stays the ideal 360-beam scan whatever the model.
         lidar_model_seed: seed of the lidar model's own generator (it never touches the
             physics or the noise stream).
         physics_host: another BulletSim whose PyBullet world this robot joins (see "Shared

@@ -25,6 +25,18 @@ of the sensor_msgs/LaserScan that driver would publish:
     nearest point wins a bin, **empty bins are NaN** in ranges and intensities. range_min 0.0,
     range_max 100.0, scan_time = 360 / speed, time_increment = scan_time / ((angle_max -
     angle_min) / angle_increment). Intensities are the point confidence (0-255).
+``lds03`` (LDS-03 = COIN-D4, coin_d4_driver, jazzy branch)
+    The driver collects one revolution of N measurement nodes (N < 800, changing from scan
+    to scan with the rotation speed, about 10 Hz), then publishes angle_min 0, angle_max
+    2 pi and angle_increment = 2 pi / N, but only **N - 1 ranges** (its loop skips node 0),
+    so angle_max is one increment beyond the last beam. Ranges are millimetre counts / 1000;
+    a point at 0.15 m or nearer with a weak return (intensity <= 65), which includes every
+    point with no return (distance 0), is **NaN**, and so is a point with an invalid angle.
+    range_min 0.10, range_max 100.0, scan_time one revolution, time_increment =
+    scan_time / (N - 1). Intensities are the return quality (0-254; 255 flags a special
+    point). The node count per revolution is not in the driver's source (it comes from the
+    sensor); this model draws N from 430-470 per scan (about 0.8 degrees per beam), and
+    gives points within 0.15 m a weak return (the sensor measures from 0.10 m).
 
 The point ranges of a model come from the ideal beam nearest each point's angle; intensities
 are synthetic (not calibrated against a real sensor). A consumer must bin beams by
@@ -41,7 +53,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 #: The lidar models a sim can reproduce.
-LIDAR_MODELS = ('ideal', 'lds01', 'lds02')
+LIDAR_MODELS = ('ideal', 'lds01', 'lds02', 'lds03')
 
 #: LDS-02 sample rate [Hz] (ld08_driver: angle step = speed / 2300 degrees).
 LDS02_SAMPLE_RATE = 2300.0
@@ -51,6 +63,11 @@ LDS02_SPEED_RANGE = (2390.0, 2500.0)
 LDS02_NEAR_FILTER_RANGE = 1.0
 #: ld08_driver's degree -> radian factor (it uses pi = 3.14159).
 LDS02_DEG_TO_RAD = 3.14159 / 180.0
+#: LDS-03 measurement nodes per revolution drawn per scan (the driver's buffer holds < 800).
+LDS03_NODES_RANGE = (430, 470)
+#: coin_d4_driver: a point this near [m] with a return quality up to LDS03_WEAK is NaN.
+LDS03_NEAR = 0.15
+LDS03_WEAK = 65
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,7 +94,7 @@ class LidarModel:
     """Turn ideal 360-beam scans into one driver's LaserScan fields (see the module docstring).
 
     Args:
-        name: ``ideal``, ``lds01`` or ``lds02``.
+        name: ``ideal``, ``lds01``, ``lds02`` or ``lds03``.
         range_min: the simulated sensor's shortest range [m] (LDS-01: 0.12).
         range_max: the simulated sensor's longest range [m] (LDS-01: 3.5).
         seed: seed of the model's own random generator.
@@ -113,6 +130,8 @@ class LidarModel:
             return self._ideal(ranges, scan_time)
         if self.name == 'lds01':
             return self._lds01(ranges, scan_time)
+        if self.name == 'lds03':
+            return self._lds03(ranges)
         return self._lds02(ranges)
 
     def _ideal(self, ranges: np.ndarray, scan_time: float) -> ScanFields:
@@ -170,6 +189,27 @@ class LidarModel:
                           range_min=0.0, range_max=100.0,
                           time_increment=scan_time / span if span > 0 else 0.0,
                           scan_time=scan_time)
+
+    def _lds03(self, ranges: np.ndarray) -> ScanFields:
+        low, high = LDS03_NODES_RANGE
+        nodes = int(self._rng.integers(low, high + 1))
+        increment = 2.0 * math.pi / nodes
+        beam_deg = np.degrees(increment * np.arange(nodes - 1))  # N - 1 published beams
+        ideal = ranges[np.rint(beam_deg).astype(np.int64) % 360]
+        distance = np.where(np.isfinite(ideal), np.round(ideal * 1000.0) / 1000.0, 0.0)
+        # Return quality: strong from a surface in range; weak inside the sensor's blind
+        # zone (it measures from 0.10 m), zero with no return.
+        strong = np.clip(np.round(self._rng.normal(180.0, 20.0, nodes - 1)), 66, 254)
+        weak = np.clip(np.round(self._rng.normal(30.0, 10.0, nodes - 1)), 0, LDS03_WEAK)
+        quality = np.where(distance > LDS03_NEAR, strong, np.where(distance > 0, weak, 0.0))
+        weak_near = (distance <= LDS03_NEAR) & (quality <= LDS03_WEAK)
+        out = np.where(weak_near, np.nan, distance)
+        scan_time = 1.0 / float(self._rng.uniform(9.7, 10.3))
+        return ScanFields(ranges=out.astype(np.float32),
+                          intensities=np.where(weak_near, 0.0, quality).astype(np.float32),
+                          angle_min=0.0, angle_max=2.0 * math.pi, angle_increment=increment,
+                          range_min=0.10, range_max=100.0,
+                          time_increment=scan_time / (nodes - 1), scan_time=scan_time)
 
     @staticmethod
     def _isolated_near(distance: np.ndarray) -> np.ndarray:

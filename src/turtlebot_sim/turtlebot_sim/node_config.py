@@ -43,8 +43,9 @@ class SimNodeConfig:
     #: Simulate the lidar and publish scan.
     lidar: bool = True
     #: Whose LaserScan conventions scan follows: 'ideal' (+inf beyond range), 'lds01'
-    #: (hls_lfcd_lds_driver: 0.0 for no return) or 'lds02' (ld08_driver: NaN bins, a beam
-    #: count that changes from scan to scan).
+    #: (hls_lfcd_lds_driver: 0.0 for no return), 'lds02' (ld08_driver: NaN bins, a beam
+    #: count that changes from scan to scan) or 'lds03' (coin_d4_driver: N - 1 beams over
+    #: 2 pi / N, NaN for no return).
     lidar_model: str = 'ideal'
 
     #: Lidar range noise standard deviation [m].

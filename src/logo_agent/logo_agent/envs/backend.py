@@ -43,7 +43,7 @@ class SimBackend:
     """One robot of a turtlebot_sim simulator (KinematicSim or BulletSim).
 
     ``lidar_models``: the drivers whose LaserScan the scan is read as
-    (:mod:`turtlebot_sim.lidar_models`: ``ideal``, ``lds01``, ``lds02``). Empty: the
+    (:mod:`turtlebot_sim.lidar_models`: ``ideal``, ``lds01``, ``lds02``, ``lds03``). Empty: the
     simulator's ideal 360-beam array as is. One name: every scan through that driver's
     conventions (LDS-01 zeros, LDS-02 NaN bins and varying beam counts). Several: each episode
     draws one, from the reset's seed, so a policy is trained on what every driver publishes.

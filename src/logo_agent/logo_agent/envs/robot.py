@@ -33,8 +33,8 @@ backend reports after reset. Termination: reached, out of bounds, collision; tru
 Arguments: ``task`` (a name or YAML path), ``backend``, ``reward``, ``task_overrides``
 (a dict over the task config), ``backend_kwargs`` (passed to the simulator or ROS link),
 ``lidar_model`` (in-process sims: read each scan as a real driver publishes it, ``lds01``,
-``lds02``, ``ideal``, a list of them or ``random``, one drawn per episode; the default None
-observes the sim's ideal array).
+``lds02``, ``lds03``, ``ideal``, a list of them or ``random``, one drawn per episode; the
+default None observes the sim's ideal array).
 """
 import math
 from typing import Any, Dict, Mapping, Optional, Tuple
