@@ -13,7 +13,8 @@ turtlebot_sim:
     cmd_vel_stamped: true       # true: geometry_msgs/TwistStamped (Jazzy TurtleBot3, gz bridge), false: Twist
     cmd_timeout: 0.0            # s, realtime: 0 holds the last command (like the robot); > 0 stops when older
     lidar: true
-    lidar_model: ideal          # ideal (+inf beyond range) | lds01 (0.0 = no return) | lds02 (NaN bins, varying count) | lds03 (NaN, varying count)
+    lidar_model: ideal          # ideal (+inf beyond range) | gazebo (360 beams 6.28/359 apart) | lds01 (0.0 = no return) | lds02 (NaN bins, varying count) | lds03 (NaN, varying count)
+    odom_source: ground_truth   # ground_truth | wheels (integrated from the wheel joints, as gz diff-drive)
     lidar_noise_std: 0.01       # m, Gaussian (ROBOTIS's Gazebo model)
     seed: 0
     start_pose: [0.0, 0.0, 0.0] # x, y, yaw (Gazebo / a real robot's odom: facing +x); [] = the world's own

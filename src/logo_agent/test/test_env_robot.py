@@ -188,7 +188,7 @@ def test_random_lidar_model_draws_every_driver_per_episode():
     for seed in range(12):
         env.reset(seed=seed)
         drawn.append(env.unwrapped.backend._lidar.name)
-    assert set(drawn) == {'ideal', 'lds01', 'lds02', 'lds03'}
+    assert set(drawn) == {'ideal', 'gazebo', 'lds01', 'lds02', 'lds03'}
     again = gymnasium.make('logo_agent/KinematicObstacle-v0', lidar_model='random')
     for seed, name in enumerate(drawn):
         again.reset(seed=seed)

@@ -134,6 +134,21 @@ def test_lds03_publishes_one_beam_fewer_than_its_increment_and_nan_for_no_return
     assert 429 <= min(counts) and max(counts) <= 469 and len(set(counts)) >= 5
 
 
+def test_gazebo_spaces_360_beams_over_6_28_rad_as_the_burger_sdf() -> None:
+    f = LidarModel('gazebo').convert(room_scan())
+    r = np.asarray(f.ranges, dtype=np.float64)
+    assert len(r) == 360 and f.angle_min == 0.0
+    assert f.angle_increment == pytest.approx(6.28 / 359) and f.angle_max == 6.28
+    assert f.angle_increment > math.radians(1.0)          # about 2 pi / 359, not 1 degree
+    assert (f.range_min, f.range_max) == (0.12, 3.5)
+    bearing = np.degrees(f.angles)
+    assert np.isinf(r[(bearing > 40) & (bearing < 80)]).all()   # +inf: nothing in range
+    wall = (bearing < 25) | (bearing > 335)
+    np.testing.assert_allclose(r[wall], 2.0 / np.cos(np.radians(bearing[wall])), atol=0.04)
+    # Beam 359 lies at 6.28 rad (359.8 degrees), where the ideal scan's beam 359 lies at 359.
+    assert bearing[-1] == pytest.approx(math.degrees(6.28))
+
+
 def test_lds02_angles_span_the_revolution_in_an_open_room() -> None:
     # Open space ahead and behind (no returns), one object at 90..120 degrees: the scan's
     # geometry still comes from the revolution (its first point within a step of 0 degrees),
@@ -169,7 +184,7 @@ def test_models_are_deterministic_per_seed(name) -> None:
 
 def test_bad_model_and_bad_scan_are_clear() -> None:
     with pytest.raises(ValueError,
-                       match='lidar_model must be one of ideal, lds01, lds02, lds03'):
+                       match='lidar_model must be one of ideal, gazebo, lds01, lds02, lds03'):
         LidarModel('lds04')
     with pytest.raises(ValueError, match='360 beams'):
         LidarModel('lds01').convert(np.ones(180))

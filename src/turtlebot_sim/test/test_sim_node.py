@@ -747,6 +747,44 @@ def test_the_sim_steps_under_use_sim_time_as_the_only_clock_publisher(tmp_path) 
         sim.stop()
 
 
+def test_gazebo_like_options_give_wheel_odometry_and_gz_beam_spacing(tmp_path) -> None:
+    session = int(os.environ.get('ROS_DOMAIN_ID', '0'))
+    domain = next(d for d in range(231, 101, -1) if d != session)
+    sim = SimProcess(tmp_path, '/gzlike', domain=domain, odom_source='wheels',
+                     lidar_model='gazebo', publish_clock=False)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = rclpy.create_node('gzlike_client', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    client = Spinner()
+    client.executor = executor
+    odoms: List[Odometry] = []
+    scans: List[LaserScan] = []
+    node.create_subscription(Odometry, '/gzlike/odom', odoms.append, 10)
+    node.create_subscription(LaserScan, '/gzlike/scan', scans.append, 10)
+    cmd_pub = node.create_publisher(TwistStamped, '/gzlike/cmd_vel', 10)
+    try:
+        assert client.spin_until(lambda: odoms and scans
+                                 and cmd_pub.get_subscription_count() > 0, 30.0), sim.log()
+        scan = scans[-1]
+        assert len(scan.ranges) == 360 and scan.angle_min == 0.0
+        assert scan.angle_increment == pytest.approx(6.28 / 359)
+        np.testing.assert_allclose(pose_of(odoms[-1]), [0.0, 0.0, 0.0], atol=1e-6)
+        msg = TwistStamped()
+        msg.twist.linear.x, msg.twist.angular.z = 0.2, 0.5
+        cmd_pub.publish(msg)
+        assert client.spin_until(lambda: odoms[-1].pose.pose.position.x > 0.1, 10.0)
+        x, y, yaw = pose_of(odoms[-1])
+        assert y > 0.0 and yaw > 0.0                    # an arc to the left, from the wheels
+        assert odoms[-1].twist.twist.linear.x == pytest.approx(0.2, abs=0.03)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        sim.stop()
+
+
 def test_cmd_vel_check_waits_for_a_publishers_node_name(monkeypatch) -> None:
     """DDS shows an endpoint before its node's name: the check names the node, once.
 

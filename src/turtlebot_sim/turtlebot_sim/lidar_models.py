@@ -9,6 +9,11 @@ of the sensor_msgs/LaserScan that driver would publish:
     The ideal scan itself: 360 beams, angle_min 0, angle_increment 2 pi / 360, angle_max
     2 pi - 1 degree, range 0.12-3.5 m, ``inf`` for no return; intensity 1.0 where a beam
     hits, 0.0 elsewhere.
+``gazebo`` (turtlebot3_gazebo's Burger, gz gpu_lidar through ros_gz_bridge, jazzy)
+    The SDF's 360 samples from min_angle 0 to max_angle 6.28: angle_increment = 6.28 / 359
+    (about 2 pi / 359, so the beams are slightly more than one degree apart and the last one
+    lies at 6.28 rad, where the ideal scan's lies at 359 degrees), range 0.12-3.5 m, ``inf``
+    where nothing is within range. Each beam reads the ideal beam nearest its angle.
 ``lds01`` (LDS-01, hls_lfcd_lds_driver)
     360 beams, angle_min 0, angle_max 2 pi - 1 degree, range_min 0.12, range_max 3.5.
     Ranges are millimetre counts / 1000, **0.0 means no return** (the driver has no NaN or
@@ -53,7 +58,10 @@ from typing import Optional, Sequence
 import numpy as np
 
 #: The lidar models a sim can reproduce.
-LIDAR_MODELS = ('ideal', 'lds01', 'lds02', 'lds03')
+LIDAR_MODELS = ('ideal', 'gazebo', 'lds01', 'lds02', 'lds03')
+#: turtlebot3_gazebo's Burger lidar: samples and max_angle [rad] (min_angle 0) of its SDF.
+GAZEBO_SAMPLES = 360
+GAZEBO_MAX_ANGLE = 6.28
 
 #: LDS-02 sample rate [Hz] (ld08_driver: angle step = speed / 2300 degrees).
 LDS02_SAMPLE_RATE = 2300.0
@@ -94,7 +102,7 @@ class LidarModel:
     """Turn ideal 360-beam scans into one driver's LaserScan fields (see the module docstring).
 
     Args:
-        name: ``ideal``, ``lds01``, ``lds02`` or ``lds03``.
+        name: ``ideal``, ``gazebo``, ``lds01``, ``lds02`` or ``lds03``.
         range_min: the simulated sensor's shortest range [m] (LDS-01: 0.12).
         range_max: the simulated sensor's longest range [m] (LDS-01: 3.5).
         seed: seed of the model's own random generator.
@@ -132,6 +140,8 @@ class LidarModel:
             return self._lds01(ranges, scan_time)
         if self.name == 'lds03':
             return self._lds03(ranges)
+        if self.name == 'gazebo':
+            return self._gazebo(ranges, scan_time)
         return self._lds02(ranges)
 
     def _ideal(self, ranges: np.ndarray, scan_time: float) -> ScanFields:
@@ -189,6 +199,16 @@ class LidarModel:
                           range_min=0.0, range_max=100.0,
                           time_increment=scan_time / span if span > 0 else 0.0,
                           scan_time=scan_time)
+
+    def _gazebo(self, ranges: np.ndarray, scan_time: float) -> ScanFields:
+        increment = GAZEBO_MAX_ANGLE / (GAZEBO_SAMPLES - 1)
+        beam_deg = np.degrees(increment * np.arange(GAZEBO_SAMPLES))
+        out = ranges[np.rint(beam_deg).astype(np.int64) % 360]
+        return ScanFields(ranges=out.astype(np.float32),
+                          intensities=np.zeros(GAZEBO_SAMPLES, dtype=np.float32),
+                          angle_min=0.0, angle_max=GAZEBO_MAX_ANGLE, angle_increment=increment,
+                          range_min=0.12, range_max=3.5,
+                          time_increment=scan_time / GAZEBO_SAMPLES, scan_time=scan_time)
 
     def _lds03(self, ranges: np.ndarray) -> ScanFields:
         low, high = LDS03_NODES_RANGE

@@ -14,6 +14,8 @@ from turtlebot_sim.lidar_models import LIDAR_MODELS
 from turtlebot_sim.types import ConfigError
 
 MODES = ('realtime', 'lockstep')
+#: Where odom comes from: the simulated pose, or the wheel joints as gz's DiffDrive does.
+ODOM_SOURCES = ('ground_truth', 'wheels')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,11 +44,15 @@ class SimNodeConfig:
     cmd_timeout: float = 0.0
     #: Simulate the lidar and publish scan.
     lidar: bool = True
-    #: Whose LaserScan conventions scan follows: 'ideal' (+inf beyond range), 'lds01'
+    #: Whose LaserScan conventions scan follows: 'ideal' (+inf beyond range), 'gazebo'
+    #: (turtlebot3_gazebo: 360 beams 6.28 / 359 rad apart, +inf beyond range), 'lds01'
     #: (hls_lfcd_lds_driver: 0.0 for no return), 'lds02' (ld08_driver: NaN bins, a beam
     #: count that changes from scan to scan) or 'lds03' (coin_d4_driver: N - 1 beams over
     #: 2 pi / N, NaN for no return).
     lidar_model: str = 'ideal'
+    #: 'ground_truth' (odom is the simulated pose) or 'wheels' (integrated from the wheel
+    #: joints, as Jazzy's gz diff-drive does: it drifts when the wheels slip).
+    odom_source: str = 'ground_truth'
 
     #: Lidar range noise standard deviation [m].
     lidar_noise_std: float = 0.01
@@ -103,6 +109,9 @@ class SimNodeConfig:
         if self.lidar_model not in LIDAR_MODELS:
             raise ConfigError('lidar_model must be one of %s, got %r'
                               % (', '.join(LIDAR_MODELS), self.lidar_model))
+        if self.odom_source not in ODOM_SOURCES:
+            raise ConfigError('odom_source must be one of %s, got %r'
+                              % (', '.join(ODOM_SOURCES), self.odom_source))
         if self.reject_factor < 1:
             raise ConfigError('reject_factor must be >= 1, got %r' % (self.reject_factor,))
         if not (math.isfinite(self.lidar_noise_std) and self.lidar_noise_std >= 0):

@@ -82,6 +82,7 @@ from turtlebot_sim.description import (
     fixed_transforms, odom_transform, robot_description, Transform, URDF_PATH)
 from turtlebot_sim.node_config import check_command, draw_start_pose, SimNodeConfig
 from turtlebot_sim.types import ConfigError, SimState
+from turtlebot_sim.wheel_odometry import WheelOdometry
 
 
 NODE_NAME = 'turtlebot_sim'
@@ -240,6 +241,10 @@ class SimNode(Node):
         self._scan_every = max(1, int(round(cfg.odom_rate / cfg.scan_rate)))
         self._scan_time = self.period if cfg.mode == 'lockstep' else 1.0 / cfg.scan_rate
         self._odom_msg = self._make_odom_msg()
+        self._wheel_odom = (WheelOdometry(self.sim.robot.wheel_radius,
+                                          self.sim.robot.wheel_separation)
+                            if cfg.odom_source == 'wheels' else None)
+        self._wheel_odom_time = 0.0
         self._scan_msg = LaserScan()
         self._scan_msg.header.frame_id = cfg.scan_frame
         self._joints_msg = JointState(name=['wheel_left_joint', 'wheel_right_joint'])
@@ -388,7 +393,11 @@ class SimNode(Node):
         pose = draw_start_pose(self.sim.start_pose, cfg.start_randomization,
                                self._rng if cfg.randomize_start else None)
         self._last_v = None       # a reset teleports: no dv/dt across it on the imu
-        return self.sim.reset(poses=pose[None])
+        state = self.sim.reset(poses=pose[None])
+        if self._wheel_odom is not None:  # odom starts again from the reset pose
+            self._wheel_odom.reset(state.pose[0], self.sim.wheel_joint_states()[0])
+            self._wheel_odom_time = self._sim_time
+        return state
 
     def _advance(self, scan: bool) -> None:
         self._state = self.sim.step(self._command[None])
@@ -408,21 +417,27 @@ class SimNode(Node):
             self._clock_msg.clock = stamp
             self.clock_pub.publish(self._clock_msg)
         self.collision_pub.publish(Bool(data=bool(state.collision[0])))
+        positions, velocities = self.sim.wheel_joint_states()
         odom = self._odom_msg
         odom.header.stamp = stamp
-        x, y, yaw = (float(v) for v in state.pose[0])
+        pose, twist = state.pose[0], state.twist[0]
+        if self._wheel_odom is not None:
+            if fresh and self._sim_time > self._wheel_odom_time:
+                self._wheel_odom.update(positions, self._sim_time - self._wheel_odom_time)
+                self._wheel_odom_time = self._sim_time
+            pose, twist = self._wheel_odom.pose, self._wheel_odom.twist
+        x, y, yaw = (float(v) for v in pose)
         odom.pose.pose.position.x = x
         odom.pose.pose.position.y = y
         odom.pose.pose.orientation.z = math.sin(yaw / 2.0)
         odom.pose.pose.orientation.w = math.cos(yaw / 2.0)
-        odom.twist.twist.linear.x = float(state.twist[0, 0])
-        odom.twist.twist.angular.z = float(state.twist[0, 1])
+        odom.twist.twist.linear.x = float(twist[0])
+        odom.twist.twist.angular.z = float(twist[1])
         self.odom_pub.publish(odom)
         if self.tf_pub is not None:
             cfg = self.config
             self.tf_pub.publish(self._tf_message(
-                [odom_transform(state.pose[0], cfg.odom_frame, cfg.base_frame)], stamp))
-        positions, velocities = self.sim.wheel_joint_states()
+                [odom_transform((x, y, yaw), cfg.odom_frame, cfg.base_frame)], stamp))
         joints = self._joints_msg
         joints.header.stamp = stamp
         joints.position = [float(v) for v in positions]
