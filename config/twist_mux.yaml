@@ -13,7 +13,9 @@
 # idle, is a publisher of zero velocity at 10 Hz: whenever neither teleop nor the policy has
 # spoken for `timeout` seconds, the zeros get through and the robot stops. After the policy
 # node dies without a word (SIGKILL, crash, a lost Wi-Fi link to it), the robot stops within
-# the policy timeout plus one idle period: 0.5 + 0.1 s.
+# the policy timeout plus one idle period: 0.5 + 0.1 s. The other way round, the mux (and
+# the zero publisher) exiting with the policy, as on Ctrl-C of one launch, is covered by the
+# policy itself: it sends its final zero to the robot's cmd_vel directly (robot_cmd_vel_topic).
 # Priorities are compared strictly and start from 0, so every input needs a priority >= 1.
 twist_mux:
   ros__parameters:
@@ -25,7 +27,7 @@ twist_mux:
         topic: cmd_vel_teleop     # e.g. turtlebot3_teleop teleop_keyboard -r cmd_vel:=cmd_vel_teleop
         timeout: 0.5              # s
         priority: 100
-      policy:                     # ros2 run logo_agent policy -r cmd_vel:=cmd_vel_policy
+      policy:                     # ros2 run logo_agent policy --ros-args -p cmd_vel_topic:=cmd_vel_policy -p robot_cmd_vel_topic:=cmd_vel
         topic: cmd_vel_policy
         timeout: 0.5              # s: the policy publishes at control_rate (10 Hz)
         priority: 10
