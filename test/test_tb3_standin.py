@@ -216,6 +216,7 @@ def test_an_odometry_reset_stops_the_robot_until_odom_is_continuous_again(tmp_pa
         client = status.node.create_client(Trigger, 'reset')
         assert client.wait_for_service(timeout_sec=10)
         t_call = time.monotonic()
+        seen = len(status.reasons)
         future = client.call_async(Trigger.Request())
         wait_for(future.done, 10, 'the reset', (fake, policy))
         wait_for(lambda: fake.last['t'] > t_call + 1.5 and fake.last['cmd'][0] > 0.1, 10,
@@ -223,9 +224,11 @@ def test_an_odometry_reset_stops_the_robot_until_odom_is_continuous_again(tmp_pa
         after = [s for s in fake.lines if s['t'] > t_call]
         assert any(s['cmd'] == [0.0, 0.0] for s in after), 'the robot never stopped'
         assert abs(fake.last['pose'][0] - after[0]['pose'][0]) < 3.0
-        reasons = status.reasons[status.reasons.index('odom stale'):]
+        reasons = status.reasons[seen:]  # since the reset: stale, held, then tracking again
         held = [r for r in reasons if r in ('odom gap', 'odom jump')]
-        assert held and reasons.index(held[0]) < reasons.index('tracking'), status.reasons
+        # (the stand-in's one executor also stalls its lidar: either may go stale first)
+        assert reasons and reasons[0] in ('odom stale', 'scan stale') and held, status.reasons
+        assert reasons.index(held[0]) < reasons.index('tracking'), status.reasons
         jump = [line for line in policy.stderr().splitlines() if 'an odometry reset?' in line]
         assert jump, policy.stderr()[-2000:]
     finally:

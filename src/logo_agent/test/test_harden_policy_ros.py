@@ -486,6 +486,24 @@ def test_a_parameter_of_the_wrong_type_is_one_line(tmp_path, param, message):
     assert 'Traceback' not in out.stderr + out.stdout
 
 
+def test_a_remap_that_rewrites_the_robots_topic_too_is_one_line(tmp_path):
+    # -r cmd_vel:=cmd_vel_policy also rewrites robot_cmd_vel_topic 'cmd_vel': the final zero
+    # would never reach the robot, so the node refuses to start and names the parameters.
+    out = subprocess.run(_exe() + ['--ros-args', '-r', 'cmd_vel:=cmd_vel_policy', '-p',
+                                   'robot_cmd_vel_topic:=cmd_vel', '-r', '__ns:=/hardremap'],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('policy: parameters cmd_vel_topic'), lines
+    assert '/hardremap/cmd_vel_policy' in lines[0] and '-p cmd_vel_topic:=' in lines[0]
+    # The same with distinct parameters that a remap folds into one topic.
+    out = subprocess.run(_exe() + ['--ros-args', '-p', 'cmd_vel_topic:=cmd_vel_policy', '-p',
+                                   'robot_cmd_vel_topic:=cmd_vel', '-r', 'cmd_vel:=cmd_vel_policy',
+                                   '-r', '__ns:=/hardremap'],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and 'a remap sends the commands' in out.stderr, out.stderr
+
+
 def test_a_params_file_rcl_cannot_parse_is_one_line(tmp_path):
     params = tmp_path / 'mixed.yaml'
     params.write_text('policy:\n  ros__parameters:\n    waypoints: [1.0, 2]\n')

@@ -292,14 +292,22 @@ class PolicyNode(Node):
         # The robot's own command topic, when cmd_vel_topic is a mux input: the final stop
         # goes there as well, so it never depends on the mux outliving this node.
         self.robot_pub = None
+        remapped = self.cmd_pub.topic_name != self.resolve_topic_name(cmd_topic,
+                                                                      only_expand=True)
+        if params['robot_cmd_vel_topic'] and (
+                remapped or self.resolve_topic_name(robot_topic) == self.cmd_pub.topic_name):
+            raise ValueError(
+                f'parameters cmd_vel_topic {cmd_topic!r} and robot_cmd_vel_topic '
+                f'{robot_topic!r}: a remap sends the commands to {self.cmd_pub.topic_name}, '
+                f'and it rewrites the robot topic too: drop the remap and set the topics with '
+                f'-p cmd_vel_topic:=... -p robot_cmd_vel_topic:=...')
+        if remapped:
+            self.get_logger().warning(
+                f'cmd_vel_topic {cmd_topic!r} is remapped to {self.cmd_pub.topic_name}: if '
+                f'that is a mux input, set -p cmd_vel_topic:=<input> -p robot_cmd_vel_topic:='
+                f"<the robot's topic> instead, so that the final zero reaches the robot")
         if robot_topic != cmd_topic:
             self.robot_pub = self.create_publisher(cmd_type, robot_topic, COMMAND_QOS)
-            if self.robot_pub.topic_name == self.cmd_pub.topic_name:
-                raise ValueError(
-                    f'parameters cmd_vel_topic {cmd_topic!r} and robot_cmd_vel_topic '
-                    f'{robot_topic!r} both resolve to {self.cmd_pub.topic_name} (a remap such '
-                    f'as -r cmd_vel:=... rewrites both): drop the remap and set the topics '
-                    f'with -p cmd_vel_topic:=... -p robot_cmd_vel_topic:=...')
         self._output_lost = False  # cmd_vel_topic lost its subscriber (mux gone)
         self.mux_timeout = params['mux_timeout']
         if not (math.isfinite(self.mux_timeout) and self.mux_timeout > 0):
@@ -308,8 +316,9 @@ class PolicyNode(Node):
         # Behind a mux, whatever it forwards arrives on the robot's topic; silence there
         # while this node drives means the mux is gone.
         self._robot_heard = self._driving_since = self._robot_sent = -math.inf
-        if self.robot_pub is not None:
-            self.create_subscription(cmd_type, robot_topic, self.on_robot_cmd, COMMAND_QOS)
+        if self.robot_pub is not None:  # best effort: hears reliable and best-effort muxes
+            self.create_subscription(cmd_type, robot_topic, self.on_robot_cmd,
+                                     qos_profile_sensor_data)
         self.status_pub = self.create_publisher(String, '~/status', LATCHED)
         self._inputs: Dict[str, Tuple[str, str]] = {}
         sub = self.create_subscription(Odometry, 'odom', self.on_odom, qos_profile_sensor_data,
