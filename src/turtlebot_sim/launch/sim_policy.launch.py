@@ -60,7 +60,7 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument('namespace', default_value='',
                               description="robot namespace, e.g. /robot1 ('' = none)"),
         DeclareLaunchArgument('use_sim_time', default_value='true',
-                              description='policy and robot_state_publisher follow /clock'),
+                              description='every node follows /clock (the sim publishes it)'),
         DeclareLaunchArgument('cmd_vel_stamped', default_value='true',
                               description='cmd_vel is TwistStamped (true) or Twist (false)'),
     ]
@@ -69,7 +69,9 @@ def generate_launch_description() -> LaunchDescription:
         namespace=namespace, output='screen',
         parameters=[{'mode': 'realtime',
                      'world': _arg('world', str),
-                     'cmd_vel_stamped': _arg('cmd_vel_stamped', bool)}])
+                     'cmd_vel_stamped': _arg('cmd_vel_stamped', bool),
+                     # as in Gazebo launches; the sim paces itself on the steady clock
+                     'use_sim_time': _arg('use_sim_time', bool)}])
     policy = Node(
         package='logo_agent', executable='policy', name='policy',
         namespace=namespace, output='screen',
