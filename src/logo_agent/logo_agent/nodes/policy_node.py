@@ -38,7 +38,7 @@ Parameters (config/policy.yaml):
                    ('cmd_vel'; '' = cmd_vel_topic). The final zero goes there too, the node
                    drives only while cmd_vel_topic has a subscriber, and the type of every
                    endpoint there is checked. Choose both topics by parameter, not by a remap:
-                   ``-r cmd_vel:=cmd_vel_policy`` rewrites both (refused at start-up)
+                   ``-r cmd_vel:=cmd_vel_policy`` rewrites both (refused with this set)
   mux_timeout      s: behind a mux, while driving, nothing at all heard on
                    robot_cmd_vel_topic for this long means the mux is gone (a crash gives
                    no goodbye): the node sends its zero there and stops until traffic returns
