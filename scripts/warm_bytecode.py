@@ -33,7 +33,7 @@ THIRD_PARTY = ('torch', 'torch._dynamo', 'torch.utils.tensorboard', 'matplotlib.
                'gymnasium.envs.mujoco.walker2d_v5',
                'gymnasium.envs.mujoco.inverted_double_pendulum_v5', 'numba', 'pybullet',
                'rclpy', 'rosbags.rosbag2', 'rosbags.typesys', 'sb3_contrib',
-               'yaml', 'tqdm', 'psutil')
+               'yaml', 'tqdm', 'psutil', 'rliable.library', 'rliable.metrics')
 
 
 def first_optimizer() -> None:

@@ -50,6 +50,7 @@ LAZY_ALLOWED = (
     'logo_agent.envs.ros',          # rclpy, for the ros backend only
     'turtlebot_sim.bullet',         # pybullet prints a banner on import
     'turtlebot_sim.kinematic',
+    'rliable', 'scipy',             # the results' statistics: about 2 s to import (arch, pandas)
 )
 
 

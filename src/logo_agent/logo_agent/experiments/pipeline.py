@@ -1,6 +1,7 @@
 """``logo pipeline``: the paper's TurtleBot experiments (section 6.2, appendix F) end to end.
 
     logo pipeline --preset quick|paper|PATH.yaml [--out results/] [--workers N]
+                  [--seeds 100-104]
 
 Stages (each skipped when its output is already complete, so a re-run continues):
 
@@ -54,8 +55,8 @@ from logo_agent.envs.vector import InProcessEnvs
 from logo_agent.experiments import report
 from logo_agent.experiments.deploy import deploy
 from logo_agent.experiments.plan import (
-    BEHAVIOR_NPZ, ENV_IDS, EVAL_METRICS, load_preset, needs_bags, PipelineError, Preset,
-    resolve, run_overrides, TaskPlan, trajectory_waypoints,
+    BEHAVIOR_NPZ, ENV_IDS, EVAL_METRICS, load_preset, needs_bags, parse_seeds, PipelineError,
+    Preset, resolve, run_overrides, TaskPlan, trajectory_waypoints, with_seeds,
 )
 from logo_agent.experiments.record_demos import record_demos
 from logo_agent.experiments.ship import choose_action_selection, ship_policy
@@ -533,11 +534,15 @@ def add_arguments(parser) -> None:
     parser.add_argument('--out', default='results', help='output directory (default results)')
     parser.add_argument('--work', help='run directories, bags (default OUT/work)')
     parser.add_argument('--workers', type=int, help="parallel runs (default: the preset's)")
+    parser.add_argument('--seeds', help='run the preset on these seeds instead of its own: '
+                        'a list or ranges, e.g. 100-104 or 0,1,5-9')
 
 
 def run_cli(args) -> Dict[str, Any]:
     """Run ``logo pipeline`` from parsed arguments; return the summary."""
     preset = load_preset(args.preset)
+    if getattr(args, 'seeds', None) is not None:
+        preset = with_seeds(preset, parse_seeds(args.seeds))
     summary = run_pipeline(preset, args.out, args.workers, args.work)
     return {'report': os.path.join(args.out, 'REPORT.md'),
             'summary': os.path.join(args.out, 'summary.json'),

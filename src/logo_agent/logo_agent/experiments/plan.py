@@ -6,7 +6,7 @@ records or evaluates: ``logo_agent.experiments.pipeline`` runs the stages.
 """
 import dataclasses
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from logo_agent.core.paths import config_dir
 import yaml
@@ -184,6 +184,46 @@ def load_preset(name_or_path: str) -> Preset:
     if not preset.tasks:
         raise PipelineError(f'preset {path.name}: no tasks {where}')
     return preset
+
+
+def parse_seeds(text: str) -> Tuple[int, ...]:
+    """Return the seeds of ``text``: comma-separated seeds and ranges, e.g. ``0,1,5-9``.
+
+    A range ``A-B`` holds A..B inclusive. One-line PipelineError on anything else (an empty
+    item, a negative seed, a range that runs backwards, a seed given twice).
+    """
+    seeds: List[int] = []
+    hint = 'expected comma-separated seeds or ranges such as 100-104 or 0,1,5-9'
+    for item in str(text).split(','):
+        item = item.strip()
+        low, dash, high = item.partition('-')
+        if not (low.strip().isdigit() and (not dash or high.strip().isdigit())):
+            raise PipelineError(f'--seeds {text!r}: bad item {item!r} ({hint}; seeds are '
+                                'integers >= 0)')
+        first, last = int(low), int(high) if dash else int(low)
+        if last < first:
+            raise PipelineError(f'--seeds {text!r}: range {item!r} runs backwards ({hint})')
+        seeds.extend(range(first, last + 1))
+    twice = sorted({s for s in seeds if seeds.count(s) > 1})
+    if twice:
+        raise PipelineError(f'--seeds {text!r}: seed {twice[0]} given twice (each seed is '
+                            'one run per method)')
+    return tuple(seeds)
+
+
+def with_seeds(preset: Preset, seeds: Sequence[int]) -> Preset:
+    """Return ``preset`` run on ``seeds`` instead of its own.
+
+    Every task's seed list becomes ``seeds``; a method with a seed list of its own
+    (``method_seeds``, fewer seeds) takes as many of the new seeds as it had, from the front.
+    """
+    seeds = tuple(int(s) for s in seeds)
+    if not seeds:
+        raise PipelineError('--seeds: no seeds')
+    tasks = tuple(dataclasses.replace(
+        t, seeds=seeds, method_seeds={m: seeds[:len(own)] for m, own in t.method_seeds.items()})
+        for t in preset.tasks)
+    return dataclasses.replace(preset, tasks=tasks)
 
 
 def resolve(rel: str) -> str:

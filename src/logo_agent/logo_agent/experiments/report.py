@@ -4,7 +4,7 @@ import math
 import os
 from pathlib import Path
 import platform
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from logo_agent.core.config import load_config
 from logo_agent.core.demos import (
@@ -13,6 +13,7 @@ from logo_agent.core.demos import (
 from logo_agent.core.fileio import read_json, write_json, write_text
 from logo_agent.core.paths import PACKAGE_DIR
 from logo_agent.core.plots import pyplot, save_figure
+from logo_agent.experiments import stats
 from logo_agent.experiments.plan import (
     config_root, EVAL_METRICS, LABELS, needs_bags, trajectory_waypoints,
 )
@@ -22,11 +23,18 @@ import numpy as np
 
 LOG = logging.getLogger('logo.report')
 
+#: Sample efficiency: env steps until the training episodes' success rate first reaches this.
+EFFICIENCY_THRESHOLD = 0.9
+#: The per-seed values each method's intervals are computed from (summary ``intervals``).
+INTERVALS = ('success_rate', 'collision_rate', 'sampled_success_rate',
+             'sampled_collision_rate', 'steps_to_90', 'auc')
 TARGETS = {
-    'waypoint': 'LOGO success >= 95% and a shorter mean time to goal than the behavior '
-                'policy; TRPO (sparse) <= 50% at the same budget',
-    'obstacle': 'LOGO success >= 90% with collisions <= 5%; the behavior policy collides in '
-                'most episodes',
+    'waypoint': 'LOGO (pi_b) success >= 95% with argmax and with sampled actions, and it '
+                'reaches 90% training success in fewer env steps than TRPO (sparse); LOGO '
+                'from the bags >= 95% (argmax)',
+    'obstacle': 'LOGO (pi_b) success >= 90% with collisions <= 5% (argmax); the behavior '
+                'policy collides in most episodes; LOGO from the bags >= 90% with '
+                'collisions <= 5% (argmax)',
 }
 
 
@@ -82,21 +90,102 @@ def summarize(preset, runs, evals, behavior, out_dir: Path = Path('.')) -> Dict[
         for method in task.methods:
             keys = [k for k in runs if k[0] == task.name and k[1] == method]
             rows = [evals[k] for k in keys if k in evals]
-            steps = []
+            steps, efficiency = [], {}
             for k in keys:
                 metrics = read_metrics(str(runs[k]))
                 if metrics:
                     steps.append(int(metrics[-1]['env_steps']))
+                    efficiency[k] = stats.sample_efficiency(metrics, EFFICIENCY_THRESHOLD)
+            per_seed = {str(k[2]): _per_seed(evals.get(k), efficiency.get(k))
+                        for k in keys if k in evals or k in efficiency}
             methods[method] = dict(_aggregate(rows), sampled=_sampled(rows),
                                    seeds=sorted(k[2] for k in keys),
                                    env_steps=max(steps) if steps else None,
                                    iterations=task.iterations_of(method),
-                                   per_seed={str(k[2]): {m: _nan(evals[k][m])
-                                                         for m in EVAL_METRICS}
-                                             for k in keys if k in evals},
+                                   per_seed=per_seed,
+                                   intervals=_intervals(per_seed),
                                    episodes=preset.eval_episodes)
         tasks[task.name] = methods
     return tasks
+
+
+def _per_seed(ev: Optional[Dict[str, Any]], eff: Optional[stats.Efficiency]
+              ) -> Dict[str, Any]:
+    """One seed's evaluation (argmax and sampled) and sample efficiency, for summary.json."""
+    out: Dict[str, Any] = {m: _nan(ev[m]) if ev else None for m in EVAL_METRICS}
+    smp = (ev or {}).get('sampled') or {}
+    out.update({f'sampled_{m}': _nan(smp.get(m)) for m in ('success_rate', 'collision_rate')})
+    if eff is not None:
+        out.update(steps_to_90=eff.steps_to_threshold, steps_to_90_censored=eff.censored,
+                   auc=eff.auc, budget=eff.budget)
+    return out
+
+
+def _intervals(per_seed: Dict[str, Dict[str, Any]]) -> Dict[str, Any]:
+    """IQM over seeds and its 95% stratified-bootstrap interval of each ``INTERVALS`` value."""
+    out = {key: stats.summarize_values([s.get(key) for s in per_seed.values()])
+           for key in INTERVALS}
+    out['steps_to_90']['censored'] = sum(1 for s in per_seed.values()
+                                         if s.get('steps_to_90_censored'))
+    return out
+
+
+def _values(methods: Dict[str, Any], method: str, key: str) -> List[float]:
+    """Per-seed ``key`` of ``method`` (none when the preset does not run it)."""
+    per_seed = (methods.get(method) or {}).get('per_seed') or {}
+    return [v[key] for v in per_seed.values() if _nan(v.get(key)) is not None]
+
+
+def build_targets(preset, tasks: Dict[str, Any]) -> List[stats.Target]:
+    """Return every target of the preset's tasks, each with its estimate and interval.
+
+    Success and collision rates: the IQM over seeds of each seed's evaluation; "fewer steps"
+    and "larger area": the interval of the difference of the two methods' IQMs (TRPO's steps
+    are censored at the budget where it never reached 90%: a lower bound, so the difference
+    errs against LOGO). The behavior policy is one policy: its rate over the evaluation
+    episodes, with a binomial interval.
+    """
+    out: List[stats.Target] = []
+    for task in preset.tasks:
+        methods = tasks.get(task.name, {})
+        t = task.name
+
+        def rate(name, method, key, threshold, direction):
+            out.append(stats.seeds_target(t, name, _values(methods, method, key), threshold,
+                                          direction, method, metric=key))
+
+        if t == 'waypoint':
+            rate('LOGO (pi_b) success >= 95%, argmax actions', 'logo', 'success_rate',
+                 0.95, '>=')
+            rate('LOGO (pi_b) success >= 95%, sampled actions', 'logo',
+                 'sampled_success_rate', 0.95, '>=')
+            out.append(stats.difference_target(
+                t, 'LOGO (pi_b) reaches 90% training success in fewer env steps than TRPO '
+                '(sparse)', _values(methods, 'trpo', 'steps_to_90'),
+                _values(methods, 'logo', 'steps_to_90'), ('trpo', 'logo'), '>', 0.0,
+                metric='steps_to_90', difference='TRPO (sparse) - LOGO (pi_b), env steps'))
+            out.append(stats.difference_target(
+                t, 'LOGO (pi_b) has a larger area under the success curve than TRPO (sparse)',
+                _values(methods, 'logo', 'auc'), _values(methods, 'trpo', 'auc'),
+                ('logo', 'trpo'), '>', 0.0, metric='auc',
+                difference='LOGO (pi_b) - TRPO (sparse), area under the curve'))
+            rate('LOGO from the bags success >= 95%, argmax actions', 'logo_demos',
+                 'success_rate', 0.95, '>=')
+        elif t == 'obstacle':
+            rate('LOGO (pi_b) success >= 90%, argmax actions', 'logo', 'success_rate',
+                 0.9, '>=')
+            rate('LOGO (pi_b) collisions <= 5%, argmax actions', 'logo', 'collision_rate',
+                 0.05, '<=')
+            beh = methods.get('behavior') or {}
+            out.append(stats.binomial_target(
+                t, 'the behavior policy collides in most episodes (> 50%), argmax actions',
+                _nan(beh.get('collision_rate')), int(beh.get('episodes') or 0), 0.5, '>',
+                method='behavior', metric='collision_rate'))
+            rate('LOGO from the bags success >= 90%, argmax actions', 'logo_demos',
+                 'success_rate', 0.9, '>=')
+            rate('LOGO from the bags collisions <= 5%, argmax actions', 'logo_demos',
+                 'collision_rate', 0.05, '<=')
+    return out
 
 
 def _pct(x: Optional[float], std: Optional[float] = None) -> str:
@@ -284,26 +373,77 @@ def _history(timing: Dict[str, Any]) -> List[str]:
     return rows
 
 
-def _gaps(task: str, methods: Dict[str, Any]) -> List[str]:
-    lines = []
-    logo, trpo, beh = methods.get('logo', {}), methods.get('trpo', {}), methods.get(
-        'behavior', {})
-    ls, lt, bt = logo.get('success_rate'), logo.get('time_to_goal'), beh.get('time_to_goal')
-    if task == 'waypoint':
-        checks = [('LOGO success >= 95%', ls is not None and ls >= 0.95, _pct(ls)),
-                  ('LOGO faster than the behavior policy', None not in (lt, bt) and lt < bt,
-                   f'{_num(lt)} s vs {_num(bt)} s'),
-                  ('TRPO (sparse) <= 50%', trpo.get('success_rate') is not None
-                   and trpo['success_rate'] <= 0.5, _pct(trpo.get('success_rate')))]
-    else:
-        lc = logo.get('collision_rate')
-        bc = beh.get('collision_rate')
-        checks = [('LOGO success >= 90%', ls is not None and ls >= 0.9, _pct(ls)),
-                  ('LOGO collisions <= 5%', lc is not None and lc <= 0.05, _pct(lc)),
-                  ('behavior collides in most episodes', bc is not None and bc > 0.5,
-                   _pct(bc))]
-    for name, ok, value in checks:
-        lines.append(f'| {name} | {value} | {"met" if ok else "**not met**"} |')
+def _fmt(value: Optional[float], metric: str) -> str:
+    """Format one value of ``metric``: rates in %, env steps with separators, AUC 0.00."""
+    if value is None:
+        return '-'
+    if metric.endswith('rate'):
+        return f'{100 * value:.0f}%'
+    if metric.startswith('steps'):
+        return f'{value:,.0f}'
+    return f'{value:.2f}'
+
+
+def _fmt_ci(estimate: Optional[float], ci: Optional[Sequence[float]], metric: str) -> str:
+    """``estimate [low, high]`` (``estimate`` alone without an interval)."""
+    if estimate is None:
+        return '-'
+    if not ci:
+        return _fmt(estimate, metric)
+    if metric.endswith('rate'):
+        return f'{100 * estimate:.0f}% [{100 * ci[0]:.0f}, {100 * ci[1]:.0f}]'
+    return f'{_fmt(estimate, metric)} [{_fmt(ci[0], metric)}, {_fmt(ci[1], metric)}]'
+
+
+def _interval_lines(task: str, methods: Dict[str, Any]) -> List[str]:
+    """Return the table of each method's IQMs over seeds with their 95% intervals."""
+    cols = [('success_rate', 'success'), ('sampled_success_rate', 'success, sampled')]
+    if task == 'obstacle':
+        cols += [('collision_rate', 'collisions'),
+                 ('sampled_collision_rate', 'collisions, sampled')]
+    cols += [('steps_to_90', 'env steps to 90% training success'),
+             ('auc', 'area under the success curve')]
+    lines = ['| method | seeds | ' + ' | '.join(title for _, title in cols) + ' |',
+             '|---|---:|' + '---:|' * len(cols)]
+    for method, m in methods.items():
+        iv = m.get('intervals')
+        if not iv:
+            continue
+        cells = []
+        for key, _ in cols:
+            cell = _fmt_ci(iv[key]['iqm'], iv[key]['ci'], key)
+            if key == 'steps_to_90' and iv[key].get('censored'):
+                cell += f" ({iv[key]['censored']} of {iv[key]['n']} never)"
+            cells.append(cell)
+        lines.append(f"| {LABELS[method]} | {len(m['seeds'])} | " + ' | '.join(cells) + ' |')
+    return lines
+
+
+def _target_lines(targets: List[Dict[str, Any]]) -> List[str]:
+    """Return the targets table: estimate, 95% interval, seeds, verdict."""
+    lines = ['| target | estimate [95% interval] | threshold | seeds | verdict |',
+             '|---|---:|---:|---:|---|']
+    for t in targets:
+        metric = t.get('metric', '')
+        if t['kind'] == 'difference':
+            measured = _fmt_ci(t['estimate'], t['ci'], metric)
+            poi = t.get('probability_of_improvement')
+            measured = f"{t.get('difference')}: {measured}"
+            if poi:
+                measured += (f"; P(improvement) {poi['estimate']:.2f} "
+                             f"[{poi['ci'][0]:.2f}, {poi['ci'][1]:.2f}]")
+            threshold = f"{t['direction']} 0"
+        else:
+            measured = _fmt_ci(t['estimate'], t['ci'], metric)
+            if t['kind'] == 'binomial':
+                measured += f" (one policy, {t.get('episodes', '-')} episodes)"
+            threshold = f"{t['direction']} {_fmt(t['threshold'], metric)}"
+        seeds = ', '.join(f'{LABELS.get(k, k)} {v}' for k, v in (t['n_seeds'] or {}).items())
+        verdict = {'met': 'met', 'missed': '**missed**'}.get(t['verdict'], '*inconclusive*')
+        if t.get('why'):
+            verdict += f" ({t['why']})"
+        lines.append(f"| {t['name']} | {measured} | {threshold} | {seeds or '-'} | "
+                     f'{verdict} |')
     return lines
 
 
@@ -387,8 +527,9 @@ def write_report(preset, out_dir: Path, runs, evals, paths, behavior, bags, ship
     curves = _plot_curves(preset, runs, out_dir, tasks)
     figs = _plot_paths(preset, paths, deployment, out_dir)
     demos = demonstration_summary(preset, bags or {}, out_dir)
+    targets = stats.targets_json(build_targets(preset, tasks))
     summary = {
-        'preset': preset.name, 'tasks': tasks, 'timing': timing,
+        'preset': preset.name, 'tasks': tasks, 'targets': targets, 'timing': timing,
         'behavior_policy': dict({k: behavior[k] for k in ('source', 'fingerprint')},
                                 checkpoint=display_path(behavior['checkpoint'], out_dir)),
         'eval': {'episodes': preset.eval_episodes, 'seed': preset.eval_seed,
@@ -448,8 +589,19 @@ def write_report(preset, out_dir: Path, runs, evals, paths, behavior, bags, ship
                 f"{_pct(smp.get('collision_rate'), smp.get('collision_rate_std'))} |")
         lines += ['', "± = standard deviation over seeds (of each seed's mean over the "
                   'evaluation episodes); time to goal and path ratio over successful '
-                  'episodes only.', '', f'Targets: {TARGETS[task.name]}.', '',
-                  '| target | measured | |', '|---|---|---|', *_gaps(task.name, methods), '']
+                  'episodes only.', '',
+                  'Interquartile mean (IQM) over seeds, with its 95% stratified-bootstrap '
+                  f'interval in brackets (rliable, {stats.REPS} resamples; none from one '
+                  "seed). Env steps to 90%: the first iteration whose training episodes' "
+                  'success rate reached 90%; a seed that never did counts as its budget '
+                  '("never"). Area under the success curve: that rate over the run\'s env '
+                  'steps, 1 = every training episode succeeded from the first batch on.', '',
+                  *_interval_lines(task.name, methods), '',
+                  f'Targets: {TARGETS[task.name]}. A verdict is met when the whole 95% '
+                  "interval lies on the target's side of the threshold, missed when it "
+                  'lies wholly on the other side, inconclusive otherwise and whenever a '
+                  f'method has fewer than {stats.MIN_SEEDS} seeds.', '',
+                  *_target_lines([t for t in targets if t['task'] == task.name]), '']
         if task.name in curves:
             lines += [f'![learning curves]({curves[task.name]})', '',
                       'Success rate' + (' and collision rate' if task.name == 'obstacle'
