@@ -14,8 +14,9 @@ import time
 
 from logo_agent.core.demos import load_demonstration_set
 from logo_agent.core.inference import NumpyPolicy
-from logo_agent.experiments import pipeline, plan, report
+from logo_agent.experiments import pipeline, plan, report, stats
 from logo_agent.experiments.ship import choose_action_selection
+from logo_agent.training.rundir import read_metrics
 import psutil
 import pytest
 
@@ -91,6 +92,17 @@ def test_summary_and_report(tiny_run):
     assert shipped.meta['action_selection'] == choose_action_selection(logo, logo['sampled'])
     assert set(data['trajectories']) == {'waypoint/behavior', 'waypoint/trpo',
                                          'waypoint/logo'}
+    # Every target of the task has a verdict; one seed decides none of them.
+    targets = [t for t in data['targets'] if t['task'] == 'waypoint']
+    assert len(targets) == 5
+    assert {t['verdict'] for t in targets} == {'inconclusive'}
+    assert all({'name', 'estimate', 'ci', 'threshold', 'n_seeds'} <= set(t) for t in targets)
+    seed0 = methods['trpo']['per_seed']['0']   # 2 iterations: reached by 512 or censored there
+    assert seed0['steps_to_90'] in (256, 512) and 0.0 <= seed0['auc'] <= 1.0
+    assert seed0['steps_to_90_censored'] == (seed0['steps_to_90'] == 512 and not any(
+        r['train_success_rate'] >= 0.9 for r in read_metrics(
+            str(out / 'work' / 'runs' / 'waypoint' / 'trpo' / 'seed0'))))
+    assert '| LOGO (pi_b) success >= 95%, argmax actions |' in report
 
 
 def test_a_rerun_skips_complete_runs(tiny_run):
@@ -120,7 +132,14 @@ def test_shipped_presets_load():
     assert {t.name for t in paper.tasks} == {'waypoint', 'obstacle'}
     assert set(paper.tasks[0].methods) == set(plan.METHODS['waypoint'])
     assert set(paper.tasks[1].methods) == set(plan.METHODS['obstacle'])
-    assert all(len(t.seeds) == 3 for t in quick.tasks + paper.tasks)
+    # The paper preset's final numbers: >= 10 seeds per method, >= 100 episodes per seed.
+    assert all(len(seeds) >= 10 for t in paper.tasks for seeds in
+               [t.seeds, *t.method_seeds.values()])
+    assert paper.eval_episodes >= 100
+    # The quick preset's runs that its targets judge have the seeds to decide them.
+    judged = {('waypoint', 'logo'), ('waypoint', 'trpo'), ('obstacle', 'logo')}
+    assert all(len(t.method_seeds.get(m, t.seeds)) >= stats.MIN_SEEDS
+               for t in quick.tasks for m in t.methods if (t.name, m) in judged)
 
 
 def test_the_report_counts_what_the_demonstration_methods_read(tmp_path):
