@@ -19,7 +19,9 @@ an unfinished run directory, so a longer budget later continues the same runs::
 steps: mean over seeds, min-max band) and ``figure1_<task>_curves.csv``, and one table
 ``figure1.md`` / ``figure1.csv``: each method's mean eval return at the largest step count
 every one of its seeds reached for every method of the task (the "equal steps" column), as a
-percentage of the dense expert's at the same steps and of the behavior data's return.
+percentage of the dense expert's at the same steps and of the behavior data's return, and
+its interquartile mean over seeds with a 95% stratified-bootstrap interval
+(``logo_agent.experiments.stats``, rliable).
 
 Behavior data: IDP uses our own (``benchmarks/results/idp_behavior_demos.npz``, return about
 340, as the paper's); Hopper, HalfCheetah and Walker2d use the LOGO authors' published
@@ -48,6 +50,7 @@ from typing import Dict, List, Sequence, Tuple
 
 from logo_agent.core.config import load_config
 from logo_agent.core.fileio import write_text
+from logo_agent.experiments import stats
 from logo_agent.training.rundir import load_run_config, read_metrics
 from logo_agent.training.trainer import train
 import numpy as np
@@ -226,10 +229,15 @@ def summary(runs_dir: str, out_dir: str, archive: str = ARCHIVE, variant: str = 
                     row[f'{method}_s{seed}'] = v
             at = [value_at(p, equal) for p in seeds.values()]
             mean = float(np.mean(at))
+            iqm = stats.summarize_values(at)
             table.append({
                 'task': task, 'method': method, 'seeds': len(seeds),
                 'max_steps': min(p[-1][0] for p in seeds.values()), 'equal_steps': equal,
                 'return_at_equal_steps': mean, 'std': float(np.std(at)),
+                # IQM over seeds with its 95% stratified-bootstrap interval (none from 1 seed).
+                'iqm_at_equal_steps': iqm['iqm'],
+                'ci_low': iqm['ci'][0] if iqm['ci'] else math.nan,
+                'ci_high': iqm['ci'][1] if iqm['ci'] else math.nan,
                 'pct_expert': 100.0 * mean / expert_at if expert_at else math.nan,
                 'pct_behavior': 100.0 * mean / BEHAVIOR_RETURN[task],
                 'last5_mean': float(np.mean([np.mean([v for _, v in p[-5:]])
@@ -267,14 +275,17 @@ def summary(runs_dir: str, out_dir: str, archive: str = ARCHIVE, variant: str = 
     name = folder_of('figure1', variant)
     write_text(os.path.join(out_dir, f'{name}.csv'), buf.getvalue())
     lines = ['| task | method | seeds | steps (equal / own max) | return at equal steps | '
+             'IQM [95% interval] at equal steps | '
              '% dense expert | % behavior data | mean of last 5 evals | best | seeds reaching '
              '80% of the expert | median steps to 80% |',
-             '|---|---|---|---|---|---|---|---|---|---|---|']
+             '|---|---|---|---|---|---|---|---|---|---|---|---|']
     for r in table:
         steps = r['median_steps_to_80pct']
+        iqm = f"{r['iqm_at_equal_steps']:.0f}" + (
+            f" [{r['ci_low']:.0f}, {r['ci_high']:.0f}]" if math.isfinite(r['ci_low']) else '')
         lines.append(
             f"| {r['task']} | {r['method']} | {r['seeds']} | {r['equal_steps']:,} / "
-            f"{r['max_steps']:,} | {r['return_at_equal_steps']:.0f} ± {r['std']:.0f} | "
+            f"{r['max_steps']:,} | {r['return_at_equal_steps']:.0f} ± {r['std']:.0f} | {iqm} | "
             f"{_pct(r['pct_expert'])} | {_pct(r['pct_behavior'])} | {r['last5_mean']:.0f} | "
             f"{r['best_mean']:.0f} | {_count(r['seeds_reaching_80pct'])} | "
             f"{f'{steps:,.0f}' if math.isfinite(steps) else '-'} |")

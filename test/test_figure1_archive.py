@@ -67,6 +67,11 @@ def test_the_summary_table_comes_from_archived_curves_alone(tmp_path):
         rows = {r['method']: r for r in csv.DictReader(f)}
     assert float(rows['logo']['pct_expert']) == 90.0
     assert float(rows['trpo']['pct_expert']) == 10.0
+    # One seed: its IQM is its return, with no interval.
+    assert float(rows['logo']['iqm_at_equal_steps']) == 180.0
+    assert rows['logo']['ci_low'] == 'nan'
+    assert '| walker2d | logo | 1 | 2,000 / 2,000 | 180 ± 0 | 180 |' in (
+        out / 'figure1_table.md').read_text()
 
 
 def test_a_resumed_run_goes_on_with_the_settings_it_started_with(tmp_path, monkeypatch):
