@@ -207,3 +207,12 @@ def test_a_preset_runs_on_other_seeds_with_its_methods_seed_counts():
             assert own == task.seeds[:len(own)]
     keys = {(t.name, m, s) for t in preset.tasks for m, s in t.runs()}
     assert all(s >= 100 for _, _, s in keys)
+
+
+def test_logo_pipeline_refuses_bad_seeds_in_one_line_before_running_anything(capsys, tmp_path):
+    from logo_agent import cli
+    out = tmp_path / 'out'
+    assert cli.main(['pipeline', '--preset', 'quick', '--seeds', '9-5', '--out', str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and "--seeds '9-5': range '9-5' runs backwards" in err
+    assert not out.exists()
