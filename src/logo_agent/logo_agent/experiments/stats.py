@@ -26,6 +26,7 @@ the 2.5% and 97.5% percentiles of 10 values are no interval (3 seeds at 100% giv
 """
 import contextlib
 import dataclasses
+import logging
 import math
 from typing import Any, Callable, Dict, Iterator, List, Optional, Sequence, Tuple
 
@@ -83,6 +84,8 @@ def _statistic(name: str) -> Callable[[np.ndarray], float]:
 def _interval(scores: Any, func: Callable[..., Any], reps: Optional[int], seed: int
               ) -> Tuple[float, float, float]:
     from rliable import library  # lazy: see iqm()
+    # rliable logs one INFO line per interval through absl: not news for a report's log.
+    logging.getLogger('absl').setLevel(logging.WARNING)
     with _seeded(seed):
         point, interval = library.get_interval_estimates(
             {'x': scores}, lambda *a: np.array([func(*a)]), reps=reps or REPS,
