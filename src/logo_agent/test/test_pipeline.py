@@ -260,7 +260,10 @@ def test_a_run_costs_its_iterations_times_its_task_and_method_costs():
     tasks = {t.name: t for t in preset.tasks}
     cost = {(t, m): tasks[t].cost_of(m) for t in tasks for m in tasks[t].methods}
     order = sorted(cost, key=cost.get, reverse=True)
-    assert order[:2] == [('obstacle', 'logo'), ('obstacle', 'trpo')]
+    assert order[0] == ('obstacle', 'logo')
+    # (The quick preset runs no obstacle TRPO; at the same budget it would come next.)
+    assert max(cost.values()) > tasks['obstacle'].cost_of('trpo') > max(
+        c for (t, _), c in cost.items() if t == 'waypoint')
     assert order.index(('waypoint', 'logo_demos')) < order.index(('waypoint', 'logo')) \
         < order.index(('waypoint', 'trpo'))
     assert tasks['waypoint'].cost_of('logo') == 20 * (plan.COLLECT_COST['waypoint']
