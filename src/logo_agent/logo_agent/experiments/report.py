@@ -374,13 +374,13 @@ def _history(timing: Dict[str, Any]) -> List[str]:
 
 
 def _fmt(value: Optional[float], metric: str) -> str:
-    """Format one value of ``metric``: rates in %, env steps with separators, AUC 0.00."""
+    """Format one value of ``metric``: rates in %, env steps in thousands (k), AUC 0.00."""
     if value is None:
         return '-'
     if metric.endswith('rate'):
         return f'{100 * value:.0f}%'
     if metric.startswith('steps'):
-        return f'{value:,.0f}'
+        return f'{value / 1000:.1f}k' if abs(value) >= 1000 else f'{value:.0f}'
     return f'{value:.2f}'
 
 
