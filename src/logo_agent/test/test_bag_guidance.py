@@ -49,11 +49,12 @@ def test_each_segment_is_observed_from_its_own_start(teleop_bag):
         start_obs = obs[first]
         anchor = segment_anchor(task, seg.start, seg.goal)
         if np.allclose(anchor, seg.start):  # within the task's cone: the start frame as is
-            # task frame: heading +y, so the goal is at (-left, ahead) from the origin
-            np.testing.assert_allclose(start_obs[:2], [left / 2.0, -ahead / 2.0], atol=0.02)
-        else:  # outside: the frame faces the goal, which is straight ahead; the turn shows
+            # task frame: heading +x, so the goal is at (ahead, left) from the origin
+            np.testing.assert_allclose(start_obs[:2], [-ahead / 2.0, -left / 2.0], atol=0.02)
+        else:  # outside: the frame puts the goal at the cone's centre, 90 degrees to the
+            # left, at (0, distance); the turn still to make shows in the heading error
             np.testing.assert_allclose(start_obs[:2], [0.0, -seg.distance / 2.0], atol=0.02)
-            assert abs(start_obs[2]) > math.pi / 4
+            assert abs(start_obs[2] + math.pi / 2) > math.pi / 4
         last = obs[first + len(seg.samples) - 1]
         assert math.hypot(*last[:2]) * 2.0 < 0.15  # it ends at the goal
         first += len(seg.samples)
@@ -108,18 +109,19 @@ def test_a_bag_without_odom_is_one_line(tmp_path):
         info.value)
 
 
-def test_the_anchor_faces_a_goal_outside_the_cone():
+def test_the_anchor_puts_a_goal_outside_the_cone_at_its_centre():
     task = load_task('waypoint')
     start = np.array([1.0, 2.0, 0.3])
-    inside = np.array([1.0 + math.cos(0.3 + 0.7), 2.0 + math.sin(0.3 + 0.7), 0.0])
+    inside = np.array([1.0 + math.cos(0.3 + 1.2), 2.0 + math.sin(0.3 + 1.2), 0.0])
     np.testing.assert_allclose(segment_anchor(task, start, inside), start)
-    behind = np.array([0.0, 2.0, 0.0])
-    np.testing.assert_allclose(segment_anchor(task, start, behind), [1.0, 2.0, math.pi])
+    behind = np.array([0.0, 2.0, 0.0])  # bearing pi: the frame turns so it lies at +pi/2
+    np.testing.assert_allclose(segment_anchor(task, start, behind), [1.0, 2.0, math.pi / 2])
     sample = AlignedSample(time=0.0, pose=start, twist=np.zeros(2), scan=None, goal=behind,
                            command=np.zeros(2), start=start)
-    # the goal 1 m straight ahead in the frame facing it; the robot turned 2.84 rad away
+    # the goal 1 m to the left, (0, 1), in that frame; the robot's heading 0.3 there reads
+    # 0.3 - pi/2, and the waypoint's bearing is pi/2: heading error 0.3 - pi
     np.testing.assert_allclose(hindsight_observation(task, sample),
-                               [0.0, -0.5, -(math.pi - 0.3)], atol=1e-6)
+                               [0.0, -0.5, 0.3 - math.pi], atol=1e-6)
 
 
 # -------------------------------------------------------------------------- learning test

@@ -11,6 +11,7 @@ import pytest
 IN_PROCESS = [env_id for env_id, kw in ENV_IDS.items() if kw['backend'] != 'ros']
 FORWARD_FAST = 12   # (0.22 m/s, 0 rad/s) in config/tasks/*.yaml
 STOP = 2            # (0, 0)
+TURN_LEFT = 4       # (0, 1.5 rad/s): 0.15 rad a step
 
 
 @pytest.fixture(scope='module', autouse=True)
@@ -40,17 +41,18 @@ def test_spaces_follow_the_task():
 
 def test_driving_straight_reaches_a_waypoint_ahead():
     env = gymnasium.make('logo_agent/KinematicWaypoint-v0', reward='dense')
-    obs, info = env.reset(seed=0, options={'waypoint': (0.0, 1.0)})
-    np.testing.assert_allclose(obs, [0.0, -0.5, 0.0], atol=1e-6)
+    # The robot starts at the origin facing +x (the paper's task frame).
+    obs, info = env.reset(seed=0, options={'waypoint': (1.0, 0.0)})
+    np.testing.assert_allclose(obs, [-0.5, 0.0, 0.0], atol=1e-6)
     obs, reward, term, trunc, info = env.step(FORWARD_FAST)
-    # One period at 0.22 m/s: y = 0.022, d_t = 0.978, heading error 0.
+    # One period at 0.22 m/s: x = 0.022, d_t = 0.978, heading error 0.
     assert reward == pytest.approx(-0.166 * 0.978, abs=1e-6)
     assert info['sparse_reward'] == 0.0 and not (term or trunc)
     steps = 1
     while not (term or trunc):
         obs, reward, term, trunc, info = env.step(FORWARD_FAST)
         steps += 1
-    # |y - 1| <= 0.05 first holds at y = 0.022 k >= 0.95, k = 44.
+    # |x - 1| <= 0.05 first holds at x = 0.022 k >= 0.95, k = 44.
     assert steps == 44 and term and info['is_success'] and reward == 10.0
     env.close()
 
@@ -63,7 +65,7 @@ def test_sparse_reward_and_leaving_the_boundary():
     while not (term or trunc):
         _, reward, term, trunc, info = env.step(FORWARD_FAST)
         rewards.append(reward)
-    # Straight up +y misses (1, 1) and leaves |y| >= 2 after 2 / 0.022 = 91 steps.
+    # Straight along +x misses (1, 1) and leaves |x| >= 2 after 2 / 0.022 = 91 steps.
     assert term and info['out_of_bounds'] and not info['is_success']
     assert len(rewards) == 91 and set(rewards) == {0.0}
     assert info['dense_reward'] == -1.0
@@ -87,13 +89,16 @@ def test_truncation_after_twenty_seconds():
 def test_obstacle_collision_ends_with_minus_one(env_id):
     env = gymnasium.make(env_id)
     obs, _ = env.reset(seed=0, options={'waypoint': (0.0, 1.0)})
-    # The obstacle world's cylinder stands at (0, 0.5): ahead, the front sector sees it.
-    assert obs[3] < 0.5 and np.all(obs[4:8] > 1.0)
-    term = trunc = False
+    # The task world's cylinder (radius 0.2 m) stands at (0, 0.5), 86 degrees to the left of
+    # the lidar: the sectors centred at 60 and 120 degrees see it, the others do not.
+    assert obs[4] < 0.5 and obs[5] < 0.5 and obs[3] > 1.0 and np.all(obs[6:9] > 1.0)
+    for _ in range(10):  # 1.5 rad to the left: facing the cylinder
+        obs, reward, term, trunc, info = env.step(TURN_LEFT)
+    assert obs[3] < 0.5 and not (term or trunc)
     while not (term or trunc):
         obs, reward, term, trunc, info = env.step(FORWARD_FAST)
     assert term and info['collision'] and reward == -1.0
-    assert info['pose'][1] < 0.45
+    assert info['pose'][1] < 0.3   # the body touches the near face, 0.3 m from the start
     env.close()
 
 
@@ -124,9 +129,13 @@ def test_turning_in_place_keeps_the_position_and_wraps_heading():
     env = gymnasium.make('logo_agent/KinematicWaypoint-v0')
     env.reset(seed=0, options={'waypoint': (0.0, 1.0)})
     for _ in range(30):  # 30 * 0.15 rad = 4.5 rad to the left
-        obs, *_ = env.step(4)
+        obs, *_ = env.step(TURN_LEFT)
     assert obs[0] == pytest.approx(0.0, abs=1e-6) and obs[1] == pytest.approx(-0.5, abs=1e-6)
-    assert obs[2] == pytest.approx(4.5 - 2 * math.pi, abs=1e-5)
+    # heading 4.5 rad, the waypoint's bearing pi/2: 4.5 - pi/2 = 2.93 lies in [-pi, pi)
+    assert obs[2] == pytest.approx(4.5 - math.pi / 2, abs=1e-5)
+    for _ in range(3):  # 0.45 rad more: 3.38 wraps to 3.38 - 2 pi
+        obs, *_ = env.step(TURN_LEFT)
+    assert obs[2] == pytest.approx(4.95 - math.pi / 2 - 2 * math.pi, abs=1e-5)
     env.close()
 
 
@@ -152,10 +161,11 @@ def test_sb3_contrib_trpo_learns_on_a_robot_env():
     env.close()
 
 
-def _drive(env, seed, steps=60, action=FORWARD_FAST):
+def _drive(env, seed, steps=60, actions=(TURN_LEFT,) * 10 + (FORWARD_FAST,) * 50):
+    """Turn to face the task world's cylinder, then drive at it (it stays inside one sector)."""
     obs, _ = env.reset(seed=seed)
     out = [obs]
-    for _ in range(steps):
+    for action in actions[:steps]:
         obs, _, term, trunc, _ = env.step(action)
         out.append(obs)
         if term or trunc:

@@ -108,3 +108,24 @@ def test_sampling_follows_the_softmax(tmp_path):
     # Seeded: the same generator state gives the same commands.
     a = [npol.command(obs, rng=np.random.default_rng(5)) for _ in range(3)]
     assert all(np.array_equal(a[0], c) for c in a)
+
+
+def test_a_policy_trained_in_another_task_geometry_is_refused_in_one_line(tmp_path):
+    from logo_agent.core.paths import PRETRAINED_DIR
+    paper = load_task_config('waypoint')
+    ahead = load_task_config('waypoint', {'start_pose': [0.0, 0.0, 1.5707963267948966]})
+    path = str(PRETRAINED_DIR / 'waypoint_behavior.npz')
+    policy = NumpyPolicy.load(path, expect_task='waypoint', expect_frame=paper.frame)
+    assert policy.task_frame == paper.frame   # the trainer recorded the geometry
+    with pytest.raises(InferenceError) as info:
+        NumpyPolicy.load(path, expect_task='waypoint', expect_frame=ahead.frame)
+    message = str(info.value)
+    assert '\n' not in message and 'task.start_pose [0.0, 0.0, 0.0]' in message
+    assert 'use a policy trained for this geometry' in message
+    # A policy that records no geometry was trained facing +y, as every policy was before
+    # checkpoints recorded it.
+    legacy = tmp_path / 'legacy.npz'
+    policy.with_meta(task_frame=None).save_npz(str(legacy))
+    NumpyPolicy.load(str(legacy), expect_task='waypoint', expect_frame=ahead.frame)
+    with pytest.raises(InferenceError, match='trained with task.start_pose'):
+        NumpyPolicy.load(str(legacy), expect_task='waypoint', expect_frame=paper.frame)

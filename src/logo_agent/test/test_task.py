@@ -161,10 +161,47 @@ def test_scan_collision_proxy():
 
 def test_task_frame_follows_the_start_pose():
     task = load_task('waypoint')
-    # Robot reset at (1, 2) heading +x: 1 m ahead of it is task-frame (0, 1) heading +y.
-    pose = task.to_task_frame((2.0, 2.0, 0.0), start_pose=(1.0, 2.0, 0.0))
-    np.testing.assert_allclose(pose, [0.0, 1.0, math.pi / 2], atol=1e-12)
-    np.testing.assert_allclose(task.to_task_frame((0.3, 0.4, 1.0), START), [0.3, 0.4, 1.0])
+    # Robot reset at (1, 2) heading +y: 1 m ahead of it is task-frame (1, 0) heading +x.
+    pose = task.to_task_frame((1.0, 3.0, math.pi / 2), start_pose=(1.0, 2.0, math.pi / 2))
+    np.testing.assert_allclose(pose, [1.0, 0.0, 0.0], atol=1e-12)
+    at_origin = (0.0, 0.0, 0.0)
+    np.testing.assert_allclose(task.to_task_frame((0.3, 0.4, 1.0), at_origin), [0.3, 0.4, 1.0])
+
+
+@pytest.mark.parametrize('name', ['waypoint', 'obstacle'])
+def test_the_shipped_tasks_put_the_waypoints_to_the_robots_left_as_the_paper_does(name):
+    cfg = load_task(name).config
+    assert tuple(cfg.start_pose) == (0.0, 0.0, 0.0)   # Gazebo's spawn: the origin facing +x
+    centre, half = cfg.waypoint_cone
+    assert centre == pytest.approx(math.pi / 2) and half == pytest.approx(math.pi / 4)
+    rng = np.random.default_rng(1)
+    task = load_task(name)
+    bearings = [math.atan2(w[1], w[0]) for w in (task.sample_waypoint(rng) for _ in range(500))]
+    assert min(bearings) >= math.pi / 4 - 1e-9 and max(bearings) <= 3 * math.pi / 4 + 1e-9
+    assert np.mean(np.array(bearings) > math.pi / 2) == pytest.approx(0.5, abs=0.06)  # behind
+
+
+def test_the_cone_follows_the_start_heading():
+    ahead = load_task('waypoint', {'start_pose': [0.0, 0.0, math.pi / 2]}).config
+    centre, half = ahead.waypoint_cone
+    assert centre == pytest.approx(0.0, abs=1e-12) and half == pytest.approx(math.pi / 4)
+    narrow = load_task('waypoint', {'waypoint_x_range': [0.0, 1.0]}).config
+    centre, half = narrow.waypoint_cone   # bearings 45..90 degrees: centre at x_w = 0.5
+    assert centre == pytest.approx(math.atan2(1.0, 0.5))
+    assert half == pytest.approx(math.pi / 2 - math.atan2(1.0, 0.5))
+
+
+def test_the_anchor_keeps_a_goal_inside_the_cone_and_turns_to_one_outside():
+    task = load_task('waypoint')
+    start = np.array([1.0, 2.0, 0.3])
+    left = (1.0 + math.cos(0.3 + 2.0), 2.0 + math.sin(0.3 + 2.0))   # 115 degrees to the left
+    np.testing.assert_allclose(task.anchor(start, left), start)
+    ahead = (1.0 + math.cos(0.3), 2.0 + math.sin(0.3))                # straight ahead: outside
+    anchor = task.anchor(start, ahead)
+    np.testing.assert_allclose(anchor, [1.0, 2.0, 0.3 - math.pi / 2])
+    # In the anchored frame the goal lies at the cone's centre: 1 m to the left, (0, 1).
+    np.testing.assert_allclose(task.to_task_frame((*ahead, 0.0), anchor)[:2], [0.0, 1.0],
+                               atol=1e-12)
 
 
 def test_waypoints_are_drawn_per_the_paper():

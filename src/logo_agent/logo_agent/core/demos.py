@@ -19,14 +19,13 @@ Bags come in two kinds, told apart per bag by whether a ``goal_pose`` topic hold
 """
 import dataclasses
 import logging
-import math
 import os
 from typing import List, NamedTuple, Optional, Tuple
 
 from demo_recorder import goal_episodes, hindsight, reader
 from demo_recorder.goal_episodes import episode_ends
 from logo_agent.core.fileio import atomic_open
-from logo_agent.tasks import load_task, RobotTask, wrap_angle
+from logo_agent.tasks import load_task, RobotTask
 import numpy as np
 
 
@@ -329,20 +328,11 @@ def task_parameters(robot_task: RobotTask) -> 'hindsight.TaskParameters':
 
 
 def segment_anchor(robot_task: RobotTask, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
-    """Return the pose a hindsight segment's task frame is anchored at (the policy node's rule).
+    """Return the pose a hindsight segment's task frame is anchored at.
 
-    The start pose when the goal lies within the task's waypoint cone (x_w in
-    waypoint_x_range at y_w = waypoint_y: 45 degrees either side of the heading for the
-    shipped tasks); otherwise the start position facing the goal, which then appears
-    straight ahead and the turn shows in the heading error (the policy node does the same
-    for a goal outside the cone).
+    The policy node's rule: :meth:`logo_agent.tasks.RobotTask.anchor`.
     """
-    cfg = robot_task.config
-    cone = math.atan2(max(abs(v) for v in cfg.waypoint_x_range), abs(cfg.waypoint_y))
-    bearing = math.atan2(goal[1] - start[1], goal[0] - start[0])
-    if abs(float(wrap_angle(bearing - start[2]))) <= cone + 1e-9:
-        return np.asarray(start, dtype=np.float64)
-    return np.array([start[0], start[1], bearing])
+    return robot_task.anchor(start, goal)
 
 
 def hindsight_observation(robot_task: RobotTask, sample: 'reader.AlignedSample'

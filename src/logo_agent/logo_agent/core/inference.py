@@ -30,6 +30,21 @@ OBS_CLIP = 10.0
 OBS_EPS = 1e-8
 _LAYER = re.compile(r'^net\.(\d+)\.(weight|bias)$')
 _ACTIVATIONS = {'tanh': np.tanh, 'relu': lambda v: np.maximum(v, 0.0)}
+#: The task geometry of robot policies that record none: the start facing +y, every waypoint
+#: within 45 degrees ahead (what the tasks used before checkpoints recorded ``task_frame``).
+LEGACY_TASK_FRAME: Dict[str, Any] = {'start_pose': [0.0, 0.0, 1.5707963267948966],
+                                     'waypoint_x_range': [-1.0, 1.0], 'waypoint_y': 1.0}
+
+
+def _same_frame(a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
+    """Whether two task geometries (``TaskConfig.frame``) agree, to 1e-6."""
+    try:
+        return all(np.allclose(np.asarray(a[k], dtype=float), np.asarray(b[k], dtype=float),
+                               atol=1e-6, rtol=0.0)
+                   for k in ('start_pose', 'waypoint_x_range', 'waypoint_y'))
+    except (KeyError, TypeError, ValueError):
+        return False
+
 
 PathLike = Union[str, os.PathLike]
 
@@ -145,11 +160,12 @@ class NumpyPolicy:
     @classmethod
     def load(cls, path: PathLike, expect_obs_dim: Optional[int] = None,
              expect_task: Optional[str] = None,
-             expect_actions: Optional[int] = None) -> 'NumpyPolicy':
+             expect_actions: Optional[int] = None,
+             expect_frame: Optional[Mapping[str, Any]] = None) -> 'NumpyPolicy':
         """Load a ``.npz`` (no torch) or a ``.pt`` checkpoint / run dir (needs torch).
 
-        Refuses weights for another observation size, task or number of actions with a
-        message naming both sides.
+        Refuses weights for another observation size, task, number of actions or task
+        geometry (``expect_frame``: a ``TaskConfig.frame``) with a message naming both sides.
         """
         path = os.fspath(path)
         if path.endswith('.npz'):
@@ -163,11 +179,12 @@ class NumpyPolicy:
                 policy = cls.from_checkpoint_dict(load_checkpoint(path))
             except CheckpointError as err:
                 raise InferenceError(str(err)) from None
-        policy.check(path, expect_obs_dim, expect_task, expect_actions)
+        policy.check(path, expect_obs_dim, expect_task, expect_actions, expect_frame)
         return policy
 
     def check(self, where: str, expect_obs_dim: Optional[int] = None,
-              expect_task: Optional[str] = None, expect_actions: Optional[int] = None) -> None:
+              expect_task: Optional[str] = None, expect_actions: Optional[int] = None,
+              expect_frame: Optional[Mapping[str, Any]] = None) -> None:
         """Raise InferenceError when the policy does not fit the expectation."""
         if expect_obs_dim is not None and self.obs_dim != int(expect_obs_dim):
             raise InferenceError(
@@ -179,6 +196,16 @@ class NumpyPolicy:
         if expect_actions is not None and self.num_actions != int(expect_actions):
             raise InferenceError(f'{where}: policy has {self.num_actions} actions, the task '
                                  f'{int(expect_actions)}')
+        if expect_frame is not None and self.task is not None:
+            trained = self.task_frame
+            if not _same_frame(trained, expect_frame):
+                raise InferenceError(
+                    f"{where}: policy was trained with task.start_pose {trained['start_pose']} "
+                    f"(waypoints x in {trained['waypoint_x_range']} at y = "
+                    f"{trained['waypoint_y']}), the task config has "
+                    f"{list(expect_frame['start_pose'])} ({list(expect_frame['waypoint_x_range'])}"
+                    f" at y = {expect_frame['waypoint_y']}): use a policy trained for this "
+                    'geometry, or a task config that matches the policy')
 
     # -- properties ---------------------------------------------------------------------
     @property
@@ -195,6 +222,15 @@ class NumpyPolicy:
     @property
     def num_actions(self) -> int:
         return int(self.layers[-1][0].shape[0])
+
+    @property
+    def task_frame(self) -> Dict[str, Any]:
+        """The task geometry the policy was trained in (``TaskConfig.frame``).
+
+        Policies that record none were trained before the geometry was recorded, all with
+        the start facing +y: :data:`LEGACY_TASK_FRAME`.
+        """
+        return dict(self.meta.get('task_frame') or LEGACY_TASK_FRAME)
 
     @property
     def task(self) -> Optional[str]:

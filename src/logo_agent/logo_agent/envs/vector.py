@@ -110,15 +110,19 @@ class EnvSpec(NamedTuple):
     action_table: Optional[np.ndarray]
     #: The robot envs' observation names, else None.
     observation_names: Optional[List[str]]
+    #: The robot envs' task geometry (``TaskConfig.frame``), else None.
+    task_frame: Optional[Dict[str, Any]] = None
 
     @classmethod
     def of(cls, env: Any) -> 'EnvSpec':
         unwrapped = env.unwrapped
         names = getattr(unwrapped, 'observation_names', None)
         table = getattr(unwrapped, 'action_table', None)
+        task = getattr(unwrapped, 'task', None)
         return cls(env.observation_space, env.action_space,
                    None if table is None else np.asarray(table),
-                   None if names is None else [str(n) for n in names])
+                   None if names is None else [str(n) for n in names],
+                   None if task is None else task.config.frame)
 
 
 class Step(NamedTuple):

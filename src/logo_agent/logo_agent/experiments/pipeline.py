@@ -77,7 +77,7 @@ EVAL_ROBOTS = 4
 
 def _fingerprint(meta: Dict[str, Any]) -> Dict[str, Any]:
     return {k: meta.get(k) for k in ('experiment', 'env_id', 'algorithm', 'iteration',
-                                     'env_steps')}
+                                     'env_steps', 'task_frame')}
 
 
 def behavior_policy(preset: Preset, work: Path) -> Dict[str, Any]:
@@ -85,7 +85,9 @@ def behavior_policy(preset: Preset, work: Path) -> Dict[str, Any]:
     cfg = load_config(resolve(preset.behavior_config))
     want = {'experiment': cfg.name, 'env_id': cfg.env.id, 'algorithm': cfg.algorithm.name,
             'iteration': cfg.train.iterations,
-            'env_steps': cfg.train.iterations * cfg.train.batch_size}
+            'env_steps': cfg.train.iterations * cfg.train.batch_size,
+            'task_frame': load_task_config(cfg.env.task, dict(cfg.env.kwargs).get(
+                'task_overrides')).frame}
     digest = hashlib.sha256(json.dumps(want, sort_keys=True).encode()).hexdigest()[:12]
     shipped = PRETRAINED_DIR / 'waypoint_behavior.pt'
     if shipped.is_file() and _fingerprint(load_checkpoint(str(shipped))['meta']) == want:

@@ -89,7 +89,7 @@ def ship_policy(checkpoint: str, out_stem: str, task: str,
         updates['observation'] = {'dim': cfg.observation_dim, 'names': cfg.observation_names}
     shipped = policy.with_meta(**updates)
     shipped.check(out_stem, expect_obs_dim=cfg.observation_dim, expect_task=cfg.name,
-                  expect_actions=len(cfg.actions))
+                  expect_actions=len(cfg.actions), expect_frame=cfg.frame)
     paths = [out_stem + '.npz']
     shipped.save_npz(paths[0])
     if projection is None:

@@ -296,7 +296,8 @@ class PolicyNode(Node):
         try:
             policy = NumpyPolicy.load(path, expect_obs_dim=cfg.observation_dim,
                                       expect_task=cfg.name,
-                                      expect_actions=len(cfg.actions))
+                                      expect_actions=len(cfg.actions),
+                                      expect_frame=cfg.frame)
             if policy.discrete and policy.action_table is None:
                 # Trainer checkpoints may omit the table: the task's is the contract.
                 policy = policy.with_meta(action=dict(

@@ -23,23 +23,21 @@ lidar], forward motion is refused (v > 0 becomes 0, rotation and reversing stay 
 the reason is ``obstacle ahead``; a command left with no rotation is a stop (one zero, not a
 stream that would fight teleop). ``stop_distance`` 0 turns it off.
 
-Waypoints are odom-frame positions and may be reached from any start pose and heading (a
-real robot's odom starts at (0, 0, 0) facing +x; the tasks were trained facing +y).
+Waypoints are odom-frame positions and may be reached from any start pose and heading.
 
 Each waypoint is tracked in a task frame anchored where tracking it began, as in training
 (the env anchors the task frame at the episode's start pose), so a trained policy sees the
-states it learned on: robot at the origin heading +y, waypoint about a metre ahead. The
-anchor is the robot's pose when the waypoint lies within the training cone (x_w in
-[-1, 1] at y_w = 1: 45 degrees either side of the heading); otherwise the anchor keeps the
-robot's position but faces the waypoint, which then appears straight ahead, the turn
-showing in the heading error. A waypoint counts as reached with the task's per-axis
-tolerance, in that frame.
+states it learned on (:meth:`logo_agent.tasks.RobotTask.anchor`): the robot's pose when the
+waypoint lies within the task's waypoint cone (the paper's geometry: 45 to 135 degrees to
+the left of the heading); otherwise the robot's position with a heading that puts the
+waypoint at the cone's centre, the turn still to make showing in the heading error. A
+waypoint counts as reached with the task's per-axis tolerance, in that frame.
 """
 import dataclasses
 import math
 from typing import Any, List, Optional, Sequence, Tuple
 
-from logo_agent.tasks import as_scan, nearest_ahead, RobotTask, Scan, ScanError, wrap_angle
+from logo_agent.tasks import as_scan, nearest_ahead, RobotTask, Scan, ScanError
 import numpy as np
 
 #: How a discrete policy's action is chosen each tick.
@@ -195,12 +193,6 @@ class PolicyController:
         return (abs(local[0] - target[0]) <= self.tolerance
                 and abs(local[1] - target[1]) <= self.tolerance)
 
-    def _make_anchor(self, pose: np.ndarray, goal: Tuple[float, float]) -> np.ndarray:
-        bearing = math.atan2(goal[1] - pose[1], goal[0] - pose[0])
-        if abs(float(wrap_angle(bearing - pose[2]))) <= math.pi / 4:
-            return pose.copy()
-        return np.array([pose[0], pose[1], bearing])
-
     def _goal_in_task_frame(self, goal: Tuple[float, float]) -> np.ndarray:
         return self.task.to_task_frame((goal[0], goal[1], 0.0), self._anchor)[:2]
 
@@ -232,7 +224,7 @@ class PolicyController:
             return self._stop('no goal')
         while self.current_goal is not None:
             if self._anchor is None:
-                self._anchor = self._make_anchor(self._pose, self.current_goal)
+                self._anchor = self.task.anchor(self._pose, self.current_goal)
                 self._goal_since = now
             if not self._reached(self._pose, self.current_goal):
                 break

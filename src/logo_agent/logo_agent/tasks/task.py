@@ -1,7 +1,11 @@
 """The paper's TurtleBot tasks (appendix F) as pure functions over poses and scans.
 
-Waypoint tracking: the robot starts at the origin heading +y, (0, 0, pi/2), and must reach a
-waypoint (x_w, y_w) with x_w ~ U[-1, 1], y_w = 1 within ``goal_tolerance`` on both axes.
+Waypoint tracking: the robot starts at the origin of a grid laid out on its base link, (0, 0, 0)
+facing +x (Gazebo's spawn, and a real robot's odometry at power-on), and must reach a waypoint
+(x_w, y_w) with x_w ~ U[-1, 1], y_w = 1 within ``goal_tolerance`` on both axes: 1 m to its
+left, 45 to 135 degrees off its heading, up to 1 m behind it. ``start_pose`` sets the start
+heading; (0, 0, pi/2) puts every waypoint within 45 degrees ahead, an easier exploration
+problem (see config/tasks/README.md).
 
 State (3 dims): s = ((x - x_w) / G, (y - y_w) / G, wrap(theta - theta_w)), theta_w the heading
 of the ray from the robot to the waypoint. Obstacle avoidance appends the minimum lidar range of
@@ -77,8 +81,9 @@ class TaskConfig:
     episode_seconds: float = 20.0
     #: Seconds per action (Delta in the paper's kinematics).
     control_period: float = 0.1
-    #: Nominal start (x, y, yaw); waypoints are drawn relative to it.
-    start_pose: Tuple[float, float, float] = (0.0, 0.0, math.pi / 2)
+    #: Nominal start (x, y, yaw) in the task frame; waypoints are drawn in that frame, so the
+    #: yaw sets where they lie relative to the robot's heading (0: to its left, the paper's).
+    start_pose: Tuple[float, float, float] = (0.0, 0.0, 0.0)
     #: x_w ~ U[low, high] in the start frame [m].
     waypoint_x_range: Tuple[float, float] = (-1.0, 1.0)
     #: y_w in the start frame [m].
@@ -149,6 +154,31 @@ class TaskConfig:
         """The (n, 2) action table (v, omega) as float64."""
         return np.asarray(self.actions, dtype=np.float64)
 
+    @property
+    def frame(self) -> Dict[str, Any]:
+        """The task geometry a policy is trained in (checkpoints record it as ``task_frame``)."""
+        return {'start_pose': [float(v) for v in self.start_pose],
+                'waypoint_x_range': [float(v) for v in self.waypoint_x_range],
+                'waypoint_y': float(self.waypoint_y)}
+
+    @property
+    def waypoint_cone(self) -> Tuple[float, float]:
+        """(centre, half-width) [rad] of the waypoints' bearings from the start, off its heading.
+
+        The bearing of (x_w, y_w) seen from ``start_pose``, relative to the start heading, over
+        x_w in ``waypoint_x_range``: (pi/2, pi/4) for the paper's geometry (45 to 135 degrees to
+        the left), (0, pi/4) with the start facing +y.
+        """
+        x0, y0, yaw0 = (float(v) for v in self.start_pose)
+        low, high = self.waypoint_x_range
+
+        def bearing(x_w: float) -> float:
+            return math.atan2(self.waypoint_y - y0, x_w - x0) - yaw0
+
+        centre = float(wrap_angle(bearing(0.5 * (low + high))))
+        half = max(abs(float(wrap_angle(bearing(x_w) - centre))) for x_w in (low, high))
+        return centre, half
+
 
 @dataclasses.dataclass(frozen=True)
 class StepOutcome:
@@ -212,6 +242,23 @@ class RobotTask:
         """Draw (x_w, y_w) in the task frame: x_w ~ U[low, high], y_w fixed."""
         low, high = self.config.waypoint_x_range
         return np.array([rng.uniform(low, high), self.config.waypoint_y])
+
+    def anchor(self, start: Sequence[float], goal: Sequence[float]) -> np.ndarray:
+        """Return the pose whose task frame a goal is tracked in, from a robot at ``start``.
+
+        The task frame puts ``start`` at the nominal start pose, so a trained policy sees the
+        states it learned on. When the goal's bearing lies inside the waypoint cone
+        (:attr:`TaskConfig.waypoint_cone`) the anchor is ``start`` itself; otherwise it keeps
+        the start position but turns its heading so the goal lies at the cone's centre, and
+        the turn the robot still has to make shows in the heading error. The policy node and
+        the hindsight segments of drive bags both use this rule.
+        """
+        x0, y0, yaw0 = (float(v) for v in start[:3])
+        centre, half = self.config.waypoint_cone
+        bearing = math.atan2(float(goal[1]) - y0, float(goal[0]) - x0)
+        if abs(float(wrap_angle(bearing - yaw0 - centre))) <= half + 1e-9:
+            return np.array([x0, y0, yaw0])
+        return np.array([x0, y0, float(wrap_angle(bearing - centre))])
 
     def to_task_frame(self, pose: Sequence[float], start_pose: Sequence[float]) -> np.ndarray:
         """Express an odom-frame pose in the task frame anchored at the episode's start pose."""

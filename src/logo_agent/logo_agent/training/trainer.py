@@ -206,7 +206,7 @@ class Trainer:
         self.generator = torch.Generator().manual_seed(tr.seed)
         self.meta = make_meta(cfg.env.id, obs_dim, self.action_spec, cfg.algorithm.hidden,
                               cfg.algorithm.activation, task=cfg.env.task,
-                              obs_names=spec.observation_names,
+                              obs_names=spec.observation_names, task_frame=spec.task_frame,
                               eval_env_id=cfg.env.eval_id or cfg.env.id,
                               algorithm=cfg.algorithm.name, experiment=cfg.name)
         self.iteration = 0
