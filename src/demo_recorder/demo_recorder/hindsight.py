@@ -14,11 +14,12 @@ turns such a drive into (start, goal) episodes that look like the task's own:
    samples of the stop are dropped. Each segment's goal is where it ends.
 4. **Cuts.** A segment longer than a task episode is cut into pieces whose goals are their
    ends, the way the task draws waypoints: walking from the piece's start, the piece ends
-   at the first pose that is ``reach_forward`` (the task's waypoint_y, 1 m) ahead in the
-   start's frame, or ``max_distance`` (the farthest waypoint the task draws, sqrt(2) m)
-   away, or ``max_seconds`` (the task's episode length, 20 s) later. So a goal lies about
-   1 m ahead and up to 1 m to the side of the start, like the task's x_w ~ U[-1, 1],
-   y_w = 1. A last piece shorter than ``min_distance`` joins the piece before it when the
+   at the first pose that is ``reach_distance`` (the task's distance to its waypoint line,
+   1 m) away in the direction ``reach_bearing`` of the start's frame (the direction of the
+   task's waypoints from its start: 90 degrees to the left for the shipped tasks, which put
+   x_w ~ U[-1, 1], y_w = 1 beside a robot facing +x), or ``max_distance`` (the farthest
+   waypoint the task draws, sqrt(2) m) away, or ``max_seconds`` (the task's episode length,
+   20 s) later. A last piece shorter than ``min_distance`` joins the piece before it when the
    joined goal is still within ``max_distance`` and ``max_seconds``; otherwise the two are
    split into halves of equal path length. Either way the drive's real end (the stop)
    stays a goal.
@@ -86,11 +87,16 @@ class TaskParameters:
     control_period: float = 0.1
     '''Seconds per action.'''
     waypoint_x_range: Tuple[float, float] = (-1.0, 1.0)
-    '''Lateral offset of a waypoint in the start frame [m].'''
+    '''x_w of a waypoint in the task frame [m].'''
     waypoint_y: float = 1.0
-    '''Forward offset of a waypoint in the start frame [m].'''
+    '''y_w of a waypoint in the task frame [m].'''
     uses_lidar: bool = False
     '''Whether the observation needs a scan (lidar_sectors > 0).'''
+    start_pose: Tuple[float, float, float] = (0.0, 0.0, 0.0)
+    '''The robot's start (x, y, yaw) in the task frame (the paper's: the origin facing +x).'''
+
+    def _offset(self, x_w: float) -> Tuple[float, float]:
+        return x_w - self.start_pose[0], self.waypoint_y - self.start_pose[1]
 
     @property
     def action_table(self) -> np.ndarray:
@@ -99,15 +105,28 @@ class TaskParameters:
     @property
     def nearest_waypoint(self) -> float:
         """Distance [m] of the nearest waypoint the task draws (1 m for the shipped tasks)."""
-        low, high = self.waypoint_x_range
-        lateral = 0.0 if low <= 0.0 <= high else min(abs(low), abs(high))
-        return math.hypot(lateral, self.waypoint_y)
+        low, high = (x - self.start_pose[0] for x in self.waypoint_x_range)
+        along = 0.0 if low <= 0.0 <= high else min(abs(low), abs(high))
+        return math.hypot(along, self.waypoint_y - self.start_pose[1])
 
     @property
     def farthest_waypoint(self) -> float:
         """Distance [m] of the farthest waypoint the task draws (sqrt(2) m)."""
-        low, high = self.waypoint_x_range
-        return math.hypot(max(abs(low), abs(high)), self.waypoint_y)
+        return max(math.hypot(*self._offset(x)) for x in self.waypoint_x_range)
+
+    @property
+    def waypoint_bearing(self) -> float:
+        """Direction [rad, CCW from the start heading] of the waypoint line's centre.
+
+        pi/2 for the shipped tasks: the waypoints lie to the left of a robot facing +x.
+        """
+        dx, dy = self._offset(0.5 * sum(self.waypoint_x_range))
+        return _wrap(math.atan2(dy, dx) - self.start_pose[2])
+
+    @property
+    def waypoint_reach(self) -> float:
+        """Distance [m] from the start to the waypoint line's centre (1 m)."""
+        return math.hypot(*self._offset(0.5 * sum(self.waypoint_x_range)))
 
 
 def task_config_dir() -> Path:
@@ -157,15 +176,19 @@ def load_task_parameters(name_or_path: str) -> TaskParameters:
     try:
         actions = tuple((float(v), float(w)) for v, w in task['actions'])
         low, high = (float(v) for v in task.get('waypoint_x_range', (-1.0, 1.0)))
+        start = tuple(float(v) for v in task.get('start_pose', (0.0, 0.0, 0.0)))
+        if len(start) != 3:
+            raise ValueError('start_pose: expected [x, y, yaw]')
         params = TaskParameters(
             name=str(task.get('name', path.stem)), actions=actions,
             goal_tolerance=float(task.get('goal_tolerance', 0.05)),
             episode_seconds=float(task.get('episode_seconds', 20.0)),
             control_period=float(task.get('control_period', 0.1)),
             waypoint_x_range=(low, high), waypoint_y=float(task.get('waypoint_y', 1.0)),
-            uses_lidar=int(task.get('lidar_sectors', 0)) > 0)
+            uses_lidar=int(task.get('lidar_sectors', 0)) > 0, start_pose=start)
     except (KeyError, TypeError, ValueError) as exc:
-        raise TaskFileError(f'{path}: task.actions, waypoint_x_range or a number is malformed '
+        raise TaskFileError(f'{path}: task.actions, waypoint_x_range, start_pose or a number is '
+                            'malformed '
                             f'({" ".join(str(exc).split())})') from None
     if len(actions) < 1:
         raise TaskFileError(f'{path}: task.actions is empty')
@@ -202,8 +225,12 @@ class HindsightRules:
     '''One sample per this many seconds (the task's control period); 0 keeps every odom.'''
     goal_tolerance: float = 0.05
     '''Samples within this distance [m] of the goal are dropped (the task's tolerance).'''
-    reach_forward: float = 1.0
-    '''Cut when the robot is this far ahead [m] of the piece's start (the task's waypoint_y).'''
+    reach_distance: float = 1.0
+    '''Cut when the robot is this far [m] from the piece's start in the direction
+    ``reach_bearing`` (the task's distance to its waypoint line).'''
+    reach_bearing: float = math.pi / 2
+    '''That direction [rad, CCW from the start's heading]: the task's waypoint bearing (pi/2:
+    to the left, for the shipped tasks; 0: straight ahead).'''
     max_distance: float = math.sqrt(2.0)
     '''Cut when it is this far [m] from the start (the task's farthest waypoint).'''
     max_seconds: float = 20.0
@@ -218,7 +245,7 @@ class HindsightRules:
     def __post_init__(self) -> None:
         for name in ('stop_seconds', 'still_distance', 'still_angle', 'gap_seconds',
                      'jump_distance', 'jump_angle', 'command_timeout', 'scan_timeout',
-                     'reach_forward', 'max_distance', 'max_seconds'):
+                     'reach_distance', 'max_distance', 'max_seconds'):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and value > 0 and not math.isnan(value)):
                 raise ValueError(f'HindsightRules.{name}: expected a positive number, got '
@@ -234,7 +261,8 @@ class HindsightRules:
         """Rules shaped like ``task``'s episodes; ``overrides`` replace any field."""
         values: Dict[str, Any] = {
             'sample_period': task.control_period, 'goal_tolerance': task.goal_tolerance,
-            'reach_forward': task.waypoint_y, 'max_distance': task.farthest_waypoint,
+            'reach_distance': task.waypoint_reach, 'reach_bearing': task.waypoint_bearing,
+            'max_distance': task.farthest_waypoint,
             'max_seconds': task.episode_seconds, 'min_distance': 0.5 * task.nearest_waypoint,
             'min_samples': max(1, int(round(1.0 / task.control_period))),
             'needs_scan': task.uses_lidar}
@@ -261,7 +289,7 @@ class Segment:
     path_length: float
     '''Distance driven [m].'''
     end: str
-    '''Why it ends: stop, gap, jump, end of bag, or a cut (ahead, distance, time, halves).'''
+    '''Why it ends: stop, gap, jump, end of bag, or a cut (reach, distance, time, halves).'''
 
     @property
     def seconds(self) -> float:
@@ -375,9 +403,10 @@ def _cut(odoms: Sequence[OdomSample], start: int, goal: int, end: str,
     p = start
     for j in range(start + 1, goal + 1):
         ahead, left = in_frame(odoms[p].pose, odoms[j].pose[:2])
+        along = ahead * math.cos(rules.reach_bearing) + left * math.sin(rules.reach_bearing)
         reason = None
-        if ahead >= rules.reach_forward:
-            reason = 'cut: ahead'
+        if along >= rules.reach_distance:
+            reason = 'cut: reach'
         elif math.hypot(ahead, left) >= rules.max_distance:
             reason = 'cut: distance'
         elif odoms[j].time - odoms[p].time >= rules.max_seconds:

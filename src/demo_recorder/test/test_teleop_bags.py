@@ -58,7 +58,7 @@ def test_a_teleop_drive_splits_at_stops_and_gaps_with_goals_where_it_stopped(
                                   storage)
     report = hindsight_segments(bag, waypoint_rules(), action_table=WAYPOINT.action_table)
     ends = [seg.end for seg in report.segments]
-    assert ends == ['stop', 'stop', 'cut: halves', 'stop', 'gap', 'stop', 'stop'], ends
+    assert ends == ['stop', 'stop', 'cut: reach', 'stop', 'gap', 'stop', 'stop'], ends
     assert report.drives == 2  # the gap
     stops = [seg.goal[:2] for seg in report.segments if seg.end == 'stop']
     np.testing.assert_allclose(stops, GOALS, atol=0.05)
@@ -67,10 +67,12 @@ def test_a_teleop_drive_splits_at_stops_and_gaps_with_goals_where_it_stopped(
         assert len(seg.samples) >= 10
         times = np.array([s.time for s in seg.samples])
         assert np.all(np.diff(times) >= 0.075)  # one sample per control period
-    # the halves of C: each ~0.85 m, the first to the left of where the robot stood at B
-    first, second = report.segments[2], report.segments[3]
-    assert abs(first.distance - second.distance) < 0.1
-    assert first.goal_ahead[1] > 0.7 and abs(first.goal_ahead[0]) < 0.2
+    # B to C is cut where the robot is 1 m to the left of where it stood at B, as far as
+    # the task's waypoint line lies from its start (the shipped tasks: x_w ~ U[-1, 1] beside
+    # a robot facing +x, y_w = 1)
+    first = report.segments[2]
+    assert first.goal_ahead[1] == pytest.approx(1.0, abs=0.03)
+    assert abs(first.goal_ahead[0]) < 0.2
     # every odom message is kept or dropped with one reason
     assert report.samples + sum(report.dropped.values()) == drive.odom_count
     assert set(report.dropped) == set(DROP_REASONS)
@@ -127,12 +129,22 @@ def test_a_pose_jump_splits_the_drive():
 
 
 def test_long_drives_are_cut_into_task_sized_pieces():
-    # 3.3 m straight: cut at 1 m ahead, 1 m, then 1.3 m (the 0.3 m tail joins the piece
-    # before it: still within sqrt(2) m)
-    report = segment_drive(_line(0.0, 331), waypoint_rules())
-    assert [seg.end for seg in report.segments] == ['cut: ahead', 'cut: ahead', 'end of bag']
+    # 3.3 m to the left of the start (odom +x, the robot facing -y): cut at 1 m, 1 m, then
+    # 1.3 m (the 0.3 m tail joins the piece before it: still within sqrt(2) m)
+    report = segment_drive(_line(0.0, 331, yaw=-math.pi / 2), waypoint_rules())
+    assert [seg.end for seg in report.segments] == ['cut: reach', 'cut: reach', 'end of bag']
     np.testing.assert_allclose([s.distance for s in report.segments], [1.0, 1.0, 1.3],
                                atol=0.011)
+    # 3.3 m straight ahead, where no waypoint of the task lies: cut at the farthest waypoint's
+    # distance, sqrt(2) m, twice; the 0.47 m tail cannot join (1.89 m), so the last two
+    # pieces split into halves
+    report = segment_drive(_line(0.0, 331), waypoint_rules())
+    assert [seg.end for seg in report.segments] == ['cut: distance', 'cut: halves', 'end of bag']
+    np.testing.assert_allclose([s.distance for s in report.segments], [1.42, 0.94, 0.94],
+                               atol=0.011)
+    # A task whose waypoints lie ahead (reach_bearing 0) cuts the straight drive at 1 m
+    report = segment_drive(_line(0.0, 331), waypoint_rules(reach_bearing=0.0))
+    assert [seg.end for seg in report.segments] == ['cut: reach', 'cut: reach', 'end of bag']
     # a drive of 60 s at 0.02 m/s: cut by time (20 s), not by distance
     slow = [OdomSample(time=0.05 * i, pose=np.array([0.001 * i, 0.0, 0.0]),
                        twist=np.zeros(2), command=np.array([0.02, 0.0]), command_age=0.01)
@@ -176,7 +188,7 @@ def test_inspect_shows_what_training_would_extract(tmp_path, drive):
     assert sum(r['count'] for r in extract['action_histogram']) == extract['samples']
     text = subprocess.run([sys.executable, '-m', 'demo_recorder.inspect_cli', str(bag),
                            '--task', 'waypoint'], capture_output=True, text=True, timeout=60)
-    assert text.returncode == 0 and 'cut: halves' in text.stdout and 'stopped' in text.stdout
+    assert text.returncode == 0 and 'cut: reach' in text.stdout and 'stopped' in text.stdout
     bad = subprocess.run([sys.executable, '-m', 'demo_recorder.inspect_cli', str(bag),
                           '--task', 'nosuchtask'], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 1 and len(bad.stderr.strip().splitlines()) == 1
@@ -243,6 +255,8 @@ def test_task_parameters_come_from_the_task_yaml():
     assert WAYPOINT.action_table.shape == (15, 2) and not WAYPOINT.uses_lidar
     assert WAYPOINT.nearest_waypoint == 1.0
     assert WAYPOINT.farthest_waypoint == pytest.approx(math.sqrt(2))
+    assert WAYPOINT.waypoint_bearing == pytest.approx(math.pi / 2)   # to the robot's left
+    assert WAYPOINT.waypoint_reach == pytest.approx(1.0)
     rules = waypoint_rules()
     assert (rules.max_seconds, rules.sample_period, rules.min_samples) == (20.0, 0.1, 10)
     assert load_task_parameters('obstacle').uses_lidar

@@ -324,7 +324,7 @@ def task_parameters(robot_task: RobotTask) -> 'hindsight.TaskParameters':
         name=cfg.name, actions=tuple(cfg.actions), goal_tolerance=cfg.goal_tolerance,
         episode_seconds=cfg.episode_seconds, control_period=cfg.control_period,
         waypoint_x_range=tuple(cfg.waypoint_x_range), waypoint_y=cfg.waypoint_y,
-        uses_lidar=cfg.uses_lidar)
+        uses_lidar=cfg.uses_lidar, start_pose=tuple(cfg.start_pose))
 
 
 def segment_anchor(robot_task: RobotTask, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
