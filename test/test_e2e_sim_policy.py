@@ -105,18 +105,23 @@ def test_sim_and_policy_node_reach_the_waypoints(task, trigger, rate, waypoints,
                 proc.kill()
 
 
-@pytest.mark.parametrize('lidar_model', ['lds01', 'lds02'])
-def test_obstacle_policy_goes_around_the_cylinder_with_real_lidar_conventions(lidar_model):
+@pytest.mark.parametrize('lidar_model, world, goal', [
+    ('lds01', 'paper_obstacle', (0.0, 1.0)), ('lds02', 'obstacle', (1.0, 0.0))])
+def test_obstacle_policy_goes_around_the_cylinder_with_real_lidar_conventions(
+        lidar_model, world, goal):
     """The shipped obstacle policy, through the policy node, on scans shaped like a real driver's.
 
-    The sim node starts where a real robot's odom does, (0, 0) facing +x, with the cylinder
-    0.5 m straight ahead; the goal lies 1 m ahead, behind it. ``lds01`` publishes 0.0 for no
-    return, ``lds02`` a beam count that changes from scan to scan and NaN for empty bins: read
-    by index or with 0.0 as a range, the policy sees walls everywhere and never arrives.
+    The sim node starts where a real robot's odom does, (0, 0) facing +x. In the task's world
+    the 0.2 m cylinder stands 0.5 m to the left and the goal 1 m to the left, behind it, as in
+    training; in the ``obstacle`` world a 0.1 m cylinder stands 0.5 m straight ahead and the
+    goal 1 m ahead, a direction the policy never trained on (the node turns its frame). ``lds01``
+    publishes 0.0 for no return, ``lds02`` a beam count that changes from scan to scan and NaN
+    for empty bins: read by index or with 0.0 as a range, the policy sees walls everywhere and
+    never arrives.
     """
     ns = f'/e2e_lidar_{lidar_model}'
     sim = launch(SIM, 'turtlebot_sim.sim_node', ns,
-                 ['mode:=lockstep', 'world:=obstacle', 'lidar:=true', 'publish_clock:=false',
+                 ['mode:=lockstep', f'world:={world}', 'lidar:=true', 'publish_clock:=false',
                   f'lidar_model:={lidar_model}'])
     watcher = Watcher(ns)
     collisions = []
@@ -132,7 +137,7 @@ def test_obstacle_policy_goes_around_the_cylinder_with_real_lidar_conventions(li
             time.sleep(0.05)
         assert collisions, 'no collision message from the sim node in 30 s'
         policy = launch(POLICY, 'logo_agent.nodes.policy_node', ns,
-                        ['task:=obstacle', 'trigger:=odom', 'waypoints:=[1.0, 0.0]',
+                        ['task:=obstacle', 'trigger:=odom', f'waypoints:=[{goal[0]}, {goal[1]}]',
                          'sensor_timeout:=1.0'])
         procs.insert(0, policy)
         deadline = time.monotonic() + 90
@@ -143,7 +148,7 @@ def test_obstacle_policy_goes_around_the_cylinder_with_real_lidar_conventions(li
         assert watcher.status.get('reason') == 'goal reached', watcher.status
         assert collisions and not any(collisions), 'the robot touched the cylinder'
         x, y, _ = watcher.pose
-        assert math.hypot(x - 1.0, y) <= 0.05 * math.sqrt(2) + 0.03
+        assert math.hypot(x - goal[0], y - goal[1]) <= 0.05 * math.sqrt(2) + 0.03
     finally:
         watcher.close()
         for proc in procs:
