@@ -25,8 +25,9 @@ turns such a drive into (start, goal) episodes that look like the task's own:
 5. **Samples.** In each piece, samples are thinned to one per ``sample_period`` (the task's
    control period) and dropped when the command is older than ``command_timeout`` (or there
    is none yet), when the task needs a scan and the latest is older than ``scan_timeout``,
-   or when the robot is already within ``goal_tolerance`` of the goal (the task's episode
-   ends there). A piece is dropped when its goal is nearer than ``min_distance`` or fewer
+   or when the robot is already within ``goal_tolerance`` of the goal on both axes of the
+   piece's frame (the task's success square, in the frame its episode starts in: the
+   episode ends there). A piece is dropped when its goal is nearer than ``min_distance`` or fewer
    than ``min_samples`` samples remain.
 
 Every odom message is counted once: kept in a segment, or dropped with one reason
@@ -201,7 +202,8 @@ class HindsightRules:
     sample_period: float = 0.1
     '''One sample per this many seconds (the task's control period); 0 keeps every odom.'''
     goal_tolerance: float = 0.05
-    '''Samples within this distance [m] of the goal are dropped (the task's tolerance).'''
+    '''Samples within this distance [m] of the goal on both axes of the piece's start frame
+    are dropped (the task's success square and tolerance).'''
     reach_forward: float = 1.0
     '''Cut when the robot is this far ahead [m] of the piece's start (the task's waypoint_y).'''
     max_distance: float = math.sqrt(2.0)
@@ -313,6 +315,20 @@ def in_frame(pose: Sequence[float], point: Sequence[float]) -> Tuple[float, floa
     dx, dy = float(point[0]) - float(pose[0]), float(point[1]) - float(pose[1])
     c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
     return c * dx + s * dy, -s * dx + c * dy
+
+
+def at_goal(start: Sequence[float], goal: Sequence[float], point: Sequence[float],
+            tolerance: float) -> bool:
+    """Return whether ``point`` passes the task's success test for ``goal``.
+
+    The task (``logo_agent.tasks.task``) ends an episode in success when the robot is within
+    ``tolerance`` of its waypoint on each axis of the task frame, the frame the episode
+    starts in: a square, not a circle. A piece of a drive is an episode starting at the
+    pose ``start``, so the square is taken along that pose's axes.
+    """
+    goal_ahead, goal_left = in_frame(start, goal[:2])
+    ahead, left = in_frame(start, point[:2])
+    return abs(goal_ahead - ahead) <= tolerance and abs(goal_left - left) <= tolerance
 
 
 def _wrap(angle: float) -> float:
@@ -435,7 +451,7 @@ def segment_drive(odoms: Sequence[OdomSample], rules: HindsightRules,
                 elif rules.needs_scan and (sample.scan is None
                                            or sample.scan_age > rules.scan_timeout):
                     why = 'scan stale'
-                elif math.hypot(*(goal_pose[:2] - sample.pose[:2])) <= rules.goal_tolerance:
+                elif at_goal(odoms[start].pose, goal_pose, sample.pose, rules.goal_tolerance):
                     why = 'at the goal'
                 if why is None:
                     kept.append(sample)

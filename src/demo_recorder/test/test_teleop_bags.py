@@ -327,3 +327,18 @@ def test_rosbag2s_own_test_bags_read_or_name_what_is_missing(tmp_path):
                                          'corrupt bag')), (name, message)
     talker = [m for n, m in outcomes.items() if n.endswith('mcap/talker')]
     assert talker and '/topic' in talker[0] and '/rosout' in talker[0]
+
+
+@pytest.mark.parametrize('yaw, dropped', [(0.0, True), (math.pi / 4, False)])
+def test_samples_inside_the_tasks_success_square_are_dropped_as_at_the_goal(yaw, dropped):
+    # A diagonal drive to (0.8, 0.8). The sample at (0.76, 0.76) is 0.057 m from the goal:
+    # outside a 0.05 m circle, inside the task's 0.05 m square when the episode's frame (the
+    # start pose's) is axis-aligned with the offset; 0.057 m ahead when it is turned 45 deg.
+    odoms = [OdomSample(time=0.05 * i, pose=np.array([0.01 * i, 0.01 * i, yaw]),
+                        twist=np.array([0.2, 0.0]), command=np.array([0.2, 0.0]),
+                        command_age=0.01) for i in range(81)]
+    report = segment_drive(odoms, waypoint_rules())
+    assert len(report.segments) == 1
+    kept = {round(float(s.pose[0]), 4) for s in report.segments[0].samples}
+    assert (0.76 not in kept) == dropped
+    assert 0.74 in kept  # 0.06 m off on both axes: outside the square either way

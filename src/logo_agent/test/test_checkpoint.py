@@ -231,8 +231,23 @@ def test_running_mean_std_matches_batch_statistics():
         rms.update(chunk)
     np.testing.assert_allclose(rms.mean, data.mean(0), rtol=1e-6)
     np.testing.assert_allclose(rms.var, data.var(0), rtol=1e-3)
-    z = rms.normalize(np.full(4, 1e6))
-    assert np.all(z == 10.0)
+    big = np.full(4, 1e6)
+    np.testing.assert_allclose(rms.normalize(big), (big - rms.mean) / np.sqrt(rms.var + 1e-8))
+    rms.clip = 10.0  # algorithm.obs_clip
+    assert np.all(rms.normalize(big) == 10.0)
+
+
+def test_a_checkpoint_records_the_clip_and_one_without_runs_with_ten():
+    rms = RunningMeanStd(2, clip=5.0)
+    state = rms.state_dict()
+    back = RunningMeanStd(2)
+    back.load_state_dict(state)
+    assert back.clip == 5.0
+    back.load_state_dict(RunningMeanStd(2).state_dict())
+    assert back.clip is None
+    del state['clip']  # written before the clip was recorded
+    back.load_state_dict(state)
+    assert back.clip == 10.0
 
 
 def numpy_forward(obj, obs):
@@ -283,3 +298,20 @@ def test_checkpoint_mismatch_is_refused_with_both_sides(tmp_path):
         load_checkpoint(tmp_path / 'junk.pt')
     with pytest.raises(CheckpointError, match='no such'):
         load_checkpoint(tmp_path / 'missing.pt')
+
+
+@pytest.mark.parametrize('clip', [None, 3.0])
+def test_the_numpy_policy_applies_the_recorded_clip_and_an_export_keeps_it(tmp_path, clip):
+    from logo_agent.core.inference import NumpyPolicy
+    layers = [(np.eye(2), np.zeros(2))]
+    meta = {'action': {'type': 'box'}}
+    policy = NumpyPolicy(layers, 'tanh', np.zeros(2), np.ones(2), meta, obs_clip=clip)
+    policy.save_npz(tmp_path / 'p.npz')
+    back = NumpyPolicy.from_npz(tmp_path / 'p.npz')
+    expected = np.array([20.0, -20.0]) / np.sqrt(1.0 + 1e-8)
+    if clip is not None:
+        expected = np.clip(expected, -clip, clip)
+    np.testing.assert_allclose(back.forward(np.array([20.0, -20.0])), expected)
+    old = {'policy': {'net.0.weight': np.eye(2), 'net.0.bias': np.zeros(2)}, 'meta': meta,
+           'obs_rms': {'mean': np.zeros(2), 'var': np.ones(2)}}  # no clip recorded
+    assert NumpyPolicy.from_checkpoint_dict(old).obs_clip == 10.0

@@ -224,7 +224,9 @@ def test_configs_exist():
 def test_experiment_config_loads(path):
     cfg = load_config(path)
     assert cfg.algorithm.hidden == (128, 128) and cfg.algorithm.activation == 'tanh'
-    assert cfg.algorithm.gamma == 0.99 and cfg.algorithm.max_kl == 0.01
+    # delta 0.01 (paper); DAPG takes its own code's step (mjrl step size 0.05: KL 0.025).
+    max_kl = 0.025 if cfg.algorithm.name == 'dapg' else 0.01
+    assert cfg.algorithm.gamma == 0.99 and cfg.algorithm.max_kl == max_kl
 
 
 @pytest.mark.parametrize('path', CONFIGS, ids=os.path.basename)

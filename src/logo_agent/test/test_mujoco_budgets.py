@@ -30,4 +30,4 @@ def test_every_algorithm_of_every_task_has_the_paper_budget(env):
 def test_dapg_configs_use_full_state_demonstrations_and_the_dapg_weights(env):
     cfg = load_config(os.path.join(EXPERIMENTS, f'mujoco_{env}_dapg.yaml'))
     assert cfg.algorithm.name == 'dapg' and cfg.guidance.projection is None
-    assert (cfg.algorithm.dapg_lambda_0, cfg.algorithm.dapg_lambda_1) == (0.1, 0.95)
+    assert (cfg.algorithm.dapg_lambda_0, cfg.algorithm.dapg_lambda_1) == (0.01, 0.95)

@@ -9,9 +9,9 @@ baselines are their own short functions on the same pieces (:data:`ALGORITHMS`):
 * ``bc_trpo``: behavior cloning at setup, then TRPO;
 * ``gail`` (Ho & Ermon 2016): TRPO on the discriminator reward -C (by default -log(1 - B));
 * ``pofd`` (Kang et al. 2018): TRPO on r + lambda * (-C);
-* ``dapg`` (Rajeswaran et al. 2018): behavior cloning at setup, then the normalised natural
-  policy gradient on the task advantage augmented with the demonstrations weighted
-  ``lambda_0 * lambda_1 ** k``.
+* ``dapg`` (Rajeswaran et al. 2018, as mjrl runs it): behavior cloning at setup (std from the
+  demonstrations' action spread), then the normalised natural policy gradient on the task
+  advantage augmented with the demonstrations weighted ``lambda_0 * lambda_1 ** k``.
 
 Each algorithm is ``setup(learner) -> stats`` (once, before iteration 0, not on resume) and
 ``iteration(learner, collect, delta_k=None) -> IterationResult``; ``collect()`` returns a
@@ -183,8 +183,10 @@ class Learner:
         """Demonstrations as discriminator inputs: o(s) normalised like the policy's o(s)."""
         obs, actions = self.demos
         proj = self.projection.indices
-        mean, var = self.obs_rms.mean[proj], self.obs_rms.var[proj]
-        x = np.clip((obs - mean) / np.sqrt(var + 1e-8), -10.0, 10.0)
+        rms = self.obs_rms
+        x = (obs - rms.mean[proj]) / np.sqrt(rms.var[proj] + OBS_EPS)
+        if rms.clip is not None:  # as the policy's samples are (RunningMeanStd.normalize)
+            x = np.clip(x, -rms.clip, rms.clip)
         a = torch.as_tensor(actions)
         a = a.long() if self.discrete else a.to(self.dtype)
         return torch.as_tensor(x, dtype=self.dtype), a
@@ -208,7 +210,7 @@ class Learner:
             fisher_obs=batch.obs[::stride].flatten(0, 1) if stride > 1 else None,
             sample_log_probs=batch.flat(sample_log_probs), damping=self.algo.damping,
             cg_iters=self.algo.cg_iters, backtrack_iters=self.algo.backtrack_iters,
-            backtrack_coeff=self.algo.backtrack_coeff, fvp_method=self.algo.fvp,
+            backtrack_coeff=self.algo.line_search_backtrack, fvp_method=self.algo.fvp,
             rule=self.algo.line_search if rule is None else rule,
             demonstrations=demonstrations, direction_dtype=self.algo.torch_direction_dtype)
 
@@ -301,8 +303,8 @@ class Learner:
         ``W x + b = (W diag(sigma' / sigma)) x' + (b + W (mu' - mu) / sigma)``. pi_k is the
         same policy before and after (its log-probabilities in the batch stay valid), both
         steps then work in the new coordinates, and pi_{k+1} is used with exactly the
-        normalisation its KL bound was computed on. Exact except where the +-10 clip of the
-        normalised input is active. Returns the batch normalised with the new statistics.
+        normalisation its KL bound was computed on. Exact except where ``algorithm.obs_clip``
+        is set and active. Returns the batch normalised with the new statistics.
         """
         if not self.normalizer_updates:
             return batch
@@ -327,9 +329,16 @@ class Learner:
             next_obs=torch.as_tensor(rms.normalize(x_next), dtype=self.dtype))
 
     # ------------------------------------------------------------------ behavior cloning
-    def behavior_cloning(self, epochs: int, lr: float, batch_size: int, seed: int = 0
-                         ) -> float:
-        """Maximum-likelihood fit of pi_theta to the (full-state) demonstrations."""
+    def behavior_cloning(self, epochs: int, lr: float, batch_size: int, seed: int = 0,
+                         std: str = 'fit') -> float:
+        """Fit pi_theta to the (full-state) demonstrations; return the final minibatch loss.
+
+        ``std`` (``algorithm.bc_std``) decides a Gaussian policy's std: ``fit`` learns it with
+        the mean by maximum likelihood; ``keep`` leaves it as it is and ``demonstrations``
+        sets it to the demonstrations' per-dimension action spread (mjrl's BC
+        ``set_variance_with_data``), both then fitting the mean alone by squared error
+        (mjrl's ``MSE`` loss). A categorical policy is always fitted by maximum likelihood.
+        """
         obs, actions = self.demos
         if self.algo.normalize_obs:  # the policy is fitted under the demonstrations' statistics
             self.obs_rms.update(obs)
@@ -337,14 +346,25 @@ class Learner:
         x = torch.as_tensor(self.obs_rms.normalize(obs), dtype=self.dtype)
         a = torch.as_tensor(actions)
         a = a.long() if self.discrete else a.to(self.dtype)
-        opt = torch.optim.Adam(self.policy.parameters(), lr=lr)
+        params = list(self.policy.parameters())
+        mean_only = not self.discrete and std != 'fit'
+        if mean_only:
+            if std == 'demonstrations':
+                spread = np.std(np.asarray(actions, dtype=np.float64), axis=0) + 1e-12
+                with torch.no_grad():
+                    self.policy.log_std.copy_(torch.as_tensor(np.log(spread)))
+            params = list(self.policy.net.parameters())
+        opt = torch.optim.Adam(params, lr=lr)
         gen = torch.Generator().manual_seed(seed)
         loss = torch.tensor(0.0)
         for _ in range(epochs):
             perm = torch.randperm(x.shape[0], generator=gen)
             for start in range(0, x.shape[0], batch_size):
                 idx = perm[start:start + batch_size]
-                loss = -self.policy.log_prob(x[idx], a[idx]).mean()
+                if mean_only:
+                    loss = (self.policy.net(x[idx]) - a[idx]).pow(2).mean()
+                else:
+                    loss = -self.policy.log_prob(x[idx], a[idx]).mean()
                 opt.zero_grad()
                 loss.backward()
                 opt.step()
@@ -533,21 +553,21 @@ def pofd_iteration(learner: Learner, collect: Collect, delta_k: Optional[float] 
 
 def dapg_iteration(learner: Learner, collect: Collect, delta_k: Optional[float] = None
                    ) -> IterationResult:
-    """DAPG (Rajeswaran et al. 2018, section 4.2), after the behavior-cloning setup.
+    """DAPG (Rajeswaran et al. 2018, section 4.2, as mjrl's ``DAPG`` runs it), after BC.
 
     The normalised natural policy gradient: theta += sqrt(2 delta / g^T F^-1 g) F^-1 g with
     delta = ``algorithm.max_kl`` and no line search, on the augmented gradient (their eq. 6)
-    ``g = sum_{rho_pi} grad log pi(a|s) A(s, a) + sum_{rho_D} grad log pi(a|s) w``, with
-    ``w = lambda_0 lambda_1^k max_{rho_pi} A`` (A the normalised GAE advantage of this
-    batch, k the iteration) over the full-state demonstrations D; F on the policy's samples.
+    ``g = sum_{rho_pi} grad log pi(a|s) A(s, a) + sum_{rho_D} grad log pi(a|s) w``, A the GAE
+    advantage of this batch normalised to zero mean and unit spread, and
+    ``w = lambda_0 lambda_1^k`` (k the iteration) over the full-state demonstrations D; F on
+    the policy's samples. mjrl's step size s is this delta = s / 2 (its alpha =
+    sqrt(s / g^T F^-1 g)); its overall factors on g (1e-2, the sample count) cancel in the
+    normalised step.
     """
     t0 = time.perf_counter()
     cfg = learner.algo
     data, batch = _collect(learner, collect)
-    adv = learner._advantages(batch, batch.rewards, learner.value_reward)[0]
-    scale = _normalize(adv) if cfg.normalize_advantages else adv
-    decay = cfg.dapg_lambda_1 ** learner.iterations_done
-    weight = cfg.dapg_lambda_0 * decay * float(scale.max())
+    weight = cfg.dapg_lambda_0 * cfg.dapg_lambda_1 ** learner.iterations_done
     demo_x, demo_a = learner._demo_tensors()
     stats = _improve_on(learner, batch, batch.rewards, (demo_x, demo_a, weight), rule='none')
     stats['dapg_weight'] = weight
@@ -560,10 +580,11 @@ def no_setup(learner: Learner) -> Dict[str, float]:
 
 
 def bc_setup(learner: Learner) -> Dict[str, float]:
-    """Fit pi_theta to the (full-state) demonstrations by maximum likelihood."""
+    """Fit pi_theta to the (full-state) demonstrations, the std as ``algorithm.bc_std`` says."""
     a = learner.algo
-    loss = learner.behavior_cloning(a.bc_epochs, a.bc_lr, a.bc_batch_size, learner.seed)
-    LOG.info('behavior cloning: final NLL %.4f', loss)
+    loss = learner.behavior_cloning(a.bc_epochs, a.bc_lr, a.bc_batch_size, learner.seed,
+                                    a.bc_std_mode)
+    LOG.info('behavior cloning (std: %s): final loss %.4f', a.bc_std_mode, loss)
     return {'bc_loss': loss}
 
 

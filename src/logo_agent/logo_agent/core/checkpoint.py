@@ -16,11 +16,12 @@ plain containers (dict, list, str, int, float, bool, None) and tensors::
         ...                                 # algorithm, iteration, eval_return, ...
       },
       'policy': Policy.state_dict(),        # keys documented in logo_agent.core.policies
-      'obs_rms': {'mean': (dim,), 'var': (dim,), 'count': ()},
+      'obs_rms': {'mean': (dim,), 'var': (dim,), 'count': (), 'clip': ()},  # clip inf: none
       'trainer': {...},                     # optional: value nets, discriminator, schedule, RNG
     }
 
-The network computes ``clip((obs - mean) / sqrt(var + 1e-8), -10, 10)`` ->
+The network computes ``(obs - mean) / sqrt(var + 1e-8)`` (clipped to +-clip where the run set
+``algorithm.obs_clip``; a checkpoint without ``clip`` was trained with +-10) ->
 Linear/Tanh/Linear/Tanh/Linear -> logits (discrete) or mean (box, std = exp(log_std)).
 Files are written atomically (temporary file in the same directory, then ``os.replace``).
 """

@@ -12,6 +12,10 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 import yaml
 
 ALGORITHMS = ('logo', 'trpo', 'gail', 'pofd', 'bc', 'bc_trpo', 'dapg')
+#: How behavior cloning sets a Gaussian policy's std (``AlgoConfig.bc_std``).
+BC_STD = ('keep', 'demonstrations', 'fit')
+#: Each line search's own backtrack coefficient (official: the authors' code's 0.5).
+BACKTRACK_COEFF = {'ours': 0.8, 'official': 0.5}
 
 
 class ConfigError(ValueError):
@@ -69,15 +73,20 @@ class AlgoConfig:
 
     # One of logo, trpo (also expert TRPO on a dense env), gail, pofd, bc, bc_trpo, dapg.
     name: str = 'logo'
-    # false (default): raw observations, clipped to +-10, as the authors' code (delayed IDP,
-    # 3 seeds: LOGO best 100% of the dense expert in all raw, 2 of 3 seeds stalled at 3-4%
-    # normalised; benchmarks/results/idp_ablations.md; sparse Hopper, 1M steps, 3 seeds:
-    # 1131 +- 885 raw vs 1629 +- 800 normalised, within the spread; hopper_normalizer.md).
+    # false (default): raw observations reach every network unchanged, as in the authors'
+    # code (delayed IDP, 3 seeds: LOGO best 100% of the dense expert in all raw, 2 of 3 seeds
+    # stalled at 3-4% normalised; benchmarks/results/idp_ablations.md; sparse Hopper, 1M
+    # steps, 3 seeds: 1131 +- 885 raw vs 1629 +- 800 normalised, within the spread;
+    # hopper_normalizer.md; both measured with the inputs clipped to +-10).
     # true: running statistics warmed up on one batch of pi_0 (not counted in env_steps),
     # then updated once per iteration before the trust-region steps with every net
     # re-expressed (no policy changes but the steps'); BC-initialised policies keep the
     # demonstrations' statistics.
     normalize_obs: bool = False
+    # Clip every (normalised) network input to [-obs_clip, obs_clip]; null: no clip (the
+    # authors' code). It reaches the policy, V_R, V_C and the discriminator's inputs (the
+    # demonstrations' too), and travels in checkpoints to the policy node.
+    obs_clip: Optional[float] = None
     gamma: float = 0.99
     gae_lambda: float = 0.95
     # delta: trust region of the policy-improvement step.
@@ -86,10 +95,11 @@ class AlgoConfig:
     damping: float = 0.01
     cg_iters: int = 10
     backtrack_iters: int = 10
-    backtrack_coeff: float = 0.8
+    # Step fraction per backtrack; null: the line search's own (ours 0.8, official 0.5 as in
+    # the authors' code). A value given is used with either rule.
+    backtrack_coeff: Optional[float] = None
     # Line-search acceptance: ours (mean KL <= bound and the surrogate improves) or official
-    # (the authors' code: surrogate improvement > 0.1 of the linear prediction, no KL check;
-    # for parity runs, with backtrack_coeff 0.5 as theirs).
+    # (the authors' code: surrogate improvement > 0.1 of the linear prediction, no KL check).
     line_search: str = 'ours'
     # Fisher-vector product: analytic (J^T M J by hand on one kept forward pass; about half
     # the time of hessian) or hessian (double back-prop of the mean KL). Both equal the KL
@@ -126,13 +136,22 @@ class AlgoConfig:
     # POfD: weight of the discriminator reward added to the environment reward (0.1: the
     # default reward_coeff of the public POfD reimplementation on OpenAI baselines' GAIL).
     pofd_lambda: float = 0.1
-    # DAPG: demonstration weight lambda_0 * lambda_1 ** k in the augmented gradient
-    # (Rajeswaran et al. 2018: lambda_0 0.1, lambda_1 0.95).
-    dapg_lambda_0: float = 0.1
+    # DAPG: the demonstrations enter the augmented gradient with advantage
+    # lambda_0 * lambda_1 ** k against the policy's advantages normalised to unit spread, as
+    # mjrl's DAPG applies them (hand_dapg's dapg.txt: lam_0 0.01, lam_1 0.95; the DAPG
+    # paper's text scales lambda_0 by the batch's max advantage, which its code does not).
+    dapg_lambda_0: float = 0.01
     dapg_lambda_1: float = 0.95
     bc_epochs: int = 50
     bc_lr: float = 1e-3
     bc_batch_size: int = 64
+    # The Gaussian policy's std under behavior cloning: keep (the std stays exp(log_std_init),
+    # 1.0: the LOGO authors' saved BC models), demonstrations (set to the demonstrations'
+    # per-dimension action spread, as DAPG's code does), fit (learned with the mean by
+    # maximum likelihood; it shrinks to the demonstrations' residual, 0.11-0.13 on the
+    # authors' Hopper data). With keep and demonstrations the mean is fitted by squared error
+    # (mjrl's BC loss). null: the method's reference (dapg: demonstrations; bc, bc_trpo: keep).
+    bc_std: Optional[str] = None
 
     def __post_init__(self) -> None:
         _require(self.name in ALGORITHMS, 'algorithm.name',
@@ -143,8 +162,13 @@ class AlgoConfig:
         _require(self.damping >= 0.0, 'algorithm.damping', 'must be >= 0')
         _require(self.cg_iters >= 1, 'algorithm.cg_iters', 'must be >= 1')
         _require(self.fisher_stride >= 1, 'algorithm.fisher_stride', 'must be >= 1')
-        _require(0.0 < self.backtrack_coeff < 1.0, 'algorithm.backtrack_coeff',
-                 'must be in (0, 1)')
+        _require(self.backtrack_coeff is None or 0.0 < self.backtrack_coeff < 1.0,
+                 'algorithm.backtrack_coeff', 'must be in (0, 1), or null (the rule\'s own)')
+        _require(self.obs_clip is None or self.obs_clip > 0.0, 'algorithm.obs_clip',
+                 f'must be > 0, or null (no clip), got {self.obs_clip!r}')
+        _require(self.bc_std in (None,) + BC_STD, 'algorithm.bc_std',
+                 f'must be one of {", ".join(BC_STD)}, or null (the method\'s reference), got '
+                 f'{self.bc_std!r}')
         _require(self.dapg_lambda_0 >= 0.0, 'algorithm.dapg_lambda_0', 'must be >= 0')
         _require(0.0 < self.dapg_lambda_1 <= 1.0, 'algorithm.dapg_lambda_1', 'must be in (0, 1]')
         _require(self.line_search in ('ours', 'official'), 'algorithm.line_search',
@@ -159,6 +183,20 @@ class AlgoConfig:
                  "must be 'tanh' or 'relu'")
         _require(len(self.hidden) >= 1 and all(h > 0 for h in self.hidden),
                  'algorithm.hidden', 'must be a non-empty list of positive widths')
+
+    @property
+    def bc_std_mode(self) -> str:
+        """``bc_std``, else the reference's: demonstrations for dapg, keep otherwise."""
+        if self.bc_std is not None:
+            return self.bc_std
+        return 'demonstrations' if self.name == 'dapg' else 'keep'
+
+    @property
+    def line_search_backtrack(self) -> float:
+        """The backtrack coefficient in use: ``backtrack_coeff``, else the rule's own."""
+        if self.backtrack_coeff is not None:
+            return self.backtrack_coeff
+        return BACKTRACK_COEFF[self.line_search]
 
     @property
     def torch_dtype(self):

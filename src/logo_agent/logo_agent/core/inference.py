@@ -3,7 +3,7 @@
 A robot's single-board computer should not need torch to drive with a trained policy. This
 module evaluates the network documented in :mod:`logo_agent.core.policies`::
 
-    x = clip((obs - mean) / sqrt(var + 1e-8), -10, 10)
+    x = (obs - mean) / sqrt(var + 1e-8)     (clipped to +-obs_clip where the run set one)
     out = W_L (act(... act(W_1 x + b_1) ...)) + b_L      (act = tanh or relu)
 
 and picks ``argmax(out)`` (discrete: an index into the action table) or ``out`` (box: the
@@ -11,14 +11,16 @@ Gaussian mean). Weights come either from a loaded checkpoint dict (any array-lik
 torch state_dict works without this module importing torch) or from an exported ``.npz``:
 
 ``.npz`` keys: ``net.<i>.weight`` / ``net.<i>.bias`` (float64, the Linear layers in order),
-``obs_mean``, ``obs_var`` (obs_dim,), ``log_std`` (box only) and ``meta_json`` (a 0-d unicode
-array holding the checkpoint's ``meta`` as JSON). Loaded with ``allow_pickle=False``.
+``obs_mean``, ``obs_var`` (obs_dim,), ``obs_clip`` (0-d; inf: no clip; absent: 10, what every
+file written before the clip was recorded used), ``log_std`` (box only) and ``meta_json`` (a
+0-d unicode array holding the checkpoint's ``meta`` as JSON). Loaded with ``allow_pickle=False``.
 
 A censored policy (the paper's o(s): e.g. the 3-dim behavior policy driving the 9-dim
 obstacle task) carries ``meta['input_projection']``, the observation indices its network
 reads; ``meta['observation']['dim']`` is then the full observation it accepts.
 """
 import json
+import math
 import os
 import re
 from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
@@ -49,7 +51,8 @@ class NumpyPolicy:
 
     def __init__(self, layers: List[Tuple[np.ndarray, np.ndarray]], activation: str,
                  obs_mean: np.ndarray, obs_var: np.ndarray, meta: Mapping[str, Any],
-                 log_std: Optional[np.ndarray] = None) -> None:
+                 log_std: Optional[np.ndarray] = None,
+                 obs_clip: Optional[float] = None) -> None:
         if activation not in _ACTIVATIONS:
             raise InferenceError(f'network.activation {activation!r} is not one of '
                                  f'{sorted(_ACTIVATIONS)}')
@@ -65,6 +68,8 @@ class NumpyPolicy:
         self.obs_mean = np.asarray(obs_mean, dtype=np.float64).reshape(-1)
         self.obs_var = np.asarray(obs_var, dtype=np.float64).reshape(-1)
         self.obs_scale = 1.0 / np.sqrt(self.obs_var + OBS_EPS)
+        #: |normalised input| bound, or None: the inputs reach the network unclipped.
+        self.obs_clip = None if obs_clip is None or math.isinf(obs_clip) else float(obs_clip)
         self.meta: Dict[str, Any] = dict(meta)
         self.log_std = log_std
         dim = self.layers[0][0].shape[1]
@@ -111,8 +116,9 @@ class NumpyPolicy:
             raise InferenceError('a net.<i> layer lacks its weight or bias')
         log_std = _as_array(state['log_std']) if 'log_std' in state else None
         activation = meta.get('network', {}).get('activation', 'tanh')
+        clip = float(_as_array(rms['clip'])) if 'clip' in rms else OBS_CLIP
         return cls(layers, activation, _as_array(rms['mean']), _as_array(rms['var']), meta,
-                   log_std)
+                   log_std, clip)
 
     @classmethod
     def from_npz(cls, path: PathLike) -> 'NumpyPolicy':
@@ -132,7 +138,10 @@ class NumpyPolicy:
         if not isinstance(meta, dict):
             raise InferenceError(f'{path}: meta_json must hold a JSON object, got '
                                  f'{type(meta).__name__}')
-        obj = {'meta': meta, 'obs_rms': {'mean': arrays['obs_mean'], 'var': arrays['obs_var']},
+        rms = {'mean': arrays['obs_mean'], 'var': arrays['obs_var']}
+        if 'obs_clip' in arrays:
+            rms['clip'] = arrays['obs_clip']
+        obj = {'meta': meta, 'obs_rms': rms,
                'policy': {k: v for k, v in arrays.items() if _LAYER.match(k) or k == 'log_std'}}
         return cls.from_checkpoint_dict(obj)
 
@@ -140,7 +149,7 @@ class NumpyPolicy:
         """Return a copy whose meta is updated (e.g. task, action table, input_projection)."""
         meta = dict(self.meta, **updates)
         return NumpyPolicy(self.layers, self.activation, self.obs_mean, self.obs_var, meta,
-                           self.log_std)
+                           self.log_std, self.obs_clip)
 
     @classmethod
     def load(cls, path: PathLike, expect_obs_dim: Optional[int] = None,
@@ -211,7 +220,9 @@ class NumpyPolicy:
         x = np.asarray(obs, dtype=np.float64)
         if self.projection is not None:
             x = x[..., self.projection]
-        x = np.clip((x - self.obs_mean) * self.obs_scale, -OBS_CLIP, OBS_CLIP)
+        x = (x - self.obs_mean) * self.obs_scale
+        if self.obs_clip is not None:
+            x = np.clip(x, -self.obs_clip, self.obs_clip)
         last = len(self.layers) - 1
         for i, (w, b) in enumerate(self.layers):
             x = x @ w.T + b
@@ -261,6 +272,7 @@ class NumpyPolicy:
         arrays.update({f'net.{2 * i}.bias': b for i, (_, b) in enumerate(self.layers)})
         arrays['obs_mean'] = self.obs_mean
         arrays['obs_var'] = self.obs_var
+        arrays['obs_clip'] = np.array(math.inf if self.obs_clip is None else self.obs_clip)
         if self.log_std is not None:
             arrays['log_std'] = self.log_std
         arrays['meta_json'] = np.array(json.dumps(self.meta, default=float))

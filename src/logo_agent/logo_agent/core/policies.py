@@ -5,7 +5,7 @@ with a fully connected network of two hidden layers of 128 units and tanh activa
 
 Policy network layout (the contract other code, e.g. a numpy forward pass, relies on)::
 
-    x = clip((obs - obs_rms.mean) / sqrt(obs_rms.var + 1e-8), -10, 10)
+    x = (obs - obs_rms.mean) / sqrt(obs_rms.var + 1e-8)   # clipped to +-obs_rms.clip if set
     h1 = tanh(net.0.weight @ x + net.0.bias)
     h2 = tanh(net.2.weight @ h1 + net.2.bias)
     out = net.4.weight @ h2 + net.4.bias
@@ -34,6 +34,7 @@ import numpy as np
 import torch
 from torch import nn
 
+#: The clip of checkpoints that record none (they were trained with +-10 on every input).
 OBS_CLIP = 10.0
 LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 OBS_EPS = 1e-8
@@ -55,13 +56,20 @@ def limit_torch_threads() -> int:
 class RunningMeanStd:
     """Running mean and variance of observations (parallel algorithm of Chan et al.).
 
-    ``normalize`` maps an observation to ``clip((obs - mean) / sqrt(var + 1e-8), -10, 10)``.
+    ``normalize`` maps an observation to ``(obs - mean) / sqrt(var + 1e-8)``, clipped to
+    ``[-clip, clip]`` when ``clip`` is set (``algorithm.obs_clip``). With the statistics
+    never updated (``algorithm.normalize_obs: false``) and no clip, that is the raw
+    observation up to 5e-9 relative rounding: what the authors' code feeds its networks.
     """
 
-    def __init__(self, dim: int) -> None:
+    def __init__(self, dim: int, clip: Optional[float] = None) -> None:
         self.mean = np.zeros(dim, dtype=np.float64)
         self.var = np.ones(dim, dtype=np.float64)
         self.count = 1e-4
+        if clip is not None and not clip > 0.0:
+            raise ValueError(f'observation clip must be > 0 or None, got {clip!r}')
+        #: |normalised input| bound, or None: no clip.
+        self.clip: Optional[float] = None if clip is None else float(clip)
 
     @property
     def dim(self) -> int:
@@ -83,11 +91,14 @@ class RunningMeanStd:
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         out = (np.asarray(obs, dtype=np.float64) - self.mean) / np.sqrt(self.var + OBS_EPS)
-        return np.clip(out, -OBS_CLIP, OBS_CLIP)
+        return out if self.clip is None else np.clip(out, -self.clip, self.clip)
 
     def state_dict(self) -> Dict[str, torch.Tensor]:
+        """mean, var, count and clip (inf: none) as float64 tensors."""
+        clip = math.inf if self.clip is None else self.clip
         return {'mean': torch.as_tensor(self.mean.copy()), 'var': torch.as_tensor(self.var.copy()),
-                'count': torch.tensor(self.count, dtype=torch.float64)}
+                'count': torch.tensor(self.count, dtype=torch.float64),
+                'clip': torch.tensor(clip, dtype=torch.float64)}
 
     def load_state_dict(self, state: Dict[str, torch.Tensor]) -> None:
         mean = np.asarray(state['mean'], dtype=np.float64).reshape(-1)
@@ -95,6 +106,15 @@ class RunningMeanStd:
         if mean.shape != (self.dim,) or var.shape != (self.dim,):
             raise ValueError(f'obs_rms has dim {mean.shape[0]}, expected {self.dim}')
         self.mean, self.var, self.count = mean, var, float(np.asarray(state['count']))
+        self.clip = clip_from_state(state)
+
+
+def clip_from_state(state) -> Optional[float]:
+    """The clip an ``obs_rms`` state records: inf -> None; absent (older files) -> 10."""
+    if 'clip' not in state:
+        return OBS_CLIP
+    clip = float(np.asarray(state['clip']))
+    return None if math.isinf(clip) else clip
 
 
 def tanh(x: torch.Tensor, inplace: bool = False) -> torch.Tensor:

@@ -93,7 +93,8 @@ class ActionSampler:
         self.discrete = policy.discrete
         self.dtype = next(policy.parameters()).dtype
         self._np_dtype = torch.empty(0, dtype=self.dtype).numpy().dtype
-        self._net = NumpyPolicy(layers, policy.activation, rms.mean.copy(), rms.var.copy(), {})
+        self._net = NumpyPolicy(layers, policy.activation, rms.mean.copy(), rms.var.copy(), {},
+                                obs_clip=rms.clip)
         self._std = None if self.discrete else policy.log_std.detach().double().exp().numpy()
 
     def sample(self, obs: np.ndarray, generator: Generators) -> np.ndarray:
@@ -203,11 +204,11 @@ def policy_from_blob(blob: Dict[str, Any]) -> Policy:
 def collect_share(vec: Any, arg: Tuple[Any, ...]) -> Steps:
     """Collect one share of the batch (the ``collect`` command of an env worker).
 
-    ``arg``: (policy blob, (rms mean, rms var), steps per env, the share's env seeds, its
-    envs' observations, their episode returns).
+    ``arg``: (policy blob, (rms mean, rms var, rms clip), steps per env, the share's env
+    seeds, its envs' observations, their episode returns).
     """
-    blob, (mean, var), steps_per_env, seeds, obs, episode_return = arg
-    rms = RunningMeanStd(len(mean))
+    blob, (mean, var, clip), steps_per_env, seeds, obs, episode_return = arg
+    rms = RunningMeanStd(len(mean), clip)
     rms.mean, rms.var = np.asarray(mean, dtype=np.float64), np.asarray(var, dtype=np.float64)
     generators = [torch.Generator().manual_seed(int(s)) for s in seeds]
     return collect_steps(vec, np.asarray(obs), episode_return, policy_from_blob(blob), rms,
@@ -361,8 +362,8 @@ class VectorRollout:
         bounds = vec.bounds
         shares = [(lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:])]
         blob = policy_blob(policy)
-        args = [(blob, (rms.mean, rms.var), steps_per_env, seeds[lo:hi], self.obs[lo:hi],
-                 self.episode_return[lo:hi]) for lo, hi in shares]
+        args = [(blob, (rms.mean, rms.var, rms.clip), steps_per_env, seeds[lo:hi],
+                 self.obs[lo:hi], self.episode_return[lo:hi]) for lo, hi in shares]
         parts = vec.call_shares('collect', args)
         if vec.local is None:
             shares = shares[1:]

@@ -194,7 +194,7 @@ class Trainer:
         action_dim = int(space.n) if self.rollout.discrete else int(space.shape[0])
         kwargs: Dict[str, Any] = {}
         load_guidance(cfg, obs_dim, space, kwargs)
-        self.obs_rms = RunningMeanStd(obs_dim)
+        self.obs_rms = RunningMeanStd(obs_dim, cfg.algorithm.obs_clip)
         with torch.random.fork_rng():
             torch.manual_seed(tr.seed)
             self.learner = Learner(obs_dim, action_dim, self.rollout.discrete, cfg.algorithm,
