@@ -127,8 +127,8 @@ gymnasium.register('test_baselines_reference/BigObservation-v0', entry_point=Big
 
 
 @pytest.mark.parametrize('obs_clip', [None, 10.0])
-def test_with_normalisation_off_inputs_beyond_ten_reach_every_network_unchanged(tmp_path,
-                                                                               obs_clip):
+def test_with_normalisation_off_inputs_beyond_ten_reach_every_network_unchanged(
+        tmp_path, obs_clip):
     rng = np.random.default_rng(2)
     demos = tmp_path / 'demos.npz'
     demo_obs = rng.uniform(-25, 25, size=(50, 3))
@@ -195,8 +195,8 @@ def _batch(learner, seed=0, t=32, n=4):
 
 @pytest.mark.parametrize('algorithm', ['logo', 'trpo', 'bc_trpo', 'gail', 'pofd', 'dapg'])
 @pytest.mark.parametrize('rule', ['ours', 'official'])
-def test_every_step_uses_the_configured_line_search_and_its_backtrack(monkeypatch, algorithm,
-                                                                     rule):
+def test_every_step_uses_the_configured_line_search_and_its_backtrack(
+        monkeypatch, algorithm, rule):
     calls = []
     real = logo_module.trust_region_step
 

@@ -163,12 +163,12 @@ class AlgoConfig:
         _require(self.cg_iters >= 1, 'algorithm.cg_iters', 'must be >= 1')
         _require(self.fisher_stride >= 1, 'algorithm.fisher_stride', 'must be >= 1')
         _require(self.backtrack_coeff is None or 0.0 < self.backtrack_coeff < 1.0,
-                 'algorithm.backtrack_coeff', 'must be in (0, 1), or null (the rule\'s own)')
+                 'algorithm.backtrack_coeff', "must be in (0, 1), or null (the rule's own)")
         _require(self.obs_clip is None or self.obs_clip > 0.0, 'algorithm.obs_clip',
                  f'must be > 0, or null (no clip), got {self.obs_clip!r}')
         _require(self.bc_std in (None,) + BC_STD, 'algorithm.bc_std',
-                 f'must be one of {", ".join(BC_STD)}, or null (the method\'s reference), got '
-                 f'{self.bc_std!r}')
+                 f'must be one of {", ".join(BC_STD)}, or null (the reference of the method), '
+                 f'got {self.bc_std!r}')
         _require(self.dapg_lambda_0 >= 0.0, 'algorithm.dapg_lambda_0', 'must be >= 0')
         _require(0.0 < self.dapg_lambda_1 <= 1.0, 'algorithm.dapg_lambda_1', 'must be in (0, 1]')
         _require(self.line_search in ('ours', 'official'), 'algorithm.line_search',

@@ -110,7 +110,7 @@ class RunningMeanStd:
 
 
 def clip_from_state(state) -> Optional[float]:
-    """The clip an ``obs_rms`` state records: inf -> None; absent (older files) -> 10."""
+    """Return the clip an ``obs_rms`` state records: inf -> None; absent (older files) -> 10."""
     if 'clip' not in state:
         return OBS_CLIP
     clip = float(np.asarray(state['clip']))
