@@ -44,7 +44,7 @@ def test_dapg_weight_decays_geometrically_as_mjrl_applies_it():
 
 def _mjrl_dapg_step(policy, obs, actions, adv, demo_obs, demo_actions, lam, step_size,
                     damping):
-    """mjrl's DAPG.train_from_paths update, written from its code, F solved exactly."""
+    """Return the parameters after mjrl DAPG.train_from_paths (from its code; F solved exactly)."""
     params = list(policy.parameters())
     adv = (adv - adv.mean()) / (adv.std(unbiased=False) + 1e-6)
     all_adv = 1e-2 * torch.cat([adv / (adv.std(unbiased=False) + 1e-8),
