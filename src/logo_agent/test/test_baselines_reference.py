@@ -321,3 +321,12 @@ def test_the_shipped_configs_hold_the_papers_and_the_authors_hyperparameters():
             delta_0 = d0_censored if g.projection is not None and mujoco else d0
             assert (g.delta_0, g.alpha, cfg.train.batch_size) == (delta_0, alpha, batch), name
             assert g.k_delta == k_delta, name
+
+
+def test_the_paper_presets_dapg_runs_as_mjrl_does():
+    from logo_agent.experiments.plan import METHODS
+    overrides = [o.replace('{bags}', 'bags') for o in METHODS['waypoint']['dapg']]
+    cfg = load_config(str(EXPERIMENTS / 'logo_waypoint.yaml'), overrides)
+    for key, value in DAPG.items():
+        assert getattr(cfg.algorithm, key) == value, key
+    assert (cfg.algorithm.bc_epochs, cfg.algorithm.bc_batch_size) == (5, 32)

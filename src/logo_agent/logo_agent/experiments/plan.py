@@ -13,6 +13,11 @@ import yaml
 
 DEMOS = ['guidance.type=demonstrations', 'guidance.path={bags}', 'guidance.checkpoint=null']
 NO_GUIDANCE = ['guidance.type=none', 'guidance.checkpoint=null', 'guidance.projection=null']
+# DAPG as its released code runs it (mjrl algos/dapg.py, hand_dapg dapg.txt), as the MuJoCo
+# configs set it: step KL 0.025, damping 1e-4, BC for 5 epochs of minibatches of 32 (the
+# weights 0.01 x 0.95^k are the algorithm's defaults).
+DAPG = ['algorithm.name=dapg', 'algorithm.max_kl=0.025', 'algorithm.damping=1.0e-4',
+        'algorithm.bc_epochs=5', 'algorithm.bc_batch_size=32']
 # Overrides of each method over its task's base experiment (LOGO with the known pi_b).
 METHODS: Dict[str, Dict[str, List[str]]] = {
     'waypoint': {
@@ -20,7 +25,7 @@ METHODS: Dict[str, Dict[str, List[str]]] = {
         'logo_demos': DEMOS,
         'trpo': ['algorithm.name=trpo'] + NO_GUIDANCE,
         'bc_trpo': ['algorithm.name=bc_trpo'] + DEMOS,
-        'dapg': ['algorithm.name=dapg'] + DEMOS,  # full state: waypoint only
+        'dapg': DAPG + DEMOS,  # full state: waypoint only
         'gail': ['algorithm.name=gail'] + DEMOS,
         'pofd': ['algorithm.name=pofd'] + DEMOS,
         'expert_trpo': ['algorithm.name=trpo', 'env.kwargs.reward=dense'] + NO_GUIDANCE,
