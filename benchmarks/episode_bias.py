@@ -112,7 +112,7 @@ def main() -> None:
     print('|---|---|---|---|---|---|')
     for r in rows:
         print(f"| {r['iteration']} | {r['episodes_ended']} / {r['episodes_started']} | "
-              f"{r['return_ended']:.1f} | {r['return_started']:.1f} | "
+              f"{r['return_ended']:.3f} | {r['return_started']:.3f} | "
               f"{r['length_ended']:.0f} | {r['length_started']:.0f} |")
     print(f'CPU {cpu:.0f} s; {out}')
 

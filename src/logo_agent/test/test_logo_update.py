@@ -217,13 +217,52 @@ def tiny_trainer(tmp_path, algorithm, guidance, env_id='test_logo_update/FixedLe
 def test_every_batch_counts_only_episodes_of_its_own_policy(tmp_path):
     trainer = tiny_trainer(tmp_path, 'trpo', {'type': 'none'})
     try:
-        # 10 steps per env, 7-step episodes: each batch starts fresh episodes, so exactly one
-        # episode per env ends in it (continued episodes would end 1, 1, 2, 1... per env).
+        # 10 steps per env, 7-step episodes: each batch starts fresh episodes, so every env
+        # ends one inside it and one the batch cut, which runs on to its end (4 more steps
+        # per env); continued episodes would end 1, 1, 2, 1... per env.
         rows = [trainer.iterate() for _ in range(4)]
     finally:
         trainer.close()
-    assert [r['train_episodes'] for r in rows] == [2, 2, 2, 2]
+    assert [r['train_episodes'] for r in rows] == [4, 4, 4, 4]
     assert all(r['train_return'] == 7.0 for r in rows)
+    assert [r['env_steps'] for r in rows] == [20, 40, 60, 80]  # the finishing steps: apart
+    assert all(r['finish_steps'] == 2 * 16 for r in rows)     # one chunk of 16 per env
+
+
+class ShortLongEnv(gymnasium.Env):
+    """Episodes of 3 and 9 steps in turn, reward 1 per step (the return is the length)."""
+
+    observation_space = gymnasium.spaces.Box(-1.0, 1.0, (2,), np.float64)
+    action_space = gymnasium.spaces.Box(-1.0, 1.0, (1,), np.float32)
+    length = 9
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        self.length = 3 if seed is not None or self.length == 9 else 9
+        return np.zeros(2), {}
+
+    def step(self, action):
+        self.t += 1
+        return np.zeros(2), 1.0, False, self.t >= self.length, {}
+
+
+gymnasium.register('test_logo_update/ShortLong-v0', entry_point=ShortLongEnv)
+
+
+@pytest.mark.parametrize('finish, episodes, mean', [(True, 4, 6.0), (False, 2, 3.0)])
+def test_every_started_episode_counts_so_short_ones_do_not_weigh_more(
+        tmp_path, finish, episodes, mean):
+    # 10 steps per env: a 3-step episode ends inside the batch, the 9-step one after it is
+    # cut at step 10. Counting only the episodes that ended gives 3; both, finished, 6.
+    trainer = tiny_trainer(tmp_path, 'trpo', {'type': 'none'},
+                           env_id='test_logo_update/ShortLong-v0', finish_episodes=finish)
+    try:  # delta_k is decided on the same returns (logo_iteration: Collected.episode_returns)
+        row = trainer.iterate()
+    finally:
+        trainer.close()
+    assert (row['train_episodes'], row['train_return']) == (episodes, mean)
+    assert row['env_steps'] == 20
 
 
 @pytest.mark.parametrize('algorithm', ['bc', 'bc_trpo'])

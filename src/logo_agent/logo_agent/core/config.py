@@ -299,6 +299,13 @@ class TrainConfig:
     # than the evaluation time it hid; benchmarks/results/rollout_workers.md). The robot
     # configs turn it on: there it saves 16-28% of an iteration on an idle 2-core machine.
     eval_worker: bool = False
+    # The returns that decide delta_k and make train_return: true, every episode pi_k's
+    # batch started, those the batch cut each run on to its end with pi_k (the authors'
+    # sampler finishes every episode it starts); false, only those that ended inside the
+    # batch, which over-weights short episodes (sparse Hopper after one BC-TRPO iteration:
+    # 0.040 against 0.181; benchmarks/episode_bias.py). The extra steps train nothing and
+    # are not in env_steps; metrics.csv counts them in finish_steps.
+    finish_episodes: bool = True
     checkpoint_every: int = 1
     # Also keep checkpoints/iter_XXXX.pt every N iterations (0 = never); for behavior data.
     snapshot_every: int = 0

@@ -310,6 +310,35 @@ class VectorRollout:
         """Start fresh episodes: env ``i`` resets with seed ``seed + i``."""
         self.obs = self.vec.reset([seed + i for i in range(self.num_envs)])
         self.episode_return = np.zeros(self.num_envs)
+        #: Per env: its episode runs on past the last :meth:`collect` (cut by the batch).
+        self.running = np.zeros(self.num_envs, dtype=bool)
+
+    def finish_episodes(self, policy: Policy, rms: RunningMeanStd, generator: torch.Generator,
+                        max_steps: int, chunk: int = 16) -> Tuple[List[float], int]:
+        """Step on until every episode the last :meth:`collect` cut has ended.
+
+        Returns (their whole returns, in the order they ended, and the env steps this took:
+        every env steps, ``chunk`` steps at a time). The steps train nothing; an env whose
+        episode ended at the cut starts a new one that is not counted. Episodes still
+        running after ``max_steps`` per env stay uncounted (a warning says how many).
+        """
+        pending = self.running.copy()
+        returns: List[float] = []
+        taken = 0
+        while pending.any() and taken < max_steps:
+            steps = collect_steps(self.vec, self.obs, self.episode_return, policy, rms,
+                                  min(chunk, max_steps - taken), generator)
+            self.obs, self.episode_return = steps.obs, steps.episode_return
+            taken += steps.rewards.shape[0]
+            for _, i, value in steps.ended:
+                if pending[i]:
+                    returns.append(value)
+                    pending[i] = False
+        if pending.any():
+            LOG.warning('%d episodes cut by the batch did not end within %d more steps; '
+                        'their returns are not counted', int(pending.sum()), max_steps)
+        self.running[:] = False
+        return returns, taken * self.num_envs
 
     def collect(self, policy: Policy, rms: RunningMeanStd, steps_per_env: int,
                 generator: torch.Generator) -> Tuple[Batch, List[float], Dict[str, float]]:
@@ -332,6 +361,7 @@ class VectorRollout:
             steps = collect_steps(self.vec, self.obs, self.episode_return, policy, rms,
                                   steps_per_env, generator)
         self.obs, self.episode_return = steps.obs, steps.episode_return
+        self.running = ~(steps.terminated[-1] | steps.truncated[-1])
         dtype = next(policy.parameters()).dtype
         # The rollout is cut after steps_per_env: GAE bootstraps there (like truncation).
         trunc = steps.truncated.copy()

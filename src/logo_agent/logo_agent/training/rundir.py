@@ -35,7 +35,7 @@ METRIC_COLUMNS = [
     'eval_return_std', 'eval_success_rate', 'eval_collision_rate', 'train_episodes',
     'improve_accepted', 'improve_kl', 'guide_accepted', 'guide_kl', 'cost_mean',
     'discriminator_accuracy', 'value_loss', 'rollout_time', 'update_time', 'eval_time',
-    'train_success_rate', 'train_collision_rate', 'policy_entropy',
+    'train_success_rate', 'train_collision_rate', 'policy_entropy', 'finish_steps',
 ]
 
 

@@ -54,6 +54,8 @@ from tqdm import tqdm
 
 LOG = logging.getLogger(__name__)
 
+#: ``train.finish_episodes`` steps on at most this many batches' lengths per env.
+FINISH_LIMIT = 10
 #: The algorithms whose guidance or reward comes from the discriminator B.
 DISCRIMINATOR_ALGORITHMS = ('logo', 'gail', 'pofd')
 
@@ -493,6 +495,11 @@ class Trainer:
             collects += 1
             batch, finished, extra = self.rollout.collect(policy, self.obs_rms,
                                                           self.steps_per_env, self.generator)
+            if tr.finish_episodes and collects == 1:  # pi_k's batch: its returns count
+                tail, steps = self.rollout.finish_episodes(
+                    policy, self.obs_rms, self.generator, FINISH_LIMIT * self.steps_per_env)
+                finished = finished + tail
+                extra = dict(extra, finish_steps=steps)
             extras.append(extra)
             rollout_time += time.perf_counter() - t
             return Collected(batch, finished)
