@@ -26,8 +26,9 @@ turns such a drive into (start, goal) episodes that look like the task's own:
 5. **Samples.** In each piece, samples are thinned to one per ``sample_period`` (the task's
    control period) and dropped when the command is older than ``command_timeout`` (or there
    is none yet), when the task needs a scan and the latest is older than ``scan_timeout``,
-   or when the robot is already within ``goal_tolerance`` of the goal (the task's episode
-   ends there). A piece is dropped when its goal is nearer than ``min_distance`` or fewer
+   or when the robot is already within ``goal_tolerance`` of the goal on both axes of the
+   piece's frame (the task's success square, in the frame its episode starts in: the
+   episode ends there). A piece is dropped when its goal is nearer than ``min_distance`` or fewer
    than ``min_samples`` samples remain.
 
 Every odom message is counted once: kept in a segment, or dropped with one reason
@@ -115,18 +116,56 @@ class TaskParameters:
         return max(math.hypot(*self._offset(x)) for x in self.waypoint_x_range)
 
     @property
+    def waypoint_cone(self) -> Tuple[float, float]:
+        """(centre, half-width) [rad] of the waypoints' bearings off the start heading."""
+        return waypoint_cone(self.start_pose, self.waypoint_x_range, self.waypoint_y)
+
+    @property
     def waypoint_bearing(self) -> float:
         """Direction [rad, CCW from the start heading] of the waypoint line's centre.
 
         pi/2 for the shipped tasks: the waypoints lie to the left of a robot facing +x.
         """
-        dx, dy = self._offset(0.5 * sum(self.waypoint_x_range))
-        return _wrap(math.atan2(dy, dx) - self.start_pose[2])
+        return self.waypoint_cone[0]
 
     @property
     def waypoint_reach(self) -> float:
         """Distance [m] from the start to the waypoint line's centre (1 m)."""
         return math.hypot(*self._offset(0.5 * sum(self.waypoint_x_range)))
+
+
+def waypoint_cone(start_pose: Sequence[float], x_range: Sequence[float], y_w: float
+                  ) -> Tuple[float, float]:
+    """Return (centre, half-width) [rad] of the waypoints' bearings off the start heading.
+
+    The bearings of (x_w, y_w), x_w in ``x_range``, seen from ``start_pose``: (pi/2, pi/4)
+    for the shipped tasks (45 to 135 degrees to the left), (0, pi/4) with the start facing +y.
+    """
+    x0, y0, yaw0 = (float(v) for v in start_pose)
+    low, high = (float(v) for v in x_range)
+
+    def bearing(x_w: float) -> float:
+        return math.atan2(float(y_w) - y0, x_w - x0) - yaw0
+
+    centre = _wrap(bearing(0.5 * (low + high)))
+    return centre, max(abs(_wrap(bearing(x_w) - centre)) for x_w in (low, high))
+
+
+def cone_anchor(start: Sequence[float], goal: Sequence[float], cone: Tuple[float, float]
+                ) -> np.ndarray:
+    """Return the pose whose task frame a goal is tracked in, from a robot at ``start``.
+
+    ``start`` itself when the goal's bearing lies inside ``cone`` (:func:`waypoint_cone`);
+    otherwise the start position with its heading turned so that the goal lies at the cone's
+    centre. The task (``logo_agent.tasks.RobotTask.anchor``), the policy node and the
+    hindsight segments all use this rule.
+    """
+    x0, y0, yaw0 = (float(v) for v in start[:3])
+    centre, half = cone
+    bearing = math.atan2(float(goal[1]) - y0, float(goal[0]) - x0)
+    if abs(_wrap(bearing - yaw0 - centre)) <= half + 1e-9:
+        return np.array([x0, y0, yaw0])
+    return np.array([x0, y0, _wrap(bearing - centre)])
 
 
 def task_config_dir() -> Path:
@@ -224,13 +263,18 @@ class HindsightRules:
     sample_period: float = 0.1
     '''One sample per this many seconds (the task's control period); 0 keeps every odom.'''
     goal_tolerance: float = 0.05
-    '''Samples within this distance [m] of the goal are dropped (the task's tolerance).'''
+    '''Samples within this distance [m] of the goal on both axes of the piece's start frame
+    are dropped (the task's success square and tolerance).'''
     reach_distance: float = 1.0
     '''Cut when the robot is this far [m] from the piece's start in the direction
     ``reach_bearing`` (the task's distance to its waypoint line).'''
     reach_bearing: float = math.pi / 2
     '''That direction [rad, CCW from the start's heading]: the task's waypoint bearing (pi/2:
-    to the left, for the shipped tasks; 0: straight ahead).'''
+    to the left, for the shipped tasks; 0: straight ahead), the centre of its waypoint cone.'''
+    cone_half_width: float = math.pi / 4
+    '''Half-width [rad] of the task's waypoint cone (the episode frame's anchor rule).'''
+    start_yaw: float = 0.0
+    '''The task's start heading in its own frame [rad] (the square's axes).'''
     max_distance: float = math.sqrt(2.0)
     '''Cut when it is this far [m] from the start (the task's farthest waypoint).'''
     max_seconds: float = 20.0
@@ -261,7 +305,8 @@ class HindsightRules:
         """Rules shaped like ``task``'s episodes; ``overrides`` replace any field."""
         values: Dict[str, Any] = {
             'sample_period': task.control_period, 'goal_tolerance': task.goal_tolerance,
-            'reach_distance': task.waypoint_reach, 'reach_bearing': task.waypoint_bearing,
+            'reach_distance': task.waypoint_reach, 'reach_bearing': task.waypoint_cone[0],
+            'cone_half_width': task.waypoint_cone[1], 'start_yaw': task.start_pose[2],
             'max_distance': task.farthest_waypoint,
             'max_seconds': task.episode_seconds, 'min_distance': 0.5 * task.nearest_waypoint,
             'min_samples': max(1, int(round(1.0 / task.control_period))),
@@ -341,6 +386,24 @@ def in_frame(pose: Sequence[float], point: Sequence[float]) -> Tuple[float, floa
     dx, dy = float(point[0]) - float(pose[0]), float(point[1]) - float(pose[1])
     c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
     return c * dx + s * dy, -s * dx + c * dy
+
+
+def at_goal(start: Sequence[float], goal: Sequence[float], point: Sequence[float],
+            tolerance: float, cone: Tuple[float, float] = (math.pi / 2, math.pi / 4),
+            start_yaw: float = 0.0) -> bool:
+    """Return whether ``point`` passes the task's success test for ``goal``.
+
+    The task (``logo_agent.tasks.task``) ends an episode in success when the robot is within
+    ``tolerance`` of its waypoint on each axis of the task frame: a square, not a circle. A
+    piece of a drive is an episode starting at the pose ``start``; its task frame is anchored
+    at :func:`cone_anchor` (``cone``: the task's waypoint cone) with the task's start heading
+    ``start_yaw``, so the square is taken along that frame's axes.
+    """
+    anchor = cone_anchor(start, goal, cone)
+    frame = (anchor[0], anchor[1], anchor[2] - float(start_yaw))
+    goal_ahead, goal_left = in_frame(frame, goal[:2])
+    ahead, left = in_frame(frame, point[:2])
+    return abs(goal_ahead - ahead) <= tolerance and abs(goal_left - left) <= tolerance
 
 
 def _wrap(angle: float) -> float:
@@ -464,7 +527,8 @@ def segment_drive(odoms: Sequence[OdomSample], rules: HindsightRules,
                 elif rules.needs_scan and (sample.scan is None
                                            or sample.scan_age > rules.scan_timeout):
                     why = 'scan stale'
-                elif math.hypot(*(goal_pose[:2] - sample.pose[:2])) <= rules.goal_tolerance:
+                elif at_goal(odoms[start].pose, goal_pose, sample.pose, rules.goal_tolerance,
+                             (rules.reach_bearing, rules.cone_half_width), rules.start_yaw):
                     why = 'at the goal'
                 if why is None:
                     kept.append(sample)

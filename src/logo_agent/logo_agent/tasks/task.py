@@ -42,6 +42,7 @@ import math
 from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
+from demo_recorder import hindsight
 from logo_agent.core.paths import config_dir
 from logo_agent.tasks.geometry import (
     as_scan, heading_to, Scan, ScanError, sector_minima, track_error, wrap_angle,
@@ -169,15 +170,7 @@ class TaskConfig:
         x_w in ``waypoint_x_range``: (pi/2, pi/4) for the paper's geometry (45 to 135 degrees to
         the left), (0, pi/4) with the start facing +y.
         """
-        x0, y0, yaw0 = (float(v) for v in self.start_pose)
-        low, high = self.waypoint_x_range
-
-        def bearing(x_w: float) -> float:
-            return math.atan2(self.waypoint_y - y0, x_w - x0) - yaw0
-
-        centre = float(wrap_angle(bearing(0.5 * (low + high))))
-        half = max(abs(float(wrap_angle(bearing(x_w) - centre))) for x_w in (low, high))
-        return centre, half
+        return hindsight.waypoint_cone(self.start_pose, self.waypoint_x_range, self.waypoint_y)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -253,12 +246,7 @@ class RobotTask:
         the turn the robot still has to make shows in the heading error. The policy node and
         the hindsight segments of drive bags both use this rule.
         """
-        x0, y0, yaw0 = (float(v) for v in start[:3])
-        centre, half = self.config.waypoint_cone
-        bearing = math.atan2(float(goal[1]) - y0, float(goal[0]) - x0)
-        if abs(float(wrap_angle(bearing - yaw0 - centre))) <= half + 1e-9:
-            return np.array([x0, y0, yaw0])
-        return np.array([x0, y0, float(wrap_angle(bearing - centre))])
+        return hindsight.cone_anchor(start, goal, self.config.waypoint_cone)
 
     def to_task_frame(self, pose: Sequence[float], start_pose: Sequence[float]) -> np.ndarray:
         """Express an odom-frame pose in the task frame anchored at the episode's start pose."""

@@ -93,7 +93,8 @@ class ActionSampler:
         self.discrete = policy.discrete
         self.dtype = next(policy.parameters()).dtype
         self._np_dtype = torch.empty(0, dtype=self.dtype).numpy().dtype
-        self._net = NumpyPolicy(layers, policy.activation, rms.mean.copy(), rms.var.copy(), {})
+        self._net = NumpyPolicy(layers, policy.activation, rms.mean.copy(), rms.var.copy(), {},
+                                obs_clip=rms.clip)
         self._std = None if self.discrete else policy.log_std.detach().double().exp().numpy()
 
     def sample(self, obs: np.ndarray, generator: Generators) -> np.ndarray:
@@ -203,11 +204,11 @@ def policy_from_blob(blob: Dict[str, Any]) -> Policy:
 def collect_share(vec: Any, arg: Tuple[Any, ...]) -> Steps:
     """Collect one share of the batch (the ``collect`` command of an env worker).
 
-    ``arg``: (policy blob, (rms mean, rms var), steps per env, the share's env seeds, its
-    envs' observations, their episode returns).
+    ``arg``: (policy blob, (rms mean, rms var, rms clip), steps per env, the share's env
+    seeds, its envs' observations, their episode returns).
     """
-    blob, (mean, var), steps_per_env, seeds, obs, episode_return = arg
-    rms = RunningMeanStd(len(mean))
+    blob, (mean, var, clip), steps_per_env, seeds, obs, episode_return = arg
+    rms = RunningMeanStd(len(mean), clip)
     rms.mean, rms.var = np.asarray(mean, dtype=np.float64), np.asarray(var, dtype=np.float64)
     generators = [torch.Generator().manual_seed(int(s)) for s in seeds]
     return collect_steps(vec, np.asarray(obs), episode_return, policy_from_blob(blob), rms,
@@ -309,6 +310,35 @@ class VectorRollout:
         """Start fresh episodes: env ``i`` resets with seed ``seed + i``."""
         self.obs = self.vec.reset([seed + i for i in range(self.num_envs)])
         self.episode_return = np.zeros(self.num_envs)
+        #: Per env: its episode runs on past the last :meth:`collect` (cut by the batch).
+        self.running = np.zeros(self.num_envs, dtype=bool)
+
+    def finish_episodes(self, policy: Policy, rms: RunningMeanStd, generator: torch.Generator,
+                        max_steps: int, chunk: int = 16) -> Tuple[List[float], int]:
+        """Step on until every episode the last :meth:`collect` cut has ended.
+
+        Returns (their whole returns, in the order they ended, and the env steps this took:
+        every env steps, ``chunk`` steps at a time). The steps train nothing; an env whose
+        episode ended at the cut starts a new one that is not counted. Episodes still
+        running after ``max_steps`` per env stay uncounted (a warning says how many).
+        """
+        pending = self.running.copy()
+        returns: List[float] = []
+        taken = 0
+        while pending.any() and taken < max_steps:
+            steps = collect_steps(self.vec, self.obs, self.episode_return, policy, rms,
+                                  min(chunk, max_steps - taken), generator)
+            self.obs, self.episode_return = steps.obs, steps.episode_return
+            taken += steps.rewards.shape[0]
+            for _, i, value in steps.ended:
+                if pending[i]:
+                    returns.append(value)
+                    pending[i] = False
+        if pending.any():
+            LOG.warning('%d episodes cut by the batch did not end within %d more steps; '
+                        'their returns are not counted', int(pending.sum()), max_steps)
+        self.running[:] = False
+        return returns, taken * self.num_envs
 
     def collect(self, policy: Policy, rms: RunningMeanStd, steps_per_env: int,
                 generator: torch.Generator) -> Tuple[Batch, List[float], Dict[str, float]]:
@@ -331,6 +361,7 @@ class VectorRollout:
             steps = collect_steps(self.vec, self.obs, self.episode_return, policy, rms,
                                   steps_per_env, generator)
         self.obs, self.episode_return = steps.obs, steps.episode_return
+        self.running = ~(steps.terminated[-1] | steps.truncated[-1])
         dtype = next(policy.parameters()).dtype
         # The rollout is cut after steps_per_env: GAE bootstraps there (like truncation).
         trunc = steps.truncated.copy()
@@ -361,8 +392,8 @@ class VectorRollout:
         bounds = vec.bounds
         shares = [(lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:])]
         blob = policy_blob(policy)
-        args = [(blob, (rms.mean, rms.var), steps_per_env, seeds[lo:hi], self.obs[lo:hi],
-                 self.episode_return[lo:hi]) for lo, hi in shares]
+        args = [(blob, (rms.mean, rms.var, rms.clip), steps_per_env, seeds[lo:hi],
+                 self.obs[lo:hi], self.episode_return[lo:hi]) for lo, hi in shares]
         parts = vec.call_shares('collect', args)
         if vec.local is None:
             shares = shares[1:]
