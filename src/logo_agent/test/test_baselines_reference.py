@@ -26,8 +26,11 @@ import torch
 
 ROOT = pathlib.Path(__file__).resolve().parents[3]
 EXPERIMENTS = ROOT / 'config' / 'experiments'
-# The authors' arrays, where a checkout has them beside it; else stand-ins of the same layout.
-OFFICIAL = ROOT.parent.parent / 'shared' / 'data' / 'logo_official_demos'
+# The authors' arrays, where a checkout has them beside it (../shared, or ../../shared from a
+# worktree); else stand-ins of the same layout.
+OFFICIAL = next((p for p in (ROOT.parent / 'shared' / 'data' / 'logo_official_demos',
+                             ROOT.parent.parent / 'shared' / 'data' / 'logo_official_demos')
+                 if (p / 'Hopper.npz').is_file()), ROOT / 'no-official-demos')
 
 
 def _demos(tmp_path, task):
@@ -40,8 +43,8 @@ def _demos(tmp_path, task):
         obs, actions = data['observations'], data['actions']
     else:
         rng = np.random.default_rng(0)
-        obs = rng.normal(size=(600, 11))
-        actions = np.tanh(obs[:, :3] + rng.normal(0.0, 0.3, size=(600, 3)))
+        obs = rng.normal(size=(3000, 11))
+        actions = np.tanh(obs[:, :3] + rng.normal(0.0, 0.3, size=(3000, 3)))
     path = tmp_path / f'{task}_demos.npz'
     np.savez(path, observations=obs, actions=actions)
     return path, obs, actions
