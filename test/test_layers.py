@@ -50,6 +50,7 @@ LAZY_ALLOWED = (
     'logo_agent.envs.ros',          # rclpy, for the ros backend only
     'turtlebot_sim.bullet',         # pybullet prints a banner on import
     'turtlebot_sim.kinematic',
+    'onnx',                         # optional extras (requirements-extras.txt): logo export
 )
 
 
@@ -258,7 +259,8 @@ def test_upward_imports_and_ros_outside_nodes_are_found(tmp_path):
 def test_the_policy_node_runs_without_torch(module):
     # The node deploys on a robot with numpy and PyYAML only (and the ROS client library).
     code = (f'import sys, {module}\n'
-            'heavy = [m for m in ("torch", "gymnasium", "pybullet", "rosbags", "numba") '
+            'heavy = [m for m in ("torch", "gymnasium", "pybullet", "rosbags", "numba", "ray", '
+            '"onnx", "onnxruntime", "minari", "optuna") '
             'if m in sys.modules]\n'
             'print(",".join(heavy))\n')
     env = dict(os.environ)

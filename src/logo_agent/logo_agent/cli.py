@@ -7,6 +7,7 @@ Subcommands (each registered by a ``_add_<verb>`` function; add new verbs the sa
 * ``logo demos CHECKPOINT --out FILE.npz [--episodes N] [--samples N] [--env ID]``
 * ``logo record-demos --task waypoint|obstacle --episodes N --out BAG`` (record_demos.py)
 * ``logo pipeline --preset quick|paper [--out results]`` (pipeline.py)
+* ``logo export RUN_OR_CHECKPOINT --format onnx|npz [--out FILE]`` (export.py)
 """
 import argparse
 import json
@@ -20,7 +21,8 @@ from logo_agent.core.checkpoint import CheckpointError, load_checkpoint, policy_
 from logo_agent.core.config import ConfigError, load_config
 from logo_agent.core.demos import DemonstrationError, save_demonstrations
 from logo_agent.core.policies import limit_torch_threads
-from logo_agent.experiments import pipeline, record_demos
+from logo_agent.experiments import export, pipeline, record_demos
+from logo_agent.experiments.export import ExportError
 from logo_agent.experiments.pipeline import PipelineError
 from logo_agent.experiments.record_demos import RecordError
 from logo_agent.training.demos import generate_demonstrations
@@ -159,8 +161,28 @@ def _add_pipeline(sub) -> None:
     p.set_defaults(func=_cmd_pipeline)
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    try:
+        print(json.dumps(export.export(args.target, args.format, args.out)))
+    except ExportError as exc:
+        raise CliError(str(exc)) from None
+    return 0
+
+
+def _add_export(sub) -> None:
+    p = sub.add_parser('export', help='export a trained policy as ONNX or torch-free .npz',
+                       description='ONNX: one graph from the raw observation (normaliser '
+                       'inside) to the logits (discrete) or the mean (Box), meta in the '
+                       "model's metadata. npz: the policy node's torch-free format.")
+    p.add_argument('target', help='run directory (uses checkpoints/best.pt) or checkpoint')
+    p.add_argument('--format', required=True, choices=export.FORMATS, help='onnx or npz')
+    p.add_argument('--out', help='output file (default: beside the checkpoint, or '
+                   'RUN_DIR/policy.<format>)')
+    p.set_defaults(func=_cmd_export)
+
+
 SUBCOMMANDS: List[Callable] = [_add_train, _add_eval, _add_demos, _add_record_demos,
-                               _add_pipeline]
+                               _add_pipeline, _add_export]
 
 
 def build_parser() -> argparse.ArgumentParser:
