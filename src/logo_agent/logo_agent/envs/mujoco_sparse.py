@@ -10,6 +10,12 @@ in one lump at the end of the episode (termination or time limit), 0 at every ot
 the authors' ``DelayRewardWrapper`` with a delay of 1000 steps.
 
 Both keep the dense reward in ``info['dense_reward']``; evaluation uses the dense env.
+
+Each is also registered under the ``logo_agent/`` namespace (:data:`NAMESPACED`):
+``logo_agent/HopperSparse-v5``, ``logo_agent/HalfCheetahSparse-v5``,
+``logo_agent/Walker2dSparse-v5``, ``logo_agent/InvertedDoublePendulumDelayed-v5``, with a
+``vector_entry_point`` (:mod:`logo_agent.envs.gym_vector`; ``workers=N`` steps them over N
+worker processes).
 """
 from typing import Any, Dict, Tuple
 
@@ -22,6 +28,13 @@ SPARSE_FORWARD = {
     'SparseWalker2d-v5': ('Walker2d-v5', 2.0),
 }
 DELAYED = {'DelayedInvertedDoublePendulum-v5': 'InvertedDoublePendulum-v5'}
+#: ``logo_agent/`` id -> the id above it stands for.
+NAMESPACED = {
+    'logo_agent/HopperSparse-v5': 'SparseHopper-v5',
+    'logo_agent/HalfCheetahSparse-v5': 'SparseHalfCheetah-v5',
+    'logo_agent/Walker2dSparse-v5': 'SparseWalker2d-v5',
+    'logo_agent/InvertedDoublePendulumDelayed-v5': 'DelayedInvertedDoublePendulum-v5',
+}
 
 
 class SparseForwardReward(gymnasium.Wrapper):
@@ -78,6 +91,13 @@ def make_delayed(env_id: str, **kwargs: Any) -> gymnasium.Env:
     return DelayedReward(gymnasium.make(DELAYED[env_id], **kwargs))
 
 
+def make_env(env_id: str, **kwargs: Any) -> gymnasium.Env:
+    """Make one of the ids of :data:`SPARSE_FORWARD` or :data:`DELAYED`."""
+    if env_id in SPARSE_FORWARD:
+        return make_sparse_forward(env_id, **kwargs)
+    return make_delayed(env_id, **kwargs)
+
+
 def register() -> None:
     """Register the sparse MuJoCo ids (idempotent)."""
     for env_id in SPARSE_FORWARD:
@@ -88,3 +108,8 @@ def register() -> None:
         if env_id not in gymnasium.registry:
             gymnasium.register(env_id, entry_point=make_delayed,
                                kwargs={'env_id': env_id}, disable_env_checker=True)
+    for env_id, legacy in NAMESPACED.items():
+        if env_id not in gymnasium.registry:
+            gymnasium.register(env_id, entry_point='logo_agent.envs.mujoco_sparse:make_env',
+                               vector_entry_point='logo_agent.envs.gym_vector:mujoco_vector',
+                               kwargs={'env_id': legacy}, disable_env_checker=True)

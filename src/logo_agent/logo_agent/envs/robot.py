@@ -19,7 +19,14 @@ id                                     backend    task       obs    default rewa
 ``logo_agent/BulletObstacle-v0``       bullet     obstacle   9      sparse
 ``logo_agent/RosWaypoint-v0``          ros        waypoint   3      sparse
 ``logo_agent/RosObstacle-v0``          ros        obstacle   9      sparse
+``logo_agent/Waypoint-v0``             bullet     waypoint   3      sparse
+``logo_agent/Obstacle-v0``             bullet     obstacle   9      sparse
 =====================================  =========  =========  =====  ==========
+
+``Waypoint-v0`` and ``Obstacle-v0`` are the tasks on the project's simulator (PyBullet), the
+short names for other tools (rl-zoo3's ``--gym-packages logo_agent.envs``). The in-process
+ids have a ``vector_entry_point`` (:mod:`logo_agent.envs.gym_vector`): ``gymnasium.make_vec``
+steps the robots together, the PyBullet ones in one physics world.
 
 Action space: ``Discrete(15)``, an index into the task's (v, omega) table. Observation: the
 task's state (see :mod:`logo_agent.tasks.task`), float32. Reward: ``reward='sparse'`` (+1
@@ -34,7 +41,9 @@ Arguments: ``task`` (a name or YAML path), ``backend``, ``reward``, ``task_overr
 (a dict over the task config), ``backend_kwargs`` (passed to the simulator or ROS link),
 ``lidar_model`` (in-process sims: read each scan as a real driver publishes it, ``lds01``,
 ``lds02``, ``ideal``, a list of them or ``random``, one drawn per episode; the default None
-observes the sim's ideal array).
+observes the sim's ideal array), ``render_mode`` (None or ``'rgb_array'``: ``render()``
+returns a 256 x 256 top-down image of the arena, obstacles, the path driven this episode,
+the waypoint and the robot, in the task frame; :mod:`logo_agent.envs.render`).
 """
 import math
 from typing import Any, Dict, Mapping, Optional, Tuple
@@ -42,11 +51,14 @@ from typing import Any, Dict, Mapping, Optional, Tuple
 import gymnasium
 from gymnasium import spaces
 from logo_agent.envs.backend import Backend, Reading, SimBackend
+from logo_agent.envs.render import top_down_image
 from logo_agent.envs.ros import RosBackend  # lazy: rclpy only for the ros backend
 from logo_agent.tasks import load_task, RobotTask
 from logo_agent.tasks.geometry import waypoint_in_start_frame
 import numpy as np
 from turtlebot_sim.lidar_models import LIDAR_MODELS
+from turtlebot_sim.types import load_robot_config
+from turtlebot_sim.worlds import load_world, place_world
 
 
 ENV_IDS = {
@@ -56,6 +68,8 @@ ENV_IDS = {
     'logo_agent/BulletObstacle-v0': {'backend': 'bullet', 'task': 'obstacle'},
     'logo_agent/RosWaypoint-v0': {'backend': 'ros', 'task': 'waypoint'},
     'logo_agent/RosObstacle-v0': {'backend': 'ros', 'task': 'obstacle'},
+    'logo_agent/Waypoint-v0': {'backend': 'bullet', 'task': 'waypoint'},
+    'logo_agent/Obstacle-v0': {'backend': 'bullet', 'task': 'obstacle'},
 }
 REWARDS = ('sparse', 'dense')
 
@@ -108,7 +122,7 @@ def make_backend(name: str, task: RobotTask, backend_kwargs: Mapping[str, Any],
 class RobotEnv(gymnasium.Env):
     """A TurtleBot task over a backend (see the module docstring for the spec)."""
 
-    metadata = {'render_modes': []}
+    metadata = {'render_modes': ['rgb_array'], 'render_fps': 10}
 
     def __init__(self, task: str = 'waypoint', backend: str = 'kinematic',
                  reward: str = 'sparse', task_overrides: Optional[Mapping[str, Any]] = None,
@@ -117,8 +131,9 @@ class RobotEnv(gymnasium.Env):
                  lidar_model: Any = None) -> None:
         if reward not in REWARDS:
             raise ValueError(f'reward: expected one of {REWARDS}, got {reward!r}')
-        if render_mode is not None:
-            raise ValueError('render_mode: these envs do not render; use render_mode=None')
+        if render_mode not in (None, 'rgb_array'):
+            raise ValueError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
         self.task = load_task(task, task_overrides)
         self.reward_type = reward
         self.backend_name = backend
@@ -138,6 +153,8 @@ class RobotEnv(gymnasium.Env):
         self._waypoint = np.zeros(2)
         self._steps = 0
         self._closed = False
+        self._path = [np.asarray(cfg.start_pose, dtype=np.float64)]
+        self._obstacles = None
 
     @property
     def observation_names(self) -> list:
@@ -179,7 +196,9 @@ class RobotEnv(gymnasium.Env):
         else:
             self._waypoint = self.task.sample_waypoint(self.np_random)
         self._steps = 0
-        obs = self._observe(reading)
+        pose = self.task.to_task_frame(reading.pose, self._start)
+        self._path = [np.asarray(pose, dtype=np.float64)]
+        obs = self._observe(reading, pose)
         return obs, {'waypoint': self._waypoint.copy(), 'waypoint_odom': self.waypoint_odom}
 
     def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
@@ -198,6 +217,7 @@ class RobotEnv(gymnasium.Env):
         reading = self.backend.receive()
         self._steps += 1
         pose = self.task.to_task_frame(reading.pose, self._start)
+        self._path.append(np.asarray(pose, dtype=np.float64))
         collided = reading.collision
         if collided is None:
             collided = self.task.collision_from_scan(reading.scan)
@@ -216,6 +236,20 @@ class RobotEnv(gymnasium.Env):
         return (self._observe(reading, pose), float(reward), outcome.terminated, truncated,
                 info)
 
+    def render(self) -> Optional[np.ndarray]:
+        """Return the top-down ``rgb_array`` image (see the module docstring), or None."""
+        if self.render_mode is None:
+            return None
+        cfg = self.task.config
+        if self._obstacles is None:  # the world as the task frame sees it
+            world = load_world(cfg.world) if self.backend_name != 'ros' else None
+            self._obstacles = () if world is None else place_world(
+                world, tuple(cfg.start_pose)).obstacles
+        path = np.asarray(self._path)
+        return top_down_image(cfg.boundary, self._obstacles, path[:, :2],
+                              tuple(self._waypoint), cfg.goal_tolerance, tuple(path[-1]),
+                              load_robot_config().footprint_radius)
+
     def close(self) -> None:
         if not self._closed:
             self._closed = True
@@ -226,5 +260,7 @@ def register() -> None:
     """Register the robot envs with Gymnasium (idempotent)."""
     for env_id, kwargs in ENV_IDS.items():
         if env_id not in gymnasium.registry:
+            vector = ('logo_agent.envs.gym_vector:robot_vector' if kwargs['backend'] != 'ros'
+                      else None)
             gymnasium.register(id=env_id, entry_point='logo_agent.envs.robot:RobotEnv',
-                               kwargs=dict(kwargs))
+                               vector_entry_point=vector, kwargs=dict(kwargs))
