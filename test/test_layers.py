@@ -50,6 +50,7 @@ LAZY_ALLOWED = (
     'logo_agent.envs.ros',          # rclpy, for the ros backend only
     'turtlebot_sim.bullet',         # pybullet prints a banner on import
     'turtlebot_sim.kinematic',
+    'logo_agent.core.sb3_policy',   # stable_baselines3, for an SB3 pi_b only
     'onnx',                         # optional extras (requirements-extras.txt): logo export
 )
 

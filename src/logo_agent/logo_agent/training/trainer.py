@@ -87,7 +87,15 @@ def load_guidance(cfg: ExperimentConfig, obs_dim: int, action_space, learner_kwa
     """Fill ``behavior`` or ``demonstrations`` of ``learner_kwargs`` from ``cfg.guidance``."""
     g = cfg.guidance
     proj = Projection(g.projection, obs_dim)
-    if g.type == 'policy':
+    if g.type == 'policy' and g.checkpoint.endswith('.zip'):  # an SB3 model.zip
+        # lazy: stable_baselines3 (0.8 s to import) only for an SB3 pi_b
+        from logo_agent.core.sb3_policy import load_sb3_behavior, SB3PolicyError
+        try:
+            behavior, brms = load_sb3_behavior(g.checkpoint, proj.dim, action_space)
+        except SB3PolicyError as exc:
+            raise ConfigError(f'guidance.checkpoint: {exc}') from None
+        learner_kwargs['behavior'] = BehaviorPolicyCost(behavior, brms, proj)
+    elif g.type == 'policy':
         try:
             obj = load_checkpoint(g.checkpoint, expect_obs_dim=proj.dim,
                                   expect_action=action_space)
