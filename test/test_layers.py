@@ -51,6 +51,7 @@ LAZY_ALLOWED = (
     'turtlebot_sim.bullet',         # pybullet prints a banner on import
     'turtlebot_sim.kinematic',
     'logo_agent.core.sb3_policy',   # stable_baselines3, for an SB3 pi_b only
+    'logo_agent.core.minari_demos',  # minari (optional extra), for minari: datasets only
     'onnx',                         # optional extras (requirements-extras.txt): logo export
 )
 

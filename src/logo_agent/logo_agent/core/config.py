@@ -172,15 +172,20 @@ class AlgoConfig:
         return getattr(torch, self.direction_dtype or self.dtype)
 
 
+#: ``guidance.path`` values that name a dataset, not a file (``minari:DATASET_ID``).
+DATASET_PREFIXES = ('minari:',)
+
+
 @dataclasses.dataclass(frozen=True)
 class GuidanceConfig:
     """Where pi_b or its demonstrations come from, and the delta_k schedule."""
 
     # none, policy (known pi_b from a checkpoint) or demonstrations (discriminator).
     type: str = 'none'  # noqa: A003
-    # type policy: checkpoint of pi_b (its observation is o(s)).
+    # type policy: checkpoint of pi_b (its observation is o(s)), or an SB3 model.zip.
     checkpoint: Optional[str] = None
-    # type demonstrations: .npz (observations, actions) or a bag (demo_recorder).
+    # type demonstrations: .npz (observations, actions), a bag (demo_recorder) or
+    # minari:DATASET_ID (a local Minari dataset).
     path: Optional[str] = None
     # o(s): observation indices pi_b / the demonstrations see; None = all (full observation).
     projection: Optional[List[int]] = None
@@ -417,7 +422,8 @@ def load_config(path: str, overrides: Sequence[str] = ()) -> ExperimentConfig:
     if isinstance(guidance, dict):
         for name in ('checkpoint', 'path'):
             value = guidance.get(name)
-            if isinstance(value, str) and value and not os.path.isabs(value):
+            if isinstance(value, str) and value and not os.path.isabs(value) and not \
+                    value.startswith(DATASET_PREFIXES):
                 guidance[name] = os.path.normpath(os.path.join(base, value))
     try:
         data = apply_overrides(data, overrides)
@@ -438,7 +444,7 @@ def resolve_paths(cfg: ExperimentConfig, base: str) -> ExperimentConfig:
     changes = {}
     for name in ('checkpoint', 'path'):
         value = getattr(g, name)
-        if value and not os.path.isabs(value):
+        if value and not os.path.isabs(value) and not value.startswith(DATASET_PREFIXES):
             cand = os.path.normpath(os.path.join(base, value))
             if os.path.exists(cand) or not os.path.exists(value):
                 changes[name] = cand if os.path.exists(cand) else value

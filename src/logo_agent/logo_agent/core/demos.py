@@ -1,4 +1,4 @@
-"""Demonstration data: load (``.npz`` built in, bags via demo_recorder), save, generate.
+"""Demonstration data: load (``.npz`` built in, bags via demo_recorder, Minari datasets), save.
 
 ``.npz`` files hold ``observations`` (N, d) and ``actions`` ((N,) int for discrete, (N, k)
 float for continuous actions), and optionally ``terminals`` ((N,), at the last sample of
@@ -40,6 +40,8 @@ class DemonstrationError(ValueError):
 #: ``terminals`` codes: the episode goes on, it terminated at its goal, it terminated
 #: otherwise, it ended without a known termination (a timeout, or an end a bag cannot tell).
 TERMINAL_NONE, TERMINAL_SUCCESS, TERMINAL_OTHER, TERMINAL_TRUNCATED = 0, 1, 2, 3
+#: A ``guidance.path`` naming a local Minari dataset: ``minari:DATASET_ID``.
+MINARI_PREFIX = 'minari:'
 #: Which demonstration episodes of goal bags to keep (guidance.demo_episodes).
 DEMO_EPISODES = ('all', 'reached')
 
@@ -78,7 +80,8 @@ def load_demonstration_set(path: str, obs_columns: Optional[int] = None,
                            **kwargs) -> Demonstrations:
     """Load observations (N, d), actions and episode terminations from ``path``.
 
-    ``.npz``: keys ``observations`` and ``actions``, optionally ``terminals``. A rosbag2
+    ``.npz``: keys ``observations`` and ``actions``, optionally ``terminals``. ``minari:ID``:
+    a local Minari dataset (:mod:`logo_agent.core.minari_demos`), with terminals. A rosbag2
     directory or ``.mcap``/``.db3`` file is read by demo_recorder (``kwargs`` go to it): a
     hindsight segment terminates at its goal (the goal is where it ends); a goal episode
     at its goal when its last command was sent within the goal tolerance plus one control
@@ -96,13 +99,16 @@ def load_demonstration_set(path: str, obs_columns: Optional[int] = None,
     if episodes not in DEMO_EPISODES:
         raise DemonstrationError(f"demo_episodes: expected 'all' or 'reached', got "
                                  f'{episodes!r}')
-    if not os.path.exists(path):
+    minari_id = path[len(MINARI_PREFIX):] if path.startswith(MINARI_PREFIX) else None
+    if minari_id is not None:
+        obs, actions, terminals = _load_minari(minari_id)
+    elif not os.path.exists(path):
         guide = os.path.join(os.path.dirname(path) or '.', 'README.md')
         hint = (f' ({guide} says how to make it)' if os.path.isfile(guide) else
                 ' (record a bag with `logo record-demos` or `ros2 run demo_recorder record`, '
                 'or roll a behavior policy out with `logo demos`)')
         raise DemonstrationError(f'{path}: no such demonstration file or bag{hint}')
-    if path.endswith('.npz'):
+    elif path.endswith('.npz'):
         try:
             with np.load(path, allow_pickle=False) as data:
                 if 'observations' not in data or 'actions' not in data:
@@ -130,7 +136,7 @@ def load_demonstration_set(path: str, obs_columns: Optional[int] = None,
     if terminals is not None and terminals.shape[0] != obs.shape[0]:
         raise DemonstrationError(f'{path}: {obs.shape[0]} observations but '
                                  f'{terminals.shape[0]} terminals')
-    if episodes == 'reached' and path.endswith('.npz'):
+    if episodes == 'reached' and (path.endswith('.npz') or minari_id is not None):
         obs, actions, terminals = _reached_npz_episodes(obs, actions, terminals, path)
     if obs_columns is not None:
         if obs_columns > obs.shape[1]:
@@ -142,6 +148,21 @@ def load_demonstration_set(path: str, obs_columns: Optional[int] = None,
         if terminals is not None:  # the cut episode did not terminate where it was cut
             terminals = terminals[:max_samples]
     return Demonstrations(obs, actions, terminals)
+
+
+def _load_minari(dataset: str) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Read a local Minari dataset (:mod:`logo_agent.core.minari_demos`)."""
+    try:
+        # lazy: minari is an optional extra (requirements-extras.txt)
+        from logo_agent.core.minari_demos import load_minari, MinariError
+    except ImportError:
+        raise DemonstrationError(f'{MINARI_PREFIX}{dataset}: reading Minari datasets needs '
+                                 'the minari package: pip install -r '
+                                 'requirements-extras.txt') from None
+    try:
+        return load_minari(dataset)
+    except MinariError as err:
+        raise DemonstrationError(str(err)) from None
 
 
 def _load_bags(path: str, task: Optional[str] = None, skip_stops: bool = True,

@@ -32,9 +32,11 @@ Action space: ``Discrete(15)``, an index into the task's (v, omega) table. Obser
 task's state (see :mod:`logo_agent.tasks.task`), float32. Reward: ``reward='sparse'`` (+1
 reaching, -1 collision, else 0) or ``reward='dense'`` (the paper's shaped reward). Both are
 always in ``info`` (``dense_reward``, ``sparse_reward``) with ``is_success``, ``collision``,
-``out_of_bounds``, ``distance`` and ``waypoint``. Start: the task's start pose (origin,
-heading +y); the waypoint is drawn from the env's ``np_random`` in the frame of the pose the
-backend reports after reset. Termination: reached, out of bounds, collision; truncation after
+``out_of_bounds``, ``distance`` and ``waypoint``; ``reset`` gives the same keys (the task's
+judgement of the start pose), so an episode's infos stack into arrays (Minari's
+``DataCollector(record_infos=True)``). Start: the task's start pose (origin, heading +y);
+the waypoint is drawn from the env's ``np_random`` in the frame of the pose the backend
+reports after reset. Termination: reached, out of bounds, collision; truncation after
 ``episode_seconds`` (200 steps).
 
 Arguments: ``task`` (a name or YAML path), ``backend``, ``reward``, ``task_overrides``
@@ -199,7 +201,10 @@ class RobotEnv(gymnasium.Env):
         pose = self.task.to_task_frame(reading.pose, self._start)
         self._path = [np.asarray(pose, dtype=np.float64)]
         obs = self._observe(reading, pose)
-        return obs, {'waypoint': self._waypoint.copy(), 'waypoint_odom': self.waypoint_odom}
+        # The keys of every step's info, with the start's values: recorders that keep infos
+        # per step (Minari's DataCollector) need one structure for the whole episode.
+        outcome = self.task.evaluate(pose, self._waypoint, 0, False)
+        return obs, self._info(outcome, pose, False)
 
     def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
         self.send_action(action)
@@ -226,15 +231,19 @@ class RobotEnv(gymnasium.Env):
         truncated = outcome.truncated
         if reading.interrupted:  # the robot was reset under us: this episode is over
             reward, truncated = 0.0, not outcome.terminated
-        info = {
+        return (self._observe(reading, pose), float(reward), outcome.terminated, truncated,
+                self._info(outcome, pose, reading.interrupted))
+
+    def _info(self, outcome: Any, pose: np.ndarray, interrupted: bool) -> Dict[str, Any]:
+        """Return the info of reset and step (the same keys; see the module docstring)."""
+        return {
             'is_success': outcome.reached, 'collision': outcome.collided,
             'out_of_bounds': outcome.out_of_bounds, 'distance': outcome.distance,
             'heading_error': outcome.heading_error, 'dense_reward': outcome.dense_reward,
             'sparse_reward': outcome.sparse_reward, 'waypoint': self._waypoint.copy(),
-            'pose': pose, 'steps': self._steps, 'interrupted': reading.interrupted,
+            'waypoint_odom': self.waypoint_odom, 'pose': np.asarray(pose, dtype=np.float64),
+            'steps': self._steps, 'interrupted': bool(interrupted),
         }
-        return (self._observe(reading, pose), float(reward), outcome.terminated, truncated,
-                info)
 
     def render(self) -> Optional[np.ndarray]:
         """Return the top-down ``rgb_array`` image (see the module docstring), or None."""
