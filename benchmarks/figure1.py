@@ -15,6 +15,10 @@ an unfinished run directory, so a longer budget later continues the same runs::
         --iterations 50 --runs-dir /work/runs/figure1
     python benchmarks/figure1.py summary --runs-dir /work/runs/figure1
 
+``run ... --executor ray [--address HOST:PORT]`` trains the seeds as Ray tasks of 1 CPU each
+(a local cluster, or the one at the address), each resuming its run directory under
+``--runs-dir`` (alias ``--storage``: on several machines a path every node sees).
+
 ``summary`` writes, per task with runs, ``figure1_<task>.png`` (eval return against env
 steps: mean over seeds, min-max band) and ``figure1_<task>_curves.csv``, and one table
 ``figure1.md`` / ``figure1.csv``: each method's mean eval return at the largest step count
@@ -81,7 +85,8 @@ def folder_of(task: str, variant: str = '') -> str:
 
 
 def run(task: str, method: str, seed: int, runs_dir: str, iterations: int = 0,
-        demos_dir: str = '', variant: str = '', settings: Sequence[str] = ()) -> str:
+        demos_dir: str = '', variant: str = '', settings: Sequence[str] = (),
+        archive: str = ARCHIVE) -> str:
     """Train (or continue) one run; return its directory.
 
     ``variant`` keeps the run apart (``<task>_<variant>`` folders) and ``settings`` are its
@@ -108,7 +113,7 @@ def run(task: str, method: str, seed: int, runs_dir: str, iterations: int = 0,
     try:
         train(cfg, run_dir, resume=resume)
     finally:
-        archive_run(run_dir, folder, f'{method}_s{seed}')
+        archive_run(run_dir, folder, f'{method}_s{seed}', archive)
     return run_dir
 
 
@@ -284,10 +289,26 @@ def summary(runs_dir: str, out_dir: str, archive: str = ARCHIVE, variant: str = 
     return 0
 
 
+def run_on_ray(args: argparse.Namespace) -> int:
+    """``run --executor ray``: each seed one Ray task of 1 CPU, resuming its run directory."""
+    from logo_agent.experiments.ray_engine import RayExecutor  # Ray: an optional extra
+
+    with RayExecutor(args.address) as pool:
+        futures = [pool.submit(run, args.task, args.method, seed, args.runs_dir,
+                               args.iterations, args.demos_dir, args.variant, args.settings,
+                               args.archive)
+                   for seed in args.seeds]
+        for future in futures:
+            print(future.result(), flush=True)
+    return 0
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument('--runs-dir', default='/tmp/figure1')
+    common.add_argument('--runs-dir', '--storage', dest='runs_dir', default='/tmp/figure1',
+                        help='run directories (with --executor ray on several machines: a '
+                        'path every node sees)')
     common.add_argument('--out', default=os.path.join(ROOT, 'benchmarks', 'results'))
     sub = parser.add_subparsers(dest='cmd', required=True)
     p_run = sub.add_parser('run', help='train (or continue) runs', parents=[common])
@@ -300,6 +321,14 @@ def main() -> int:
                        help='folder of Hopper.npz, HalfCheetah.npz, Walker2d.npz')
     p_run.add_argument('--set', dest='settings', action='append', default=[],
                        metavar='KEY=VALUE', help='config override of a --variant (repeatable)')
+    p_run.add_argument('--archive', default=ARCHIVE,
+                       help='where each run keeps its evaluation curve (default: '
+                       'benchmarks/results/figure1_runs)')
+    p_run.add_argument('--executor', choices=('local', 'ray'), default='local',
+                       help='local: the seeds one after another here (default); ray: one Ray '
+                       'task of 1 CPU per seed, all at once')
+    p_run.add_argument('--address', help='with --executor ray: the cluster to join (HOST:PORT '
+                       'or auto; default: start one on this machine)')
     p_sum = sub.add_parser('summary', help='figures and the table from the runs on disk',
                            parents=[common])
     for p in (p_run, p_sum):
@@ -309,10 +338,12 @@ def main() -> int:
     if args.cmd == 'run' and args.settings and not args.variant:
         parser.error('--set needs --variant NAME: runs with other settings are kept apart '
                      'from the main table')
+    if args.cmd == 'run' and args.executor == 'ray':
+        return run_on_ray(args)
     if args.cmd == 'run':
         for seed in args.seeds:
             print(run(args.task, args.method, seed, args.runs_dir, args.iterations,
-                      args.demos_dir, args.variant, args.settings), flush=True)
+                      args.demos_dir, args.variant, args.settings, args.archive), flush=True)
         return 0
     os.makedirs(args.out, exist_ok=True)
     return summary(args.runs_dir, args.out, variant=args.variant)

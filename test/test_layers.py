@@ -9,6 +9,7 @@ including the ones no test happens to import:
   import ``logo_agent``.
 * No import cycle among the workspace's modules, counting imports inside functions.
 * rclpy and ROS message packages only in the modules that are ROS nodes or the ROS backend.
+* Ray (and Optuna) only in the experiments layer: never in the core, envs, training, nodes.
 * Imports sit at module level. The exceptions are optional heavy dependencies, each named in
   ``LAZY_ALLOWED`` and each with a comment saying why, on its line or the line above.
 """
@@ -43,6 +44,9 @@ ROS_PREFIXES = ('logo_agent.nodes.',)
 ROS_TOP_LEVEL = {'rclpy', 'builtin_interfaces', 'geometry_msgs', 'nav_msgs', 'sensor_msgs',
                  'std_msgs', 'std_srvs', 'rosgraph_msgs', 'diagnostic_msgs', 'rcl_interfaces',
                  'tf2_msgs'}
+#: Ray (an optional extra for many runs) and what it brings, and who may import them.
+RAY_TOP_LEVEL = {'ray', 'optuna'}
+RAY_MODULES = ('logo_agent.experiments.',)
 #: Imports allowed inside functions: optional or heavy dependencies, loaded only when used.
 LAZY_ALLOWED = (
     'torch', 'matplotlib', 'ament_index_python', 'rosbags', 'tf2_msgs',
@@ -52,6 +56,7 @@ LAZY_ALLOWED = (
     'turtlebot_sim.kinematic',
     'logo_agent.core.sb3_policy',   # stable_baselines3, for an SB3 pi_b only
     'logo_agent.core.minari_demos',  # minari (optional extra), for minari: datasets only
+    'logo_agent.experiments.ray_engine',  # ray (optional extra): --executor ray, sweep
     'onnx',                         # optional extras (requirements-extras.txt): logo export
 )
 
@@ -146,6 +151,9 @@ def check(modules: Dict[str, Path]) -> List[str]:
             if imp.local and not (imp.target.startswith(LAZY_ALLOWED) and imp.commented):
                 problems.append(f'{imp}: move it to module level, or name the optional '
                                 'dependency in LAZY_ALLOWED with a comment saying why')
+            if top in RAY_TOP_LEVEL and not module.startswith(RAY_MODULES):
+                problems.append(f'{imp}: Ray is imported only by the experiments layer and '
+                                'above (never by the core, the envs, training or the nodes)')
             ros_allowed = module in ROS_MODULES or module.startswith(ROS_PREFIXES)
             if top in ROS_TOP_LEVEL and not ros_allowed:
                 problems.append(f'{imp}: ROS is imported only by nodes and the ROS backend')
@@ -272,3 +280,11 @@ def test_the_policy_node_runs_without_torch(module):
                          env=env, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == '', f'{module} imports {out.stdout.strip()}'
+
+
+def test_ray_below_the_experiments_layer_is_found(tmp_path):
+    modules = _tree(tmp_path, {**BASE,
+                               'logo_agent/core/config.py': 'import ray\n',
+                               'logo_agent/experiments/plan.py': 'from ray import tune\n'})
+    problems = check(modules)
+    assert len(problems) == 1 and 'logo_agent.core.config:1 imports ray' in problems[0]

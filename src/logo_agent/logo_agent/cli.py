@@ -8,6 +8,8 @@ Subcommands (each registered by a ``_add_<verb>`` function; add new verbs the sa
 * ``logo record-demos --task waypoint|obstacle --episodes N --out BAG`` (record_demos.py)
 * ``logo pipeline --preset quick|paper [--out results]`` (pipeline.py)
 * ``logo export RUN_OR_CHECKPOINT --format onnx|npz [--out FILE]`` (export.py)
+* ``logo sweep CONFIG --space KEY=KIND:ARGS ... [--samples N] [--search optuna|grid]``
+  (ray_engine.py; Ray Tune)
 """
 import argparse
 import json
@@ -181,8 +183,60 @@ def _add_export(sub) -> None:
     p.set_defaults(func=_cmd_export)
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    limit_torch_threads()
+    try:
+        # lazy: Ray is an optional extra, imported only by logo sweep
+        from logo_agent.experiments import ray_engine
+    except ImportError:
+        raise CliError('logo sweep needs Ray Tune and Optuna: pip install -r '
+                       'requirements-extras.txt') from None
+    name = args.name or os.path.splitext(os.path.basename(args.config))[0]
+    try:
+        result = ray_engine.sweep(
+            args.config, args.space, args.samples, args.storage, name, search=args.search,
+            metric=args.metric, mode=args.mode, overrides=args.set or [], resume=args.resume,
+            address=args.address, seed=args.seed, max_concurrent=args.max_concurrent)
+    except ray_engine.RayEngineError as exc:
+        raise CliError(str(exc)) from None
+    print(json.dumps(result, default=str))
+    return 0
+
+
+def _add_sweep(sub) -> None:
+    p = sub.add_parser('sweep', help='hyperparameter search on Ray Tune (Optuna or a grid)',
+                       description='One trial per sampled config, each a training run of 1 '
+                       'CPU that reports every metrics row to Tune; resumable. Prints the '
+                       'best config as JSON.')
+    p.add_argument('config', help='experiment YAML')
+    p.add_argument('--space', action='append', required=True, metavar='KEY=KIND:ARGS',
+                   help='a searched key: uniform:LOW:HIGH, loguniform:LOW:HIGH, '
+                   'randint:LOW:HIGH, choice:A,B,.. or grid:A,B,.. (repeatable), e.g. '
+                   'guidance.delta_0=loguniform:0.001:0.1')
+    p.add_argument('--samples', type=int, default=8,
+                   help='trials (default 8; with --search grid: times every grid point)')
+    p.add_argument('--search', choices=('optuna', 'grid'), default='optuna',
+                   help="optuna: Optuna's TPE sampler (default); grid: every grid value, "
+                   'the other keys drawn at random')
+    p.add_argument('--metric', default='eval_return',
+                   help='metrics.csv column to optimise (default eval_return)')
+    p.add_argument('--mode', choices=('max', 'min'), default='max')
+    p.add_argument('--set', action='append', metavar='KEY=VALUE',
+                   help='override of every trial, e.g. --set train.iterations=20')
+    p.add_argument('--storage', default='sweeps',
+                   help='where the sweep and its run directories live (default sweeps/; on '
+                   'several machines a path every node sees)')
+    p.add_argument('--name', help='sweep name (default: the config file name)')
+    p.add_argument('--resume', action='store_true', help='continue the sweep STORAGE/NAME')
+    p.add_argument('--address', help='Ray cluster to join (default: start one here)')
+    p.add_argument('--seed', type=int, default=0, help="the Optuna sampler's seed")
+    p.add_argument('--max-concurrent', type=int, help='trials at a time (default: as many '
+                   'as the cluster has CPUs)')
+    p.set_defaults(func=_cmd_sweep)
+
+
 SUBCOMMANDS: List[Callable] = [_add_train, _add_eval, _add_demos, _add_record_demos,
-                               _add_pipeline, _add_export]
+                               _add_pipeline, _add_export, _add_sweep]
 
 
 def build_parser() -> argparse.ArgumentParser:

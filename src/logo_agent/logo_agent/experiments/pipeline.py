@@ -1,6 +1,7 @@
 """``logo pipeline``: the paper's TurtleBot experiments (section 6.2, appendix F) end to end.
 
     logo pipeline --preset quick|paper|PATH.yaml [--out results/] [--workers N]
+        [--executor local|ray] [--address HOST:PORT] [--storage DIR]
 
 Stages (each skipped when its output is already complete, so a re-run continues):
 
@@ -350,24 +351,53 @@ class _Background:
         return self.result
 
 
+def _executor(kind: str, workers: int, address: Optional[str]) -> Tuple[Any, int]:
+    """Return the pool the jobs run on and how many run at a time.
+
+    ``local`` (the default): ``workers`` processes of this machine. ``ray``: Ray tasks of 1
+    CPU on the cluster at ``address`` (or a local one), as many at a time as it has CPUs
+    unless ``workers`` is given (:mod:`logo_agent.experiments.ray_engine`).
+    """
+    if kind == 'local':
+        pool = concurrent.futures.ProcessPoolExecutor(
+            workers, mp_context=multiprocessing.get_context('spawn'), initializer=_worker_init)
+        return pool, workers
+    if kind != 'ray':
+        raise PipelineError(f"--executor must be 'local' or 'ray', got {kind!r}")
+    try:
+        # lazy: Ray is an optional extra, imported only for --executor ray
+        from logo_agent.experiments import ray_engine
+    except ImportError:
+        raise PipelineError('--executor ray needs Ray: pip install -r '
+                            'requirements-extras.txt') from None
+    try:
+        pool = ray_engine.RayExecutor(address)
+    except ray_engine.RayEngineError as err:
+        raise PipelineError(str(err)) from None
+    return pool, workers or ray_engine.cluster_cpus()
+
+
 def run_pipeline(preset: Preset, out: str, workers: Optional[int] = None,
-                 work: Optional[str] = None) -> Dict[str, Any]:
+                 work: Optional[str] = None, executor: str = 'local',
+                 address: Optional[str] = None) -> Dict[str, Any]:
     """Run every stage (skipping complete ones); return the summary written to OUT.
 
     The stages overlap where their inputs allow: the demonstration bags are recorded (in
     realtime, through the ROS graph: mostly waiting) while the runs that need none train;
     each run is evaluated as soon as it has trained; the deployment run drives the best
     waypoint LOGO policy as soon as every waypoint LOGO run is evaluated, while the rest
-    train.
+    train. ``executor``: where the training, evaluation and trajectory jobs run (``local``
+    processes, or ``ray`` tasks: see :func:`_executor`); the realtime ROS stages (bags,
+    deployment) stay on this machine.
     """
     t0, cpu0 = time.monotonic(), _cpu_seconds()
     out_dir = Path(out)
     work_dir = Path(work) if work else out_dir / 'work'
     out_dir.mkdir(parents=True, exist_ok=True)
-    workers = workers or preset.workers
+    if executor == 'local':
+        workers = workers or preset.workers
     behavior = behavior_policy(preset, work_dir)
     LOG.info('behavior policy: %s (%s)', behavior['checkpoint'], behavior['source'])
-    ctx = multiprocessing.get_context('spawn')
     runs: Dict[Tuple[str, str, int], Path] = {}
     evals: Dict[Tuple[Any, ...], Dict[str, Any]] = {}
     paths: Dict[Tuple[str, str], Dict[str, Any]] = {}
@@ -380,8 +410,8 @@ def run_pipeline(preset: Preset, out: str, workers: Optional[int] = None,
              if method in task.methods}
     deploy_task = 'waypoint' if preset.deployment and 'waypoint' in tasks else None
     deployment: Optional[_Background] = None
-    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=ctx,
-                                                initializer=_worker_init) as pool:
+    pool, workers = _executor(executor, workers, address)
+    with pool:
         jobs = _Jobs(pool, workers)
 
         def judge(key: Tuple[Any, ...], policy: str, out_json: Path) -> None:
@@ -531,14 +561,27 @@ def add_arguments(parser) -> None:
     parser.add_argument('--preset', default='quick',
                         help='quick, paper, or a preset YAML (config/pipeline/)')
     parser.add_argument('--out', default='results', help='output directory (default results)')
-    parser.add_argument('--work', help='run directories, bags (default OUT/work)')
-    parser.add_argument('--workers', type=int, help="parallel runs (default: the preset's)")
+    parser.add_argument('--work', '--storage', dest='work',
+                        help='run directories, bags (default OUT/work); with --executor ray '
+                        'on several machines, a path every node sees (a shared or network '
+                        'directory)')
+    parser.add_argument('--workers', type=int, help="parallel runs (default: the preset's; "
+                        "with --executor ray, the cluster's CPUs)")
+    parser.add_argument('--executor', choices=('local', 'ray'), default='local',
+                        help='local: a pool of processes of this machine (default); ray: '
+                        'one Ray task of 1 CPU per job (pip install -r '
+                        'requirements-extras.txt)')
+    parser.add_argument('--address', help='with --executor ray: the cluster to join '
+                        '(HOST:PORT or auto; default: start one on this machine)')
 
 
 def run_cli(args) -> Dict[str, Any]:
     """Run ``logo pipeline`` from parsed arguments; return the summary."""
     preset = load_preset(args.preset)
-    summary = run_pipeline(preset, args.out, args.workers, args.work)
+    if args.address and args.executor != 'ray':
+        raise PipelineError('--address needs --executor ray')
+    summary = run_pipeline(preset, args.out, args.workers, args.work, args.executor,
+                           args.address)
     return {'report': os.path.join(args.out, 'REPORT.md'),
             'summary': os.path.join(args.out, 'summary.json'),
             'wall_seconds': round(summary['timing']['wall_seconds'], 1),
