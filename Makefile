@@ -31,7 +31,8 @@ build: bootstrap
 lint: bootstrap
 	@$(ENV) && flake8 src test benchmarks conftest.py && echo 'lint: ok'
 
-# Tests without ROS run in parallel (pytest-xdist, PYTEST_WORKERS processes), then the ROS
+# Tests without ROS run in parallel (pytest-xdist, PYTEST_WORKERS processes; the tests of one
+# xdist_group, such as the Ray tests that share one local cluster, on one worker), then the ROS
 # tests one at a time (they start node processes and time their replies). Exit status 5 of
 # pytest (nothing selected, e.g. PYTEST_ARGS names a ROS-only file) counts as success. Each
 # tier ends with its 15 slowest tests (the suite's time budget is 15 minutes on 2 cores).
@@ -39,7 +40,7 @@ PYTEST_WORKERS ?= 2
 
 test: lint
 	@$(ENV) && status=0; \
-	python -m pytest -m 'not ros' -n $(PYTEST_WORKERS) --durations=15 $(PYTEST_ARGS) || \
+	python -m pytest -m 'not ros' -n $(PYTEST_WORKERS) --dist loadgroup --durations=15 $(PYTEST_ARGS) || \
 	    { rc=$$?; [ $$rc -eq 5 ] || status=$$rc; }; \
 	python -m pytest -m ros --durations=15 $(PYTEST_ARGS) || \
 	    { rc=$$?; [ $$rc -eq 5 ] || status=$$rc; }; \

@@ -1,10 +1,11 @@
 """Ray as the engine for many runs, on a real local Ray cluster (2 CPUs, started once here).
 
 * ``logo pipeline --executor ray`` gives the local process pool's runs bit for bit;
-* ``logo sweep`` on Ray Tune (Optuna's sampler, or a grid) trains one run per trial from
-  the trainer's per-iteration reports, and a resumed sweep trains nothing twice;
+* ``logo sweep`` on Ray Tune (Optuna's sampler) trains one run per trial from the
+  trainer's per-iteration reports, and a resumed sweep trains nothing twice;
 * ``benchmarks/figure1.py run --executor ray`` joins a running cluster (``--address``).
 """
+import importlib.util
 import json
 import os
 from pathlib import Path
@@ -13,15 +14,17 @@ import sys
 
 from logo_agent.cli import main
 from logo_agent.core.checkpoint import load_checkpoint
-from logo_agent.experiments import pipeline
+from logo_agent.core.config import ConfigError
+from logo_agent.experiments import pipeline, plan, ray_engine
 from logo_agent.training.rundir import read_metrics
 import numpy as np
 import pytest
 import ray
 import torch
-import yaml
 
 ROOT = Path(__file__).resolve().parents[3]
+# One pytest-xdist worker takes every test here (make test: --dist loadgroup): one Ray start.
+pytestmark = pytest.mark.xdist_group('ray')
 PRESET = '''
 name: tiny_ray
 workers: 2
@@ -76,18 +79,24 @@ def test_the_pipeline_on_ray_gives_the_process_pools_runs_bit_for_bit(cluster, t
     preset_path = tmp_path / 'tiny.yaml'
     preset_path.write_text(PRESET)
     preset = pipeline.load_preset(str(preset_path))
-    local = pipeline.run_pipeline(preset, str(tmp_path / 'local'))
     on_ray = pipeline.run_pipeline(preset, str(tmp_path / 'ray'), executor='ray',
                                    work=str(tmp_path / 'storage'))
-    for method in ('logo',):
-        run_local = tmp_path / 'local' / 'work' / 'runs' / 'waypoint' / method / 'seed0'
-        run_ray = tmp_path / 'storage' / 'runs' / 'waypoint' / method / 'seed0'
-        _same_rows(read_metrics(str(run_local)), read_metrics(str(run_ray)))
-        _same_weights(run_local / 'checkpoints' / 'latest.pt',
-                      run_ray / 'checkpoints' / 'latest.pt')
-        a, b = local['tasks']['waypoint'][method], on_ray['tasks']['waypoint'][method]
-        assert a['success_rate'] == b['success_rate'] and a['sampled'] == b['sampled']
-    assert on_ray['timing']['workers'] == 2   # the cluster's CPUs
+    run_ray = tmp_path / 'storage' / 'runs' / 'waypoint' / 'logo' / 'seed0'
+    # The same run as the local executor trains it: the job in the pipeline's process pool.
+    task = preset.tasks[0]
+    behavior = pipeline.behavior_policy(preset, tmp_path / 'storage')
+    run_local = tmp_path / 'local' / 'seed0'
+    pool, slots = pipeline._executor('local', 1, None)
+    with pool:
+        done = pool.submit(pipeline._train_job, plan.resolve(task.base),
+                           plan.run_overrides(task, 'logo', 0, behavior, None),
+                           str(run_local), task.iterations_of('logo'))
+        assert done.result() == str(run_local) and slots == 1
+    _same_rows(read_metrics(str(run_local)), read_metrics(str(run_ray)))
+    _same_weights(run_local / 'checkpoints' / 'latest.pt',
+                  run_ray / 'checkpoints' / 'latest.pt')
+    assert on_ray['tasks']['waypoint']['logo']['seeds'] == [0]
+    assert on_ray['timing']['workers'] == 2   # as many slots as the cluster has CPUs
     assert ray.is_initialized()               # the test's cluster is left running
 
 
@@ -115,19 +124,18 @@ def test_a_sweep_on_tune_trains_one_run_per_trial_and_resumes(cluster, tmp_path,
     assert stamps == [os.path.getmtime(run / 'checkpoints' / 'latest.pt') for run in runs]
     assert main(args) == 2  # the same name again without --resume: refused in one line
     assert 'pass --resume' in capsys.readouterr().err
+    assert read_metrics(result['best_run_dir'])  # (the runs are where the result says)
 
 
-def test_a_grid_sweep_tries_every_value(cluster, tmp_path, capsys):
-    config = tmp_path / 'sweep.yaml'
-    config.write_text(SWEEP)
-    assert main(['sweep', str(config), '--space', 'algorithm.max_kl=grid:0.002,0.05',
-                 '--search', 'grid', '--samples', '1', '--storage', str(tmp_path / 's'),
-                 '--name', 'grid']) == 0
-    capsys.readouterr()
-    runs = (tmp_path / 's' / 'grid' / 'runs').iterdir()
-    kls = sorted(float(yaml.safe_load((run / 'config.yaml').read_text())['algorithm']['max_kl'])
-                 for run in runs)
-    assert kls == [0.002, 0.05]
+def test_space_items_become_tune_domains_and_grids_need_the_grid_search():
+    space = ray_engine.parse_space(['a.b=grid:0.002,0.05', 'c=choice:1,x', 'd=randint:1:4'])
+    assert space['a.b'] == {'grid_search': [0.002, 0.05]}
+    assert space['c'].categories == [1, 'x'] and (space['d'].lower, space['d'].upper) == (1, 4)
+    assert ray_engine._searcher('grid', space, 'eval_return', 'max', 0, None) is None
+    with pytest.raises(ConfigError, match='grid values need --search grid'):
+        ray_engine._searcher('optuna', space, 'eval_return', 'max', 0, None)
+    with pytest.raises(ConfigError, match='expected KEY=KIND:ARGS'):
+        ray_engine.parse_space(['guidance.delta_0=normal:0:1'])
 
 
 def test_figure1_run_joins_the_cluster_and_trains_as_the_local_run(cluster, tmp_path):
@@ -135,10 +143,16 @@ def test_figure1_run_joins_the_cluster_and_trains_as_the_local_run(cluster, tmp_
            '--iterations', '1', '--set', 'train.batch_size=500', '--set', 'env.num_envs=1',
            '--variant', 'tiny', '--archive', str(tmp_path / 'archive')]
     env = dict(os.environ, OMP_NUM_THREADS='1')
-    for where, extra in (('local', []), ('ray', ['--executor', 'ray', '--address', cluster])):
-        out = subprocess.run(cmd + ['--runs-dir', str(tmp_path / where)] + extra,
-                             capture_output=True, text=True, env=env, timeout=240, cwd=tmp_path)
-        assert out.returncode == 0, out.stderr[-2000:]
+    out = subprocess.run(cmd + ['--runs-dir', str(tmp_path / 'ray'), '--executor', 'ray',
+                                '--address', cluster], capture_output=True, text=True,
+                         env=env, timeout=240, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    spec = importlib.util.spec_from_file_location('figure1', ROOT / 'benchmarks' / 'figure1.py')
+    figure1 = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(figure1)
+    figure1.run('idp', 'trpo', 0, str(tmp_path / 'local'), 1, variant='tiny',
+                settings=['train.batch_size=500', 'env.num_envs=1'],
+                archive=str(tmp_path / 'archive_local'))
     run_local, run_ray = (tmp_path / w / 'idp_tiny' / 'trpo_s0' for w in ('local', 'ray'))
     _same_rows(read_metrics(str(run_local)), read_metrics(str(run_ray)))
     _same_weights(run_local / 'checkpoints' / 'latest.pt',
