@@ -104,15 +104,15 @@ def test_a_variant_trains_with_its_settings_apart_from_the_table(tmp_path, monke
     trained, archived = [], []
     monkeypatch.setattr(figure1, 'train', lambda cfg, run_dir, resume: trained.append(
         (cfg, run_dir)))
-    monkeypatch.setattr(figure1, 'archive_run', lambda run_dir, folder, name: archived.append(
-        (folder, name)))
+    monkeypatch.setattr(figure1, 'archive_run', lambda run_dir, folder, name, archive:
+                        archived.append((folder, name, archive)))
     runs = tmp_path / 'runs'
     figure1.run('idp', 'trpo', 2, str(runs), iterations=3, variant='fast',
                 settings=['algorithm.dtype=float32', 'algorithm.direction_dtype=float64'])
     (cfg, run_dir), = trained
     assert run_dir == str(runs / 'idp_fast' / 'trpo_s2')
     assert (cfg.algorithm.dtype, cfg.algorithm.direction_dtype) == ('float32', 'float64')
-    assert archived == [('idp_fast', 'trpo_s2')]
+    assert archived == [('idp_fast', 'trpo_s2', figure1.ARCHIVE)]
 
     figure1 = _figure1()
     archive = tmp_path / 'archive'

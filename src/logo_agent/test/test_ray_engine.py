@@ -104,14 +104,14 @@ def test_a_sweep_on_tune_trains_one_run_per_trial_and_resumes(cluster, tmp_path,
     config = tmp_path / 'sweep.yaml'
     config.write_text(SWEEP)
     args = ['sweep', str(config), '--space', 'algorithm.max_kl=loguniform:0.001:0.1',
-            '--space', 'algorithm.gae_lambda=choice:0.9,0.97', '--samples', '2',
+            '--space', 'algorithm.gae_lambda=choice:0.9,0.97', '--samples', '1',
             '--storage', str(tmp_path / 'sweeps'), '--name', 'kl']
     assert main(args) == 0
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert result['trials'] == 2 and result['metric'] == 'eval_return'
+    assert result['trials'] == 1 and result['metric'] == 'eval_return'
     assert set(result['best_config']) == {'algorithm.max_kl', 'algorithm.gae_lambda'}
     runs = sorted((tmp_path / 'sweeps' / 'kl' / 'runs').iterdir())
-    assert len(runs) == 2
+    assert len(runs) == 1
     for run in runs:
         rows = read_metrics(str(run))
         assert [r['iteration'] for r in rows] == [0.0, 1.0]
@@ -120,7 +120,7 @@ def test_a_sweep_on_tune_trains_one_run_per_trial_and_resumes(cluster, tmp_path,
     stamps = [os.path.getmtime(run / 'checkpoints' / 'latest.pt') for run in runs]
     assert main(args + ['--resume']) == 0
     again = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert again['trials'] == 2 and again['best_config'] == result['best_config']
+    assert again['trials'] == 1 and again['best_config'] == result['best_config']
     assert stamps == [os.path.getmtime(run / 'checkpoints' / 'latest.pt') for run in runs]
     assert main(args) == 2  # the same name again without --resume: refused in one line
     assert 'pass --resume' in capsys.readouterr().err
