@@ -1,8 +1,11 @@
 """``logo export``: the ONNX graph run in onnxruntime gives the torch policy's numbers.
 
 Tolerance: the exported graph computes in float32, as the torch policy does; on 1000 random
-raw observations (some far outside the normaliser's clip) the outputs agree within
-``atol = rtol = 1e-5`` and the deterministic actions (argmax / mean) are the same.
+raw observations (some far outside the normaliser's range, with and without a clip) the
+outputs agree within
+``atol = rtol = 1e-5`` and the deterministic actions (argmax / mean) are the same. Unclipped,
+the 20 inputs at 100 times the data's range reach the first layer at about 1e3, where
+float32's relative rounding (1.2e-7) is about 1e-4: there ``atol = 1e-4``.
 """
 import json
 
@@ -20,14 +23,14 @@ import torch
 ATOL = RTOL = 1e-5
 
 
-def _checkpoint(path, discrete, obs_dim=9, seed=0):
+def _checkpoint(path, discrete, obs_dim=9, seed=0, clip=None):
     torch.manual_seed(seed)
     cfg = load_task_config('obstacle')
     policy = Policy(obs_dim, 15 if discrete else 2, discrete)
     with torch.no_grad():  # the default init has a tiny last layer: make outputs distinct
         for p in policy.parameters():
             p.add_(0.3 * torch.randn_like(p))
-    rms = RunningMeanStd(obs_dim)
+    rms = RunningMeanStd(obs_dim, clip=clip)
     rms.update(np.random.default_rng(seed).normal(2.0, 3.0, size=(500, obs_dim)))
     if discrete:
         action = {'type': 'discrete', 'n': 15, 'table': cfg.action_table.tolist()}
@@ -47,14 +50,16 @@ def _run_onnx(path, obs):
 
 def _observations(obs_dim):
     obs = np.random.default_rng(1).normal(2.0, 5.0, size=(1000, obs_dim))
-    obs[:20] *= 100.0  # far outside the normaliser's range: the clip at +-10 matters
+    obs[:20] *= 100.0  # far outside the normaliser's range: a clip at +-10 matters
     return obs
 
 
+@pytest.mark.parametrize('clip', [None, 10.0], ids=['raw', 'clipped'])
 @pytest.mark.parametrize('discrete', [True, False], ids=['discrete', 'box'])
-def test_the_onnx_graph_maps_raw_observations_to_the_torch_policys_output(tmp_path, discrete):
+def test_the_onnx_graph_maps_raw_observations_to_the_torch_policys_output(tmp_path, discrete,
+                                                                          clip):
     ckpt = tmp_path / 'best.pt'
-    policy, rms = _checkpoint(ckpt, discrete)
+    policy, rms = _checkpoint(ckpt, discrete, clip=clip)
     obs = _observations(9)
     with torch.no_grad():
         x = torch.as_tensor(rms.normalize(obs.astype(np.float32)), dtype=torch.float32)
@@ -64,7 +69,8 @@ def test_the_onnx_graph_maps_raw_observations_to_the_torch_policys_output(tmp_pa
                      str(tmp_path / 'p.onnx')]) == 0
     got = _run_onnx(tmp_path / 'p.onnx', obs)
     assert got.shape == expected.shape and got.dtype == np.float32
-    np.testing.assert_allclose(got, expected, atol=ATOL, rtol=RTOL)
+    np.testing.assert_allclose(got[20:], expected[20:], atol=ATOL, rtol=RTOL)
+    np.testing.assert_allclose(got[:20], expected[:20], atol=ATOL if clip else 1e-4, rtol=RTOL)
     action = got.argmax(-1) if discrete else got
     if discrete:
         np.testing.assert_array_equal(action, expected_action)

@@ -10,7 +10,8 @@ axis::
     action (batch, out_dim)   logits over the n discrete actions, or the Gaussian mean (Box)
 
 Inside the graph: the input projection of a censored policy (``meta['input_projection']``),
-the normaliser ``clip((obs - mean) / sqrt(var + 1e-8), -10, 10)``, then the MLP. The
+the normaliser ``(obs - mean) / sqrt(var + 1e-8)`` (clipped to the policy's ``obs_clip``
+where its run set one), then the MLP. The
 deterministic action is ``argmax(action)`` (an index into the action table) or ``action``
 itself. The checkpoint's ``meta`` (task, action table, observation names, network) rides in
 the model's metadata as ``logo_agent.meta`` (JSON), and the Box policy's ``log_std`` as
@@ -28,7 +29,7 @@ from typing import Any, Dict, Optional
 
 from logo_agent.core.fileio import atomic_open
 from logo_agent.core.inference import InferenceError, NumpyPolicy
-from logo_agent.core.policies import mlp, mlp_linears, OBS_CLIP
+from logo_agent.core.policies import mlp, mlp_linears
 import numpy as np
 import torch
 from torch import nn
@@ -62,11 +63,14 @@ class RawObservationPolicy(nn.Module):
         self.projected = policy.projection is not None
         index = policy.projection if self.projected else np.arange(policy.obs_dim)
         self.register_buffer('index', torch.as_tensor(index, dtype=torch.long))
+        self.obs_clip = policy.obs_clip
         self.float().eval()
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         x = torch.index_select(obs, 1, self.index) if self.projected else obs
-        x = torch.clamp((x - self.obs_mean) * self.obs_scale, -OBS_CLIP, OBS_CLIP)
+        x = (x - self.obs_mean) * self.obs_scale
+        if self.obs_clip is not None:
+            x = torch.clamp(x, -self.obs_clip, self.obs_clip)
         return self.net(x)
 
 
