@@ -62,14 +62,14 @@ def test_the_image_follows_the_robot_along_its_path():
     env.reset(seed=3, options={'waypoint': [0.5, 1.0]})
     start = _pixels(env.render(), ORANGE).mean(0)
     for _ in range(20):
-        env.step(12)   # 0.22 m/s straight ahead (+y): 0.44 m up the image
+        env.step(12)   # 0.22 m/s straight ahead (the task's start faces +x): 0.44 m right
     image = env.render()
     moved = _pixels(image, ORANGE).mean(0)
     env.close()
-    # Image rows grow downwards: driving +y moves the robot up by 0.44 m * 256 px / 4.4 m.
-    assert moved[0] < start[0] - 20 and abs(moved[1] - start[1]) < 3
+    # Image columns grow rightwards: driving +x moves the robot by 0.44 m * 256 px / 4.4 m.
+    assert moved[1] > start[1] + 20 and abs(moved[0] - start[0]) < 3
     blue = _pixels(image, np.array([31, 119, 180]))   # the path (tab:blue), behind the robot
-    assert len(blue) > 10 and blue[:, 0].max() > moved[0] + 5
+    assert len(blue) > 10 and blue[:, 1].min() < moved[1] - 5
 
 
 @pytest.mark.parametrize('env_id', ['logo_agent/Waypoint-v0', 'logo_agent/HopperSparse-v5'])

@@ -72,6 +72,24 @@ def test_the_safe_loader_gives_sb3s_own_log_probabilities(waypoint_model):
     assert (theirs > cost.min_log_prob).sum() > len(obs) // 2 and behavior.discrete
 
 
+def _task_observations(n=256, seed=2):
+    """Observations of the task's own states: episode starts and a few random steps on."""
+    env = gymnasium.make('logo_agent/KinematicWaypoint-v0')
+    rng = np.random.default_rng(seed)
+    out = []
+    try:
+        for episode in range(n):
+            obs, _ = env.reset(seed=seed * 1000 + episode)
+            for _ in range(int(rng.integers(0, 20))):
+                obs, _, term, trunc, _ = env.step(int(rng.integers(15)))
+                if term or trunc:
+                    obs, _ = env.reset()
+            out.append(obs)
+    finally:
+        env.close()
+    return np.asarray(out, dtype=np.float32)
+
+
 def _closeness(behavior, checkpoint, obs):
     """Mean KL(pi || pi_b) and mean pi(argmax pi_b) over ``obs``, pi the checkpoint's."""
     with torch.no_grad():
@@ -94,11 +112,12 @@ def test_logo_learns_towards_an_sb3_behavior_policy(waypoint_model, tmp_path):
     assert main(['train', str(config), '--run-dir', str(tmp_path / 'trpo'), '--set',
                  'algorithm.name=trpo', '--set', 'guidance.type=none']) == 0
     behavior, _ = load_sb3_behavior(str(waypoint_model), 3, gymnasium.spaces.Discrete(15))
-    obs = _observations(seed=2)
+    obs = _task_observations()
     kl, favourite = _closeness(behavior, tmp_path / 'logo' / 'checkpoints' / 'latest.pt', obs)
     kl_0, favourite_0 = _closeness(behavior, tmp_path / 'trpo' / 'checkpoints' / 'latest.pt',
                                    obs)
-    # Measured: KL 10.7 against 12.3 nats, pi(argmax pi_b) 0.110 against 0.071 (1/15 = 0.067).
+    # Measured on the task's states: KL 2.56 against 3.58 nats, pi(argmax pi_b) 0.104
+    # against 0.063 (1/15 = 0.067).
     assert kl < kl_0 - 1.0 and favourite > 1.3 * favourite_0, (
         kl, kl_0, favourite, favourite_0)
 
