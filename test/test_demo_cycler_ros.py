@@ -25,7 +25,7 @@ pytestmark = pytest.mark.ros
 #: How long the driver takes to answer a goal it has already reached [s].
 SLOW_STOP = 0.45
 TOLERANCE = 0.05
-GOAL = (0.0, 1.0)
+GOAL = (1.0, 0.0)   # straight ahead of the task's start, the origin facing +x
 
 
 class SlowStopDriver:
@@ -159,5 +159,5 @@ def test_a_late_stop_still_steps_the_sim_before_the_reset(session):
     # step once more at the start pose, and no odom would show it at the goal).
     assert len(between) == 2, between
     (_, _, at_goal), (_, _, at_start) = between
-    assert abs(at_goal[1] - GOAL[1]) <= 2 * TOLERANCE, between
+    assert abs(at_goal[0] - GOAL[0]) <= 2 * TOLERANCE, between
     assert abs(at_start[0]) < 1e-3 and abs(at_start[1]) < 1e-3, between

@@ -1,4 +1,5 @@
 """The ROS backend env against sim nodes in lockstep, in other processes."""
+import math
 import os
 from pathlib import Path
 import subprocess
@@ -56,8 +57,9 @@ def test_check_env_and_reach_a_waypoint_over_ros(sims):
     with warnings.catch_warnings():
         warnings.simplefilter('error')
         check_env(env.unwrapped, skip_render_check=True)
-    obs, info = env.reset(seed=0, options={'waypoint': (0.0, 1.0)})
-    np.testing.assert_allclose(obs, [0.0, -0.5, 0.0], atol=0.01)
+    # The sim starts at the origin facing +x, as the task's frame: (1, 0) is 1 m ahead.
+    obs, info = env.reset(seed=0, options={'waypoint': (1.0, 0.0)})
+    np.testing.assert_allclose(obs, [-0.5, 0.0, 0.0], atol=0.01)
     steps, term, trunc = 0, False, False
     while not (term or trunc):
         obs, reward, term, trunc, info = env.step(FORWARD)
@@ -65,8 +67,8 @@ def test_check_env_and_reach_a_waypoint_over_ros(sims):
     # The same physics in-process takes 44 steps (test_env_robot); lockstep loses none.
     assert term and info['is_success'] and reward == 1.0 and 42 <= steps <= 46
     # Reset through reset_simulation: back at the start.
-    obs, _ = env.reset(seed=1, options={'waypoint': (0.0, 1.0)})
-    np.testing.assert_allclose(obs, [0.0, -0.5, 0.0], atol=0.01)
+    obs, _ = env.reset(seed=1, options={'waypoint': (1.0, 0.0)})
+    np.testing.assert_allclose(obs, [-0.5, 0.0, 0.0], atol=0.01)
     env.close()
 
 
@@ -111,10 +113,13 @@ def test_rollout_steps_two_robots_together_and_resets_finished_episodes(sims):
     term = batch.terminated.numpy()
     assert term[:, 0].any() and term[:, 1].any() and len(finished) >= 2
     for t, i in zip(*np.nonzero(term[:-1])):
-        # The observation after a terminal step is the new episode's first: at the start,
-        # 1 m short of the waypoint line (y - y_w = -1, over G = 2).
+        # Straight ahead (+x) the robot leaves the boundary (x >= G = 2) and misses every
+        # waypoint (x_w <= 1): (x - x_w) / G >= 0.5 at the terminal step. The observation after
+        # it is the new episode's first: at the start, (0 - x_w) / G <= 0.5 and 1 m short of
+        # the waypoint line (y - y_w = -1, over G).
+        assert batch.raw_obs[t, i, 0] >= 0.5 - 0.01
+        assert batch.raw_obs[t + 1, i, 0] <= 0.5 + 0.01
         assert batch.raw_obs[t + 1, i, 1] == pytest.approx(-0.5, abs=0.01)
-        assert batch.raw_obs[t, i, 1] != pytest.approx(-0.5, abs=0.05)
 
 
 def test_trainer_style_copies_claim_distinct_robots(sims):
@@ -145,9 +150,9 @@ def test_missing_robot_times_out_with_a_clear_message(sims):
 
 
 # Short episodes: within 80 random steps some reach the waypoint (terminated) and some run
-# out of time (truncated, 30 steps).
+# out of time (truncated, 30 steps). The start faces +y, so the near waypoints lie ahead.
 SHORT = {'episode_seconds': 3.0, 'waypoint_y': 0.2, 'waypoint_x_range': [-0.2, 0.2],
-         'goal_tolerance': 0.1, 'boundary': 0.4}
+         'goal_tolerance': 0.1, 'boundary': 0.4, 'start_pose': [0.0, 0.0, math.pi / 2]}
 EPISODE_STEPS = 30
 
 

@@ -35,7 +35,7 @@ def fixed_policy(path, action, task='waypoint'):
               (0.01 * rng.normal(size=(15, 8)), bias)]
     meta = {'env_id': 'test', 'task': cfg.name, 'observation': {'dim': dim},
             'action': {'type': 'discrete', 'n': 15, 'table': cfg.action_table.tolist()},
-            'network': {'hidden': [8], 'activation': 'tanh'}}
+            'network': {'hidden': [8], 'activation': 'tanh'}, 'task_frame': cfg.frame}
     NumpyPolicy(layers, 'tanh', np.zeros(dim), np.ones(dim), meta).save_npz(path)
     return str(path)
 

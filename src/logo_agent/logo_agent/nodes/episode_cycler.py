@@ -35,6 +35,11 @@ from std_srvs.srv import Empty
 #: Seconds the lockstep sim must stand still (no fresh odom) before the cycler moves on; a
 #: realtime sim's pause instead.
 QUIET = 0.3
+#: Wall seconds without a step after which a lockstep episode counts as timed out: the policy
+#: node has stopped the robot (the front stop, a stale sensor), and a lockstep sim, which
+#: steps only on a command, would stand still until the episode's time could never run out.
+#: Long enough for a loaded machine's slowest answer to a fresh odom.
+STALL_SECONDS = 10.0
 #: Seconds to wait for the sim to step and settle, after a stop goal or a reset.
 SETTLE_TIMEOUT = 10.0
 
@@ -141,7 +146,8 @@ def cycle(plan_path: str, ros_args: List[str]) -> int:  # noqa: C901 - one linea
                     outcome = 'collision'
                 elif abs(x) >= cfg.boundary or abs(y) >= cfg.boundary:
                     outcome = 'out_of_bounds'
-                elif state['odoms'] - start >= cfg.max_steps:
+                elif state['odoms'] - start >= cfg.max_steps or (
+                        lockstep and time.monotonic() - state['stepped'] >= STALL_SECONDS):
                     outcome = 'timeout'
                 else:
                     return False
