@@ -14,6 +14,7 @@ import argparse
 import json
 import os
 import platform
+import random
 import shutil
 import subprocess
 import sys
@@ -26,12 +27,16 @@ import psutil
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
-def measure(cmd: List[str], env: Dict[str, str]) -> Dict[str, float]:
-    """Run ``cmd``; return its wall time and the CPU time of its process tree."""
+def measure(cmd: List[str], env: Dict[str, str], log: str) -> Dict[str, float]:
+    """Run ``cmd``; return its wall time and the CPU time of its process tree.
+
+    Its output goes to the file ``log``: a pipe nobody reads while it runs fills up with the
+    progress bars and blocks the pipeline.
+    """
     cpu: Dict[int, float] = {}
     t0 = time.monotonic()
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True)
+    stream = open(log, 'w', encoding='utf-8')
+    proc = subprocess.Popen(cmd, env=env, stdout=stream, stderr=subprocess.STDOUT, text=True)
     root = psutil.Process(proc.pid)
     while proc.poll() is None:
         try:
@@ -45,8 +50,10 @@ def measure(cmd: List[str], env: Dict[str, str]) -> Dict[str, float]:
             except psutil.Error:
                 pass
         time.sleep(1.0)
-    out = proc.stdout.read()
     wall = time.monotonic() - t0
+    stream.close()
+    with open(log, encoding='utf-8') as f:
+        out = f.read()
     if proc.returncode != 0:
         raise SystemExit(f'{" ".join(cmd)} failed ({proc.returncode}):\n{out[-3000:]}')
     # The last sample of each process misses at most its last second.
@@ -61,6 +68,9 @@ def main() -> int:
     parser.add_argument('--out', default=os.path.join(HERE, 'results', 'ray_vs_pool.json'))
     args = parser.parse_args()
     env = dict(os.environ, OMP_NUM_THREADS='1', RAY_USAGE_STATS_ENABLED='0')
+    # The network rule: ROS discovery on loopback, a domain of its own.
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
     rows = {}
     for executor in ('local', 'ray'):
         out = os.path.join(args.work, executor)
@@ -69,7 +79,8 @@ def main() -> int:
                '--out', out, '--executor', executor]
         if executor == 'ray':
             cmd += ['--workers', '2']   # the pool's slots, on a cluster of this machine
-        rows[executor] = measure(cmd, env)
+        os.makedirs(args.work, exist_ok=True)
+        rows[executor] = measure(cmd, env, os.path.join(args.work, f'{executor}.log'))
         print(json.dumps({executor: rows[executor]}), flush=True)
     result = {
         'machine': f'{platform.node()} {os.cpu_count()} cores',
