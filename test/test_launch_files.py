@@ -24,6 +24,7 @@ The manifests must name only rosdep keys or workspace packages, never torch, and
 everything the policy node imports on a robot.
 """
 import ast
+import importlib.util
 import os
 from pathlib import Path
 import re
@@ -37,6 +38,12 @@ import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
+# Shared by the tests that read the docs' commands (pytest imports in importlib mode).
+_spec = importlib.util.spec_from_file_location('doc_commands', ROOT / 'test' / 'helpers' /
+                                               'doc_commands.py')
+_doc_module = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_doc_module)
+doc_commands = _doc_module.doc_commands
 INSTALL = ROOT / 'install'
 PACKAGES = ('logo_agent', 'turtlebot_sim', 'demo_recorder')
 EXPECTED_LAUNCH_FILES = {
@@ -524,21 +531,8 @@ def test_the_policy_node_imports_only_what_the_robot_manifests_install():
 
 
 def _doc_commands(path: Path) -> List[List[str]]:
-    """Return the shell commands (as words) of a Markdown file's indented code blocks."""
-    commands, pending = [], ''
-    for line in path.read_text(encoding='utf-8').splitlines():
-        if not line.startswith('    ') or not line.strip():
-            pending = ''
-            continue
-        text = pending + line.strip()
-        if text.endswith('\\'):
-            pending = text[:-1] + ' '
-            continue
-        pending = ''
-        words = shlex.split(text.split(' #')[0])
-        if words[:1] == ['ros2']:
-            commands.append(words)
-    return commands
+    """Return the ``ros2`` commands (as words) of a Markdown file's indented code blocks."""
+    return [words for words in doc_commands(path) if words[:1] == ['ros2']]
 
 
 def test_deploy_doc_names_only_real_parameters_and_launch_arguments():

@@ -13,12 +13,12 @@ command at once, as a Ctrl-C in the terminal of ``ros2 launch`` does, and check 
 base, which holds its last command forever, ends up holding. The policy is started with the
 exact command line docs/DEPLOY.md gives.
 """
+import importlib.util
 import json
 import math
 import os
 from pathlib import Path
 import random
-import shlex
 import signal
 import subprocess
 import sys
@@ -29,6 +29,12 @@ import pytest
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]
+# Shared by the tests that read the docs' commands (pytest imports in importlib mode).
+_spec = importlib.util.spec_from_file_location('doc_commands', ROOT / 'test' / 'helpers' /
+                                               'doc_commands.py')
+_doc_module = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_doc_module)
+doc_commands = _doc_module.doc_commands
 FAKE = Path(__file__).resolve().parent / 'helpers' / 'fake_tb3.py'
 POLICY = ROOT / 'install' / 'logo_agent' / 'lib' / 'logo_agent' / 'policy'
 SENSOR_TIMEOUT = 0.5  # the policy node's default
@@ -290,20 +296,8 @@ STOP_WITHIN = 1.0  # s: the last command the base receives is zero this soon aft
 
 def deploy_commands():
     """Return the ``ros2 run logo_agent policy`` command lines of DEPLOY.md, as words."""
-    commands, pending = [], ''
-    for line in DEPLOY.read_text(encoding='utf-8').splitlines():
-        if not line.startswith('    ') or not line.strip():
-            pending = ''
-            continue
-        text = pending + line.strip()
-        if text.endswith('\\'):
-            pending = text[:-1] + ' '
-            continue
-        pending = ''
-        words = shlex.split(text.split(' #')[0])
-        if words[:4] == ['ros2', 'run', 'logo_agent', 'policy'] and '--ros-args' in words:
-            commands.append(words[4:])
-    return commands
+    return [words[4:] for words in doc_commands(DEPLOY)
+            if words[:4] == ['ros2', 'run', 'logo_agent', 'policy'] and '--ros-args' in words]
 
 
 def deploy_policy_args(through_mux):
