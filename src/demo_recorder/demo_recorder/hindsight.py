@@ -388,19 +388,26 @@ def in_frame(pose: Sequence[float], point: Sequence[float]) -> Tuple[float, floa
     return c * dx + s * dy, -s * dx + c * dy
 
 
-def at_goal(start: Sequence[float], goal: Sequence[float], point: Sequence[float],
-            tolerance: float, cone: Tuple[float, float] = (math.pi / 2, math.pi / 4),
-            start_yaw: float = 0.0) -> bool:
+def success_frame(start: Sequence[float], goal: Sequence[float], rules: 'HindsightRules'
+                  ) -> Tuple[float, float, float]:
+    """Return the pose whose axes a piece's success square lies along (see :func:`at_goal`).
+
+    A piece of a drive is an episode starting at the pose ``start``; its task frame is
+    anchored at :func:`cone_anchor` (the task's waypoint cone, ``rules.reach_bearing`` +-
+    ``rules.cone_half_width``) and turned by the task's start heading ``rules.start_yaw``.
+    """
+    anchor = cone_anchor(start, goal, (rules.reach_bearing, rules.cone_half_width))
+    return float(anchor[0]), float(anchor[1]), float(anchor[2]) - float(rules.start_yaw)
+
+
+def at_goal(frame: Sequence[float], goal: Sequence[float], point: Sequence[float],
+            tolerance: float) -> bool:
     """Return whether ``point`` passes the task's success test for ``goal``.
 
     The task (``logo_agent.tasks.task``) ends an episode in success when the robot is within
-    ``tolerance`` of its waypoint on each axis of the task frame: a square, not a circle. A
-    piece of a drive is an episode starting at the pose ``start``; its task frame is anchored
-    at :func:`cone_anchor` (``cone``: the task's waypoint cone) with the task's start heading
-    ``start_yaw``, so the square is taken along that frame's axes.
+    ``tolerance`` of its waypoint on each axis of the task frame: a square, not a circle,
+    along the axes of ``frame`` (:func:`success_frame`).
     """
-    anchor = cone_anchor(start, goal, cone)
-    frame = (anchor[0], anchor[1], anchor[2] - float(start_yaw))
     goal_ahead, goal_left = in_frame(frame, goal[:2])
     ahead, left = in_frame(frame, point[:2])
     return abs(goal_ahead - ahead) <= tolerance and abs(goal_left - left) <= tolerance
@@ -516,6 +523,7 @@ def segment_drive(odoms: Sequence[OdomSample], rules: HindsightRules,
             reasons: Dict[str, int] = {}
             last_time = -math.inf
             goal_pose = odoms[goal].pose
+            frame = success_frame(odoms[start].pose, goal_pose, rules)
             for sample in odoms[start:goal]:
                 why = None
                 if sample.time - last_time < THIN_FRACTION * rules.sample_period:
@@ -527,8 +535,7 @@ def segment_drive(odoms: Sequence[OdomSample], rules: HindsightRules,
                 elif rules.needs_scan and (sample.scan is None
                                            or sample.scan_age > rules.scan_timeout):
                     why = 'scan stale'
-                elif at_goal(odoms[start].pose, goal_pose, sample.pose, rules.goal_tolerance,
-                             (rules.reach_bearing, rules.cone_half_width), rules.start_yaw):
+                elif at_goal(frame, goal_pose, sample.pose, rules.goal_tolerance):
                     why = 'at the goal'
                 if why is None:
                     kept.append(sample)
