@@ -1,8 +1,9 @@
 """Frozen configuration dataclasses, filled from YAML (``config/experiments/*.yaml``).
 
-``load_config(path, overrides)`` reads a YAML file, applies ``key.sub=value`` overrides (values
-parsed as YAML), and builds ``ExperimentConfig``. An unknown key, a wrong type or an invalid
-value raises ``ConfigError`` whose one-line message names the key and the file.
+``load_config(path, overrides)`` reads a YAML file, merges in the file it names as ``base:``
+(and that file's base, ...), applies ``key.sub=value`` overrides (values parsed as YAML), and
+builds ``ExperimentConfig``. An unknown key, a wrong type or an invalid value raises
+``ConfigError`` whose one-line message names the key and the file that gave it.
 """
 import dataclasses
 import os
@@ -446,10 +447,14 @@ def apply_overrides(data: Dict[str, Any], overrides: Sequence[str]) -> Dict[str,
     return data
 
 
-def load_config(path: str, overrides: Sequence[str] = ()) -> ExperimentConfig:
-    """Load an experiment YAML file; errors name the key and the file."""
-    if not os.path.isfile(path):
-        raise ConfigError(f'{path}: no such config file')
+#: The key naming the file an experiment file inherits from (relative to the file).
+BASE_KEY = 'base'
+#: A key path (``('guidance', 'path')``) -> the file that gave its value.
+Origins = Dict[Tuple[str, ...], str]
+
+
+def _read_mapping(path: str) -> Dict[str, Any]:
+    """Return one YAML file's top-level mapping; ConfigError naming the file otherwise."""
     try:
         with open(path, 'r', encoding='utf-8') as f:
             data = yaml.safe_load(f) or {}
@@ -459,10 +464,16 @@ def load_config(path: str, overrides: Sequence[str] = ()) -> ExperimentConfig:
         raise ConfigError(f'{path}: not valid YAML{where}') from None
     if not isinstance(data, dict):
         raise ConfigError(f'{path}: top level must be a mapping')
+    return data
+
+
+def _file_relative_paths(data: Dict[str, Any], path: str) -> None:
+    """Make the file's own guidance paths absolute against the file's directory (in place).
+
+    A file's own paths are relative to the file, found or not (so a missing one is reported
+    where the file means it); ``--set`` paths are resolved later by ``resolve_paths``.
+    """
     base = os.path.dirname(os.path.abspath(path))
-    # A file's own paths are relative to the file, found or not (so a missing one is reported
-    # where the file means it); --set paths are resolved below, relative to the working
-    # directory unless only the file's directory has them.
     guidance = data.get('guidance')
     if isinstance(guidance, dict):
         for name in ('checkpoint', 'path'):
@@ -470,12 +481,90 @@ def load_config(path: str, overrides: Sequence[str] = ()) -> ExperimentConfig:
             if isinstance(value, str) and value and not os.path.isabs(value) and not \
                     value.startswith(DATASET_PREFIXES):
                 guidance[name] = os.path.normpath(os.path.join(base, value))
+
+
+def _merge(into: Dict[str, Any], data: Mapping[str, Any], path: str, origins: Origins,
+           prefix: Tuple[str, ...] = ()) -> None:
+    """Deep-merge ``data`` (from ``path``) into ``into``: mappings merge, anything else replaces."""
+    for key, value in data.items():
+        here = prefix + (str(key),)
+        if isinstance(value, dict) and isinstance(into.get(key), dict):
+            origins.setdefault(here, path)
+            _merge(into[key], value, path, origins, here)
+        else:
+            into[key] = value
+            _claim(origins, here, path)
+
+
+def _claim(origins: Origins, key: Tuple[str, ...], path: str) -> None:
+    """Record that ``path`` gave ``key`` its whole value (what was under it is gone)."""
+    for known in [k for k in origins if k[:len(key)] == key]:
+        del origins[known]
+    origins[key] = path
+
+
+def read_experiment(path: str, _chain: Tuple[str, ...] = ()) -> Tuple[Dict[str, Any], Origins]:
+    """Return an experiment file's data with its ``base:`` chain merged in, and each key's file.
+
+    ``base: other.yaml`` (relative to the file) names a file whose keys this one inherits:
+    mappings merge key by key, every other value (a list included) replaces the base's.
+    A missing base and a cycle of bases are one-line ConfigErrors naming the file.
+    """
+    real = os.path.realpath(path)
+    if real in _chain:
+        names = ' -> '.join(os.path.basename(p) for p in _chain + (real,))
+        raise ConfigError(f'{path}: base: the files inherit from each other ({names}); '
+                          'remove one of the base: keys')
+    data = _read_mapping(path)
+    _file_relative_paths(data, path)
+    base = data.pop(BASE_KEY, None)
+    merged: Dict[str, Any] = {}
+    origins: Origins = {}
+    if base is not None:
+        if not isinstance(base, str) or not base:
+            raise ConfigError(f'{BASE_KEY}: must be the path of another experiment file, got '
+                              f'{base!r} (in {path})')
+        base_path = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(path)), base))
+        if not os.path.isfile(base_path):
+            raise ConfigError(f'{BASE_KEY}: no such config file {base_path} (in {path}; '
+                              'the base is relative to the file that names it)')
+        merged, origins = read_experiment(base_path, _chain + (real,))
+    _merge(merged, data, path, origins)
+    return merged, origins
+
+
+def _origin_of(message: str, origins: Origins, default: str) -> str:
+    """Return the file that gave the key an error message starts with (``key: ...``)."""
+    key = message.split(': ', 1)[0]
+    parts = tuple(part.split('[', 1)[0] for part in key.split('.'))
+    while parts:
+        if parts in origins:
+            return origins[parts]
+        parts = parts[:-1]
+    return default
+
+
+def load_config(path: str, overrides: Sequence[str] = ()) -> ExperimentConfig:
+    """Load an experiment YAML file (and its ``base:`` chain); errors name the key and the file.
+
+    The file named is the one that gave the offending key its value: the experiment file, or
+    the base it inherits the key from (a ``--set`` key, or one left at its default: the
+    experiment file).
+    """
+    if not os.path.isfile(path):
+        raise ConfigError(f'{path}: no such config file')
+    data, origins = read_experiment(path)
+    for item in overrides:  # a --set key is the experiment file's
+        _claim(origins, tuple(item.split('=', 1)[0].strip().split('.')), path)
     try:
         data = apply_overrides(data, overrides)
         cfg = from_dict(ExperimentConfig, data)
     except ConfigError as exc:
-        raise ConfigError(f'{exc} (in {path})') from None
-    return resolve_paths(cfg, base)
+        where = _origin_of(str(exc), origins, path)
+        if os.path.abspath(where) != os.path.abspath(path):
+            where = f'{where}, the base of {path}'
+        raise ConfigError(f'{exc} (in {where})') from None
+    return resolve_paths(cfg, os.path.dirname(os.path.abspath(path)))
 
 
 def resolve_paths(cfg: ExperimentConfig, base: str) -> ExperimentConfig:
