@@ -5,15 +5,9 @@
 # 0.025; damping 1e-4), augmented with the demonstrations at weight lambda_0 lambda_1^k
 # (0.01, 0.95). Network, gamma, GAE lambda, value fit and batch are the paper's table, as
 # for every method. Full state only.
+base: base/mujoco_halfcheetah.yaml
 name: halfcheetah_dapg
-env:
-  id: SparseHalfCheetah-v5
-  eval_id: HalfCheetah-v5
-  num_envs: 8
 algorithm:
-  # float64, as the authors' code: with float32 every method learns slower on delayed IDP
-  # (benchmarks/results/update_value_iters.md); --set algorithm.dtype=float32 for speed.
-  dtype: float64
   name: dapg
   max_kl: 0.025
   damping: 1.0e-4
@@ -22,11 +16,3 @@ algorithm:
   bc_std: demonstrations
   bc_epochs: 5
   bc_batch_size: 32
-guidance:
-  type: demonstrations
-  path: ../../data/mujoco_demos/HalfCheetah.npz
-train:
-  iterations: 2500
-  batch_size: 20000
-  eval_every: 5
-  eval_episodes: 5

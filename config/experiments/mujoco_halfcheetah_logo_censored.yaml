@@ -1,26 +1,7 @@
 # LOGO with censored demonstrations: the discriminator sees o(s) = the first 14 observation
 # entries (paper, section 6.1 setting 2). Paper, table "Hyperparameters": delta_0 0.2 (complete) / 0.1 (incomplete), alpha 0.95, K_delta 50, batch 20000.
+base: mujoco_halfcheetah_logo.yaml
 name: halfcheetah_logo_censored
-env:
-  id: SparseHalfCheetah-v5
-  eval_id: HalfCheetah-v5
-  num_envs: 8
-algorithm:
-  # float64, as the authors' code: with float32 every method learns slower on delayed IDP
-  # (benchmarks/results/update_value_iters.md); --set algorithm.dtype=float32 for speed.
-  dtype: float64
-  name: logo
 guidance:
-  type: demonstrations
-  # Measured without the absorbing state (termination here is falling; .npz without ends).
-  absorbing: false
-  path: ../../data/mujoco_demos/HalfCheetah.npz
   projection: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]
   delta_0: 0.1
-  alpha: 0.95
-  k_delta: 50
-train:
-  iterations: 2500
-  batch_size: 20000
-  eval_every: 5
-  eval_episodes: 5

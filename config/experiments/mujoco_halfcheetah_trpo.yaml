@@ -1,18 +1,8 @@
 # TRPO on the sparse reward, no guidance (the paper's TRPO baseline).
+base: base/mujoco_halfcheetah.yaml
 name: halfcheetah_trpo
-env:
-  id: SparseHalfCheetah-v5
-  eval_id: HalfCheetah-v5
-  num_envs: 8
 algorithm:
-  # float64, as the authors' code: with float32 every method learns slower on delayed IDP
-  # (benchmarks/results/update_value_iters.md); --set algorithm.dtype=float32 for speed.
-  dtype: float64
   name: trpo
 guidance:
   type: none
-train:
-  iterations: 2500
-  batch_size: 20000
-  eval_every: 5
-  eval_episodes: 5
+  path: null

@@ -1,19 +1,14 @@
 # Expert: TRPO on the dense reward. snapshot_every keeps partially trained policies
 # (behavior policy candidates for `logo demos`).
+base: base/mujoco_hopper.yaml
 name: hopper_expert_trpo
 env:
   id: Hopper-v5
-  num_envs: 8
+  eval_id: null
 algorithm:
-  # float64, as the authors' code: with float32 every method learns slower on delayed IDP
-  # (benchmarks/results/update_value_iters.md); --set algorithm.dtype=float32 for speed.
-  dtype: float64
   name: trpo
 guidance:
   type: none
+  path: null
 train:
-  iterations: 1500  # the authors' code (max_iter_num 1500; the paper gives no count)
-  batch_size: 20000
-  eval_every: 5
-  eval_episodes: 5
   snapshot_every: 25

@@ -1,21 +1,8 @@
 # GAIL: TRPO generator on the reward -log(1 - B(s, a)); environment reward unused.
+base: base/mujoco_hopper.yaml
 name: hopper_gail
-env:
-  id: SparseHopper-v5
-  eval_id: Hopper-v5
-  num_envs: 8
 algorithm:
-  # float64, as the authors' code: with float32 every method learns slower on delayed IDP
-  # (benchmarks/results/update_value_iters.md); --set algorithm.dtype=float32 for speed.
-  dtype: float64
   name: gail
 guidance:
-  type: demonstrations
   # Measured without the absorbing state (termination here is falling; .npz without ends).
   absorbing: false
-  path: ../../data/mujoco_demos/Hopper.npz
-train:
-  iterations: 1500  # the authors' code (max_iter_num 1500; the paper gives no count)
-  batch_size: 20000
-  eval_every: 5
-  eval_episodes: 5

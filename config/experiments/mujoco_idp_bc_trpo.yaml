@@ -1,19 +1,5 @@
 # BC-TRPO: behavior cloning warm start, then TRPO on the sparse reward.
+base: base/mujoco_idp.yaml
 name: idp_bc_trpo
-env:
-  id: DelayedInvertedDoublePendulum-v5
-  eval_id: InvertedDoublePendulum-v5
-  num_envs: 5
 algorithm:
-  # float64, as the authors' code: with float32 every method learns slower on delayed IDP
-  # (benchmarks/results/update_value_iters.md); --set algorithm.dtype=float32 for speed.
-  dtype: float64
   name: bc_trpo
-guidance:
-  type: demonstrations
-  path: ../../benchmarks/results/idp_behavior_demos.npz
-train:
-  iterations: 40
-  batch_size: 5000
-  eval_every: 1
-  eval_episodes: 5

@@ -1,25 +1,12 @@
 # LOGO, sparse InvertedDoublePendulum-v5, demonstrations from our behavior policy (benchmarks/results/idp_behavior_demos.npz).
 # Paper, table "Hyperparameters": delta_0 0.2 (complete) / 0.1 (incomplete), alpha 0.9, K_delta 5, batch 5000.
+base: base/mujoco_idp.yaml
 name: idp_logo
-env:
-  id: DelayedInvertedDoublePendulum-v5
-  eval_id: InvertedDoublePendulum-v5
-  num_envs: 5
 algorithm:
-  # float64, as the authors' code: with float32 every method learns slower on delayed IDP
-  # (benchmarks/results/update_value_iters.md); --set algorithm.dtype=float32 for speed.
-  dtype: float64
   name: logo
 guidance:
-  type: demonstrations
   # Measured without the absorbing state (termination here is falling; .npz without ends).
   absorbing: false
-  path: ../../benchmarks/results/idp_behavior_demos.npz
   delta_0: 0.2
   alpha: 0.9
   k_delta: 5
-train:
-  iterations: 40
-  batch_size: 5000
-  eval_every: 1
-  eval_episodes: 5

@@ -1,21 +1,8 @@
 # POfD: environment reward + lambda * -log(1 - B(s, a)).
+base: base/mujoco_walker2d.yaml
 name: walker2d_pofd
-env:
-  id: SparseWalker2d-v5
-  eval_id: Walker2d-v5
-  num_envs: 8
 algorithm:
-  # float64, as the authors' code: with float32 every method learns slower on delayed IDP
-  # (benchmarks/results/update_value_iters.md); --set algorithm.dtype=float32 for speed.
-  dtype: float64
   name: pofd
 guidance:
-  type: demonstrations
   # Measured without the absorbing state (termination here is falling; .npz without ends).
   absorbing: false
-  path: ../../data/mujoco_demos/Walker2d.npz
-train:
-  iterations: 1500
-  batch_size: 20000
-  eval_every: 5
-  eval_episodes: 5
