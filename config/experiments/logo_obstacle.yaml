@@ -18,13 +18,8 @@ guidance:
   projection: [0, 1, 2]
   delta_0: 0.008
   alpha: 0.9
-  # Guidance by pi_b (the paper's setting). With guidance.type demonstrations pass
-  # --set guidance.k_delta=30 (the pipeline does): the sparse return rises from about -0.7 to
-  # 0 in the first iterations as the policy stops colliding by staying put, each rise decays
-  # delta_k, and with K_delta 5 it is down to about 0.001 by iteration 30, before the
-  # discriminator has taught the drive to the goal. LOGO from the censored bag, seeds 0-2, 80 iterations,
-  # 100 evaluation episodes: K_delta 5: 37% +- 20 argmax, 72% +- 6 sampled success;
-  # K_delta 30: 55% +- 10 argmax, 93% +- 3 sampled, 4% +- 3 sampled collisions.
+  # Guidance by pi_b (the paper's setting). From demonstrations: logo_obstacle_demos.yaml,
+  # with K_delta 30 (it says why).
   k_delta: 5
   # With guidance.type demonstrations (the discriminator B): episodes end on reaching the
   # waypoint, so C = -log B >= 0 (the paper's form); log(1 - B) <= 0 would be a survival

@@ -34,9 +34,7 @@ guidance:
   # 100%. reached: 100% / 98% argmax, 100% / 100% sampled).
   demo_episodes: reached
 train:
-  # From bags, pass --set train.iterations=120 (the paper preset does): at 60 the argmax of
-  # one seed in three still misses far-left waypoints (76%); at 120 every seed measured
-  # reached 100% (src/logo_agent/README.md, "How long LOGO from bags trains").
+  # From bags: logo_waypoint_demos.yaml, which trains 120 iterations (it says why).
   iterations: 60
   batch_size: 2048
   eval_every: 1

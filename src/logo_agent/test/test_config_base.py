@@ -103,7 +103,7 @@ def test_a_missing_base_is_named(tmp_path):
 
 def test_a_base_that_is_not_a_path_is_refused(tmp_path):
     child = write(tmp_path, 'c.yaml', 'base: [a.yaml]\n')
-    assert one_line_error(child).startswith("base: must be the path of another experiment "
+    assert one_line_error(child).startswith('base: must be the path of another experiment '
                                             "file, got ['a.yaml']")
 
 
@@ -125,3 +125,10 @@ def test_an_invalid_base_file_is_named(tmp_path):
     base = write(tmp_path, 'a.yaml', 'train: [\n')
     child = write(tmp_path, 'c.yaml', 'base: a.yaml\n')
     assert one_line_error(child).startswith(f'{base}: not valid YAML')
+
+
+def test_a_key_no_file_sets_is_reported_in_the_experiment_file(tmp_path):
+    write(tmp_path, 'a.yaml', BASE)
+    child = write(tmp_path, 'c.yaml', 'base: a.yaml\nguidance: {type: demonstrations}\n')
+    text = one_line_error(child)
+    assert text.startswith('guidance.path: is required') and text.endswith(f'(in {child})')

@@ -16,7 +16,7 @@ import os
 from pathlib import Path
 from typing import Any, Dict
 
-from logo_agent.core.config import load_config, to_dict
+from logo_agent.core.config import ConfigError, load_config, to_dict
 from logo_agent.experiments import plan
 import pytest
 
@@ -68,3 +68,44 @@ def test_a_shipped_experiment_resolves_to_its_frozen_config(name):
 @pytest.mark.parametrize('key', sorted(FROZEN_RUNS))
 def test_a_pipeline_run_resolves_to_its_frozen_config(key):
     assert run_dict(*key.split('/')) == FROZEN_RUNS[key]
+
+
+#: What run_overrides sets on every run of the pipeline, whatever its method: the run's name
+#: and seed, and how it evaluates and plots (once, at its end).
+RUN_KEYS = (('name',), ('train', 'seed'), ('train', 'eval_every'), ('train', 'eval_worker'),
+            ('train', 'plot_interval'), ('algorithm', 'overlap_value_fits'))
+
+
+def without_run_keys(data: Dict[str, Any]) -> Dict[str, Any]:
+    data = json.loads(json.dumps(data))
+    for path in RUN_KEYS:
+        node = data
+        for part in path[:-1]:
+            node = node[part]
+        node.pop(path[-1])
+    return data
+
+
+@pytest.mark.parametrize('task', ['waypoint', 'obstacle'])
+def test_a_bag_recipe_resolves_to_the_paper_pipelines_logo_demos_run(task):
+    """``logo train logo_TASK_demos.yaml --set guidance.path=BAG`` trains as the pipeline does."""
+    recipe = EXPERIMENTS_DIR / f'logo_{task}_demos.yaml'
+    mine = to_dict(load_config(str(recipe), [f'guidance.path={BAGS}']))
+    assert mine['guidance']['type'] == 'demonstrations' and mine['guidance']['checkpoint'] is None
+    assert without_run_keys(mine) == without_run_keys(run_dict('paper', task, 'logo_demos'))
+
+
+def test_the_bag_recipes_carry_the_settings_bags_need():
+    waypoint = load_config(str(EXPERIMENTS_DIR / 'logo_waypoint_demos.yaml'),
+                           [f'guidance.path={BAGS}'])
+    obstacle = load_config(str(EXPERIMENTS_DIR / 'logo_obstacle_demos.yaml'),
+                           [f'guidance.path={BAGS}'])
+    assert waypoint.train.iterations == 120 and obstacle.guidance.k_delta == 30
+    assert waypoint.guidance.path == obstacle.guidance.path == str(BAGS)
+
+
+def test_a_bag_recipe_without_a_bag_says_how_to_give_one():
+    with pytest.raises(ConfigError) as err:
+        load_config(str(EXPERIMENTS_DIR / 'logo_waypoint_demos.yaml'))
+    assert 'guidance.path: is required' in str(err.value)
+    assert '--set guidance.path=' in str(err.value) and '\n' not in str(err.value)

@@ -270,7 +270,8 @@ class GuidanceConfig:
                      'is required when guidance.type is policy')
         if self.type == 'demonstrations':
             _require(bool(self.path), 'guidance.path',
-                     'is required when guidance.type is demonstrations')
+                     'is required when guidance.type is demonstrations: a bag, an .npz or '
+                     'minari:DATASET_ID, e.g. --set guidance.path=demos/my_bag')
         _require(self.delta_0 >= 0.0, 'guidance.delta_0', 'must be >= 0')
         _require(0.0 < self.alpha <= 1.0, 'guidance.alpha', 'must be in (0, 1]')
         _require(self.k_delta >= -1, 'guidance.k_delta', 'must be >= -1')
@@ -449,7 +450,8 @@ def apply_overrides(data: Dict[str, Any], overrides: Sequence[str]) -> Dict[str,
 
 #: The key naming the file an experiment file inherits from (relative to the file).
 BASE_KEY = 'base'
-#: A key path (``('guidance', 'path')``) -> the file that gave its value.
+#: A key path (``('guidance', 'path')``) -> the file that gave its value (mappings merged
+#: from several files have no entry: their keys do).
 Origins = Dict[Tuple[str, ...], str]
 
 
@@ -485,11 +487,10 @@ def _file_relative_paths(data: Dict[str, Any], path: str) -> None:
 
 def _merge(into: Dict[str, Any], data: Mapping[str, Any], path: str, origins: Origins,
            prefix: Tuple[str, ...] = ()) -> None:
-    """Deep-merge ``data`` (from ``path``) into ``into``: mappings merge, anything else replaces."""
+    """Deep-merge ``data`` (from ``path``) into ``into``: mappings merge, other values replace."""
     for key, value in data.items():
         here = prefix + (str(key),)
-        if isinstance(value, dict) and isinstance(into.get(key), dict):
-            origins.setdefault(here, path)
+        if isinstance(value, dict) and isinstance(into.setdefault(key, {}), dict):
             _merge(into[key], value, path, origins, here)
         else:
             into[key] = value
@@ -534,7 +535,11 @@ def read_experiment(path: str, _chain: Tuple[str, ...] = ()) -> Tuple[Dict[str, 
 
 
 def _origin_of(message: str, origins: Origins, default: str) -> str:
-    """Return the file that gave the key an error message starts with (``key: ...``)."""
+    """Return the file that gave the key an error message starts with (``key: ...``).
+
+    That is the file that set the key, or the value it lies in; ``default`` for a key that
+    no file set (left at its default).
+    """
     key = message.split(': ', 1)[0]
     parts = tuple(part.split('[', 1)[0] for part in key.split('.'))
     while parts:

@@ -19,6 +19,8 @@ NO_GUIDANCE = ['guidance.type=none', 'guidance.checkpoint=null', 'guidance.proje
 DAPG = ['algorithm.name=dapg', 'algorithm.max_kl=0.025', 'algorithm.damping=1.0e-4',
         'algorithm.bc_epochs=5', 'algorithm.bc_batch_size=32']
 # Overrides of each method over its task's base experiment (LOGO with the known pi_b).
+# config/experiments/logo_{waypoint,obstacle}_demos.yaml carry what the logo_demos runs of
+# the paper preset get, for `logo train` from a user's bags (a test holds them equal).
 METHODS: Dict[str, Dict[str, List[str]]] = {
     'waypoint': {
         'logo': [],
@@ -33,7 +35,7 @@ METHODS: Dict[str, Dict[str, List[str]]] = {
     'obstacle': {
         'logo': [],
         # The discriminator needs guidance for longer than pi_b's K_delta of 5 before the
-        # decay rule starts (experiments/logo_obstacle.yaml says why).
+        # decay rule starts (experiments/logo_obstacle_demos.yaml says why).
         'logo_demos': DEMOS + ['guidance.k_delta=30'],
         'trpo': ['algorithm.name=trpo'] + NO_GUIDANCE,
         'gail': ['algorithm.name=gail'] + DEMOS,

@@ -1,0 +1,14 @@
+# LOGO on waypoint tracking from recorded demonstrations (demo_recorder bags, an .npz or a
+# Minari dataset) instead of the behavior policy: the discriminator B guides (C = -log B,
+# logo_waypoint.yaml says why). The pipeline's `logo_demos` runs get these settings.
+#   logo train config/experiments/logo_waypoint_demos.yaml --set guidance.path=BAG
+base: logo_waypoint.yaml
+name: logo_waypoint_demos
+guidance:
+  type: demonstrations
+  checkpoint: null
+train:
+  # At 60 iterations the argmax of one seed in three still misses far-left waypoints (76%);
+  # at 120 every seed measured reached 100% (src/logo_agent/README.md, "How long LOGO from
+  # bags trains").
+  iterations: 120
