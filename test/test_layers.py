@@ -38,7 +38,7 @@ ROS_MODULES = {
     'logo_agent.envs.ros',
     'turtlebot_sim.sim_node',
     'demo_recorder.record_node', 'demo_recorder.replay_node',
-    'demo_recorder.rosargs',        # the nodes' command line (rcl parses --ros-args)
+    'demo_recorder.node_skeleton',  # what every node shares (rcl parses --ros-args)
 }
 ROS_PREFIXES = ('logo_agent.nodes.',)
 ROS_TOP_LEVEL = {'rclpy', 'builtin_interfaces', 'geometry_msgs', 'nav_msgs', 'sensor_msgs',

@@ -10,6 +10,7 @@
   <!-- demo_recorder.reader (which the policy node imports for its yaw helper) needs numpy
        and PyYAML only. -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>

@@ -7,8 +7,8 @@ or exit 3 after TIMEOUT seconds.
 import sys
 import time
 
+from demo_recorder.node_skeleton import run_node
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
@@ -17,42 +17,37 @@ QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 
 
 def talk(topic: str, text: str) -> int:
-    node = rclpy.create_node('chatter_talker')
-    publisher = node.create_publisher(String, topic, QOS)
-    node.create_timer(0.05, lambda: publisher.publish(String(data=text)))
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-    return 0
+    def make_node():
+        node = rclpy.create_node('chatter_talker')
+        publisher = node.create_publisher(String, topic, QOS)
+        node.create_timer(0.05, lambda: publisher.publish(String(data=text)))
+        return node
+    return run_node('chatter', make_node, sys.argv)
 
 
 def listen(topic: str, timeout: float) -> int:
-    node = rclpy.create_node('chatter_listener')
     received = []
-    node.create_subscription(String, topic, lambda msg: received.append(msg.data), QOS)
-    deadline = time.monotonic() + timeout
-    try:
+
+    def make_node():
+        node = rclpy.create_node('chatter_listener')
+        node.create_subscription(String, topic, lambda msg: received.append(msg.data), QOS)
+        return node
+
+    def wait(node) -> int:
+        deadline = time.monotonic() + timeout
         while not received and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.1)
-    finally:
-        node.destroy_node()
-    if not received:
-        return 3
-    print(received[0], flush=True)
-    return 0
+        if not received:
+            return 3
+        print(received[0], flush=True)
+        return 0
+    return run_node('chatter', make_node, sys.argv, spin=wait)
 
 
 def main() -> int:
-    rclpy.init()
-    try:
-        if sys.argv[1] == 'talk':
-            return talk(sys.argv[2], sys.argv[3])
-        return listen(sys.argv[2], float(sys.argv[3]))
-    finally:
-        rclpy.try_shutdown()
+    if sys.argv[1] == 'talk':
+        return talk(sys.argv[2], sys.argv[3])
+    return listen(sys.argv[2], float(sys.argv[3]))
 
 
 if __name__ == '__main__':

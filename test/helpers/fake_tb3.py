@@ -42,13 +42,13 @@ import sys
 import threading
 import time
 
+from demo_recorder.node_skeleton import node_args, run_node
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data, QoSProfile
-from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Trigger
 
@@ -105,6 +105,18 @@ class FakeTurtleBot3:
         self.scan_pub = self.lidar.create_publisher(LaserScan, 'scan', qos_profile_sensor_data)
         self.lidar.create_timer(SCAN_PERIOD, self.on_scan_timer)
         self.base.create_timer(0.05, self.report)
+        self.executor = SingleThreadedExecutor()
+        for node in (self.base, self.drive, self.lidar):
+            self.executor.add_node(node)
+
+    def spin(self) -> None:
+        self.executor.spin()
+
+    def destroy_node(self) -> None:
+        """Shut the executor down and destroy the three nodes (run_node's last step)."""
+        self.executor.shutdown()
+        for node in (self.base, self.drive, self.lidar):
+            node.destroy_node()
 
     # -- turtlebot3_node ----------------------------------------------------------------
     def on_cmd(self, msg) -> None:
@@ -231,27 +243,17 @@ def main() -> int:
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--reset-sleep', type=float, default=5.0,
                         help='s the reset service blocks the executor (turtlebot3_node: 5)')
-    args = parser.parse_args(remove_ros_args(sys.argv)[1:])
-    rclpy.init(args=sys.argv)
-    robot = FakeTurtleBot3(args)
+    args = parser.parse_args(node_args('fake_tb3', sys.argv))
 
-    def freeze_odom(signum, frame) -> None:
-        with robot.lock:
-            robot.odom_on = False
-    signal.signal(signal.SIGUSR1, freeze_odom)
-    executor = SingleThreadedExecutor()
-    for node in (robot.base, robot.drive, robot.lidar):
-        executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        for node in (robot.base, robot.drive, robot.lidar):
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    def make_robot() -> FakeTurtleBot3:
+        robot = FakeTurtleBot3(args)
+
+        def freeze_odom(signum, frame) -> None:
+            with robot.lock:
+                robot.odom_on = False
+        signal.signal(signal.SIGUSR1, freeze_odom)
+        return robot
+    return run_node('fake_tb3', make_robot, sys.argv, spin=FakeTurtleBot3.spin)
 
 
 if __name__ == '__main__':

@@ -9,11 +9,10 @@ pub`` it dies with the default handlers: SIGINT, SIGTERM and SIGHUP end it at on
 import argparse
 import sys
 
+from demo_recorder.node_skeleton import node_args, run_node
 from geometry_msgs.msg import Twist, TwistStamped
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSProfile
-from rclpy.utilities import remove_ros_args
 
 
 def main() -> int:
@@ -22,26 +21,22 @@ def main() -> int:
     parser.add_argument('--rate', type=float, default=10.0)
     parser.add_argument('--node-name', default='ros2cli_pub')
     parser.add_argument('--twist', action='store_true')
-    args = parser.parse_args(remove_ros_args(sys.argv)[1:])
-    rclpy.init(args=sys.argv)
-    node = rclpy.create_node(args.node_name)
+    args = parser.parse_args(node_args('topic_pub_standin', sys.argv))
     msg_type = Twist if args.twist else TwistStamped
-    pub = node.create_publisher(msg_type, args.topic, QoSProfile(depth=1))
 
-    def tick() -> None:
-        msg = msg_type()
-        if not args.twist:
-            msg.header.stamp = node.get_clock().now().to_msg()
-        pub.publish(msg)
-    node.create_timer(1.0 / args.rate, tick)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    def make_node():
+        node = rclpy.create_node(args.node_name)
+        pub = node.create_publisher(msg_type, args.topic, QoSProfile(depth=1))
+
+        def tick() -> None:
+            msg = msg_type()
+            if not args.twist:
+                msg.header.stamp = node.get_clock().now().to_msg()
+            pub.publish(msg)
+        node.create_timer(1.0 / args.rate, tick)
+        return node
+    # rclpy's own handlers, and SIGHUP's default: each of the three ends it at once.
+    return run_node('topic_pub_standin', make_node, sys.argv)
 
 
 if __name__ == '__main__':

@@ -28,9 +28,8 @@ import sys
 import time
 from typing import List
 
+from demo_recorder.node_skeleton import run_node
 from geometry_msgs.msg import Twist, TwistStamped
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from std_msgs.msg import Bool
@@ -127,17 +126,9 @@ class TwistMux(Node):
 
 
 def main() -> int:
-    rclpy.init(args=sys.argv)  # rclpy's handlers: SIGINT and SIGTERM shut down at once
     signal.signal(signal.SIGHUP, signal.SIG_DFL)  # rclcpp installs none: the process dies
-    node = TwistMux()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # rclpy's handlers: SIGINT and SIGTERM shut down at once.
+    return run_node('twist_mux', TwistMux, sys.argv)
 
 
 if __name__ == '__main__':

@@ -13,12 +13,11 @@ import time
 from typing import Dict, List, Optional, Tuple
 
 from demo_recorder.bagio import iter_raw_messages
+from demo_recorder.node_skeleton import node_args, run_node
 from demo_recorder.reader import _jazzy_typestore, _open_reader, BagError
 from demo_recorder.record_node import import_message_type
-from demo_recorder.rosargs import node_args
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
@@ -150,8 +149,8 @@ def _clock(cls, nanoseconds: int):
 
 
 def main(args: Optional[List[str]] = None) -> int:
-    argv = node_args('replay', sys.argv if args is None else args)
-    options = build_parser().parse_args(argv)
+    argv = sys.argv if args is None else args
+    options = build_parser().parse_args(node_args('replay', argv))
     if options.rate <= 0:
         sys.stderr.write(f'replay: --rate must be > 0, got {options.rate}\n')
         return 2
@@ -161,25 +160,14 @@ def main(args: Optional[List[str]] = None) -> int:
         sys.stderr.write(f'replay: {exc}\n')
         return 2
 
-    rclpy.init(args=args)
-    node = None
-    status = 0
-    try:
-        node = rclpy.create_node('demo_replay')
+    def play(node) -> None:
         count = replay(node, Path(options.bag), options.rate, options.loop, options.topics,
                        remaps, options.clock, options.delay, options.wait_for_subscribers)
         if rclpy.ok():
             node.get_logger().info(f'replayed {count} messages from {options.bag}')
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except BagError as exc:
-        sys.stderr.write(f'replay: {exc}\n')
-        status = 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
+
+    return run_node('replay', lambda: rclpy.create_node('demo_replay'), argv, spin=play,
+                    errors=(BagError,), error_status=1)
 
 
 if __name__ == '__main__':

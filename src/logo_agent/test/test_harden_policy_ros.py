@@ -14,6 +14,7 @@ import sys
 import threading
 import time
 
+from demo_recorder.node_skeleton import EndpointNames, NAME_GRACE
 from demo_recorder.recipe import stop_processes
 from logo_agent.core.inference import NumpyPolicy
 from logo_agent.tasks import load_task_config
@@ -424,7 +425,7 @@ def test_graph_check_waits_for_an_endpoints_node_name(monkeypatch):
     ours.node_namespace = '/'
     bringup = endpoint('_NODE_NAME_UNKNOWN_', 2, policy_node.TWIST_TYPE)
     node = SimpleNamespace(stamped=True, cmd_pub=SimpleNamespace(topic_name='/cmd_vel'),
-                           _inputs={}, _unnamed_since={},
+                           _inputs={}, _names=EndpointNames(),
                            get_publishers_info_by_topic=lambda topic: [ours],
                            get_subscriptions_info_by_topic=lambda topic: [bringup])
     node._is_self = lambda info: info is ours
@@ -439,7 +440,7 @@ def test_graph_check_waits_for_an_endpoints_node_name(monkeypatch):
     bringup.node_name = '_NODE_NAME_UNKNOWN_'  # never named: reported after the grace period
     bringup.endpoint_gid = [3] * 16
     assert policy_node.PolicyNode.graph_problems(node) == []
-    clock[0] += policy_node.NAME_GRACE
+    clock[0] += NAME_GRACE
     problems = policy_node.PolicyNode.graph_problems(node)
     assert len(problems) == 1 and 'node is unknown' in problems[0]
 

@@ -1,11 +1,13 @@
-"""The policy node's parameters: safe with no params file, lists as launch files pass them."""
-import array
+"""The policy node's parameters: safe with no params file, as shipped in config/policy.yaml.
+
+How every node coerces its parameters (lists as launch files pass them, say) is tested in
+demo_recorder's test_node_skeleton.py.
+"""
 from pathlib import Path
 
-from logo_agent.nodes.policy_node import coerce_parameter, PARAMETERS
+from logo_agent.nodes.policy_node import PARAMETERS
 from logo_agent.tasks.controller import ControllerConfig
 from logo_agent.tasks.odom_watch import OdomWatchConfig
-import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -32,21 +34,3 @@ def test_the_shipped_params_file_and_the_defaults_agree_on_every_safety_stop():
     for key in ('goal_timeout', 'sensor_timeout', 'stop_distance', 'stop_half_angle',
                 'max_linear', 'max_angular'):
         assert params[key] == PARAMETERS[key], key
-
-
-@pytest.mark.parametrize('value, expected', [
-    ([1, 0], [1.0, 0.0]),                       # ros2 run -p "waypoints:=[1, 0]"
-    (array.array('d', [1.0, 0.5]), [1.0, 0.5]),  # a params file's double array
-    ('[1, 0]', [1.0, 0.0]),                     # ros2 launch ... waypoints:='[1, 0]'
-    ('[1.0, 0]', [1.0, 0.0]),                   # mixed, which rcl refuses in a params file
-    ('[0.5, -1, 2.0, 3]', [0.5, -1.0, 2.0, 3.0]),
-    ('[]', []), ('', []), (None, []),
-])
-def test_waypoints_take_integers_and_mixed_lists_from_run_and_launch(value, expected):
-    assert coerce_parameter('waypoints', value, None) == expected
-
-
-@pytest.mark.parametrize('value', ['[a, b]', '1.0', '[1.0, true]', '{x: 1}', '[1.0, [2]]'])
-def test_waypoints_that_are_not_a_list_of_numbers_are_one_line(value):
-    with pytest.raises(ValueError, match=r'^parameter waypoints: expected a list of numbers'):
-        coerce_parameter('waypoints', value, None)

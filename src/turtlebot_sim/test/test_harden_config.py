@@ -9,10 +9,11 @@ import math
 import os
 import tempfile
 
+from demo_recorder.node_skeleton import coerce_parameter, ParameterError
 from hypothesis import given, HealthCheck, settings, strategies as st
 import pytest
 from turtlebot_sim.node_config import SimNodeConfig
-from turtlebot_sim.sim_node import _coerce
+from turtlebot_sim.sim_node import PARAMETERS, sim_config
 from turtlebot_sim.types import ConfigError, load_robot_config, RobotConfig
 from turtlebot_sim.worlds import load_world
 import yaml
@@ -186,8 +187,8 @@ POSITIVE = ['control_period', 'odom_rate', 'scan_rate', 'idle_republish_period',
 
 def _node_config(**params):
     """Coerce each ROS parameter and build the config, as the node does."""
-    values = {name: _coerce(FIELDS[name], value) for name, value in params.items()}
-    return SimNodeConfig(**values)
+    return sim_config({name: coerce_parameter(name, value, PARAMETERS[name])
+                       for name, value in params.items()})
 
 
 @SETTINGS
@@ -195,7 +196,7 @@ def _node_config(**params):
 def test_node_parameter_wrong_type_or_value_names_it(name, value):
     try:
         _node_config(**{name: value})
-    except ConfigError as err:
+    except (ConfigError, ParameterError) as err:
         assert name in str(err) and '\n' not in str(err), str(err)
 
 

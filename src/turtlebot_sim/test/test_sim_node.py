@@ -14,6 +14,7 @@ import sys
 import time
 from typing import Any, Callable, List
 
+from demo_recorder.node_skeleton import EndpointNames, NAME_GRACE
 from demo_recorder.reader import yaw_from_quaternion
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
@@ -802,7 +803,7 @@ def test_cmd_vel_check_waits_for_a_publishers_node_name(monkeypatch) -> None:
         cmd_sub=SimpleNamespace(topic_name='/cmd_vel'),
         get_publishers_info_by_topic=lambda topic: [info],
         config=SimpleNamespace(cmd_vel_stamped=True), _cmd_type=sim_node.STAMPED_TYPE,
-        _warned_peers=set(), _unnamed_since={},
+        _warned_peers=set(), _names=EndpointNames(),
         get_logger=lambda: SimpleNamespace(error=errors.append))
     clock = [100.0]
     monkeypatch.setattr(sim_node.time, 'monotonic', lambda: clock[0])
@@ -820,6 +821,6 @@ def test_cmd_vel_check_waits_for_a_publishers_node_name(monkeypatch) -> None:
     node.get_publishers_info_by_topic = lambda topic: [info, other]
     sim_node.SimNode.check_cmd_vel_peers(node)
     assert len(errors) == 1
-    clock[0] += sim_node.NAME_GRACE
+    clock[0] += NAME_GRACE
     sim_node.SimNode.check_cmd_vel_peers(node)
     assert len(errors) == 2 and 'node is unknown' in errors[1]

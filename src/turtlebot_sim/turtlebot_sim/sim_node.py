@@ -57,22 +57,20 @@ import argparse
 import array
 import dataclasses
 import math
-import re
 import sys
 import time
 from typing import Any, Dict, List, Optional, Set, Tuple
 
 from builtin_interfaces.msg import Time as TimeMsg
+from demo_recorder.node_skeleton import (
+    dataclass_parameters, declare_parameters, EndpointNames, node_args, ParameterError, run_node,
+)
 from geometry_msgs.msg import TransformStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
-import rclpy
 from rclpy.clock import Clock as RosClock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, LaserScan
 from std_msgs.msg import Bool, String
@@ -102,67 +100,21 @@ def build_parser() -> argparse.ArgumentParser:
                '-p mode:=lockstep -p world:=obstacle')
 
 
-def _coerce(field: dataclasses.Field, value: Any) -> Any:
-    """Turn a ROS parameter value into the dataclass field's type (ints accepted as floats)."""
-    default = field.default
-    name = field.name
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise ConfigError('parameter %s must be true or false, got %r' % (name, value))
-        return value
-    if isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError('parameter %s must be a number, got %r' % (name, value))
-        return float(value)
-    if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError('parameter %s must be an integer, got %r' % (name, value))
-        return value
-    if isinstance(default, str):
-        if not isinstance(value, str):
-            raise ConfigError('parameter %s must be a string, got %r' % (name, value))
-        return value
-    if value is None and isinstance(default, tuple):
-        return ()              # ROS reads an empty list ([] on the command line) as unset
-    if isinstance(value, (list, tuple, array.array)) or hasattr(value, 'tolist'):
-        items = list(value)
-        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in items):
-            raise ConfigError('parameter %s must be a list of numbers, got %r' % (name, items))
-        return tuple(float(v) for v in items)
-    raise ConfigError('parameter %s must be a list of numbers, got %r' % (name, value))
+#: The node's parameters and their defaults: SimNodeConfig's fields.
+PARAMETERS = dataclass_parameters(SimNodeConfig)
 
 
-def _run(args: Optional[List[str]]) -> int:
-
-    rclpy.init(args=args)
-    node = None
-    try:
-        try:
-            node = SimNode()
-        except ConfigError as error:
-            sys.stderr.write('sim: %s\n' % error)
-            return 2
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+def sim_config(values: Dict[str, Any]) -> SimNodeConfig:
+    """Return the config of parameter values (``declare_parameters``'s: lists become tuples)."""
+    return SimNodeConfig(**{name: tuple(value) if isinstance(value, list) else value
+                            for name, value in values.items()})
 
 
 def main(args: Optional[List[str]] = None) -> int:
     argv = sys.argv if args is None else args
-    try:
-        rest = remove_ros_args(argv)[1:]
-    except RuntimeError as error:  # rcl's own argument errors (a params file, a remap)
-        text = re.sub(r',? at /\S+:\d+', '', ' '.join(str(error).split()))
-        sys.stderr.write('sim: %s\n' % text)
-        return 2
-    build_parser().parse_args(rest)
-    return _run(argv)
+    build_parser().parse_args(node_args('sim', argv))
+    return run_node('sim', SimNode, argv, on_exit=SimNode.close,
+                    errors=(ConfigError, ParameterError))
 
 
 #: What robot_state_publisher and RViz use for robot_description (and tf2 for /tf_static).
@@ -193,26 +145,6 @@ def tf_message_type() -> Tuple[Any, str]:
 def _stamp(seconds: float) -> 'TimeMsg':
     nanos = int(round(seconds * 1e9))
     return TimeMsg(sec=nanos // 1_000_000_000, nanosec=nanos % 1_000_000_000)
-
-
-# How long a publisher may stay without a discovered node name before it is reported as such
-# (DDS announces an endpoint before its participant's ROS node names, so a check in between
-# sees the rmw's placeholder name).
-NAME_GRACE = 5.0
-_UNKNOWN_NAMES = ('', '_NODE_NAME_UNKNOWN_')
-
-
-def _endpoint_owner(info: Any, unnamed_since: Dict[bytes, float], now: float
-                    ) -> Optional[str]:
-    """Return 'namespace/name' of an endpoint's node, or None while it may still be learnt.
-
-    ``unnamed_since``: when each endpoint (by GID) was first seen without a name.
-    """
-    if info.node_name not in _UNKNOWN_NAMES:
-        return '%s/%s' % (info.node_namespace.rstrip('/'), info.node_name)
-    if now - unnamed_since.setdefault(bytes(info.endpoint_gid), now) < NAME_GRACE:
-        return None
-    return 'a publisher whose node is unknown (not a ROS node?)'
 
 
 class SimNode(Node):
@@ -254,7 +186,7 @@ class SimNode(Node):
         self._imu_rng = np.random.default_rng(None if cfg.seed is None else cfg.seed + 1)
         self._last_v: Optional[float] = None
         self._warned_peers: Set[Tuple[bytes, str]] = set()
-        self._unnamed_since: Dict[bytes, float] = {}
+        self._names = EndpointNames()
 
         self.odom_pub = self.create_publisher(Odometry, 'odom', RELIABLE)
         self.scan_pub = (self.create_publisher(LaserScan, 'scan', RELIABLE)
@@ -309,18 +241,7 @@ class SimNode(Node):
 
     # -- parameters -------------------------------------------------------------------------
     def _read_config(self) -> SimNodeConfig:
-        values: Dict[str, Any] = {}
-        for field in dataclasses.fields(SimNodeConfig):
-            default = field.default
-            if isinstance(default, tuple):
-                default = [float(v) for v in default]
-            descriptor = ParameterDescriptor(dynamic_typing=True)
-            try:
-                raw = self.declare_parameter(field.name, default, descriptor).value
-            except Exception as error:  # noqa: B902  (rclpy raises several types here)
-                raise ConfigError('parameter %s: %s' % (field.name, error)) from None
-            values[field.name] = _coerce(field, raw)
-        return SimNodeConfig(**values)
+        return sim_config(declare_parameters(self, PARAMETERS))
 
     # -- callbacks --------------------------------------------------------------------------
     def check_cmd_vel_peers(self) -> None:
@@ -329,7 +250,7 @@ class SimNode(Node):
         now = time.monotonic()
         for info in self.get_publishers_info_by_topic(topic):
             gid = bytes(info.endpoint_gid)
-            who = _endpoint_owner(info, self._unnamed_since, now)
+            who = self._names.owner(info, now)
             if who is None:  # its node's name has not been discovered yet: next check
                 continue
             kind, problem = '', ''

@@ -25,7 +25,9 @@ import time
 import traceback
 from typing import Any, Dict, List, Optional
 
-from demo_recorder.rosargs import node_args
+from demo_recorder.node_skeleton import (
+    dataclass_parameters, declare_parameters, node_args, node_parser, run_node,
+)
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from logo_agent.core.config import ConfigError
 from logo_agent.core.inference import export_npz
@@ -33,32 +35,30 @@ from logo_agent.core.policies import limit_torch_threads
 from logo_agent.envs.robot import register
 from logo_agent.envs.ros import RosTimeoutError
 from logo_agent.nodes.learner_setup import (
-    as_tuple, ensure_guidance, iteration_line, LearnerSettings, progress_values,
-    resolve_experiment,
+    ensure_guidance, iteration_line, LearnerSettings, progress_values, resolve_experiment,
 )
 from logo_agent.training.rundir import TrainError
 from logo_agent.training.trainer import Trainer
 import rclpy
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterUninitializedException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
 
 def build_parser() -> argparse.ArgumentParser:
-    return argparse.ArgumentParser(
-        prog='ros2 run logo_agent learner',
-        description='Train a LOGO policy from a config, in-process or over ROS topics. '
-                    'Parameters via --ros-args -p name:=value or --params-file '
-                    'config/learner.yaml (node name: learner).')
+    return node_parser('ros2 run logo_agent learner', 'Train a LOGO policy from a config, '
+                       'in-process or over ROS topics.', 'config/learner.yaml', 'learner')
 
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: The node's parameters and their defaults (LearnerSettings says what each means).
+PARAMETERS = dataclass_parameters(LearnerSettings)
+
+
+class TrainingFailed(RuntimeError):
+    """Training stopped on an error (the one-line message says which)."""
 
 
 class LearnerNode(Node):
@@ -66,27 +66,10 @@ class LearnerNode(Node):
 
     def __init__(self) -> None:
         super().__init__('learner')
-        self.declare_parameter('config', '')
-        self.declare_parameter('overrides', Parameter.Type.STRING_ARRAY)
-        self.declare_parameter('backend', '')
-        self.declare_parameter('namespaces', Parameter.Type.STRING_ARRAY)
-        self.declare_parameter('ros_mode', 'lockstep')
-        self.declare_parameter('ros_timeout', 10.0)
-        self.declare_parameter('ros_connect_timeout', 30.0)
-        self.declare_parameter('ros_cmd_vel_stamped', True)
-        self.declare_parameter('run_dir', '')
-        self.declare_parameter('iterations', 0)
-        self.settings = LearnerSettings(
-            config=self._param('config'),
-            overrides=as_tuple(self._param('overrides')),
-            backend=self._param('backend'),
-            namespaces=as_tuple(self._param('namespaces')) or ('',),
-            ros_mode=self._param('ros_mode'),
-            ros_timeout=float(self._param('ros_timeout')),
-            ros_connect_timeout=float(self._param('ros_connect_timeout')),
-            ros_cmd_vel_stamped=bool(self._param('ros_cmd_vel_stamped')),
-            run_dir=self._param('run_dir'),
-            iterations=int(self._param('iterations')))
+        params = declare_parameters(self, PARAMETERS)
+        params['overrides'] = tuple(params['overrides'])
+        params['namespaces'] = tuple(params['namespaces']) or ('',)
+        self.settings = LearnerSettings(**params)
         self.progress_pub = self.create_publisher(DiagnosticArray, '~/progress', 10)
         self.checkpoint_pub = self.create_publisher(String, '~/checkpoint', LATCHED)
         self.stop_requested = threading.Event()
@@ -97,11 +80,53 @@ class LearnerNode(Node):
         self.worker = threading.Thread(target=self._train, name='learner-train',
                                        daemon=True)
 
-    def _param(self, name: str) -> Any:
+    # -- run_node's hooks ---------------------------------------------------------
+    def spin_until_done(self) -> int:
+        """Train in the worker thread while serving ROS; TrainingFailed if training failed."""
+        self.worker.start()
+        while not self.done.is_set():
+            rclpy.spin_once(self, timeout_sec=0.1)
+        return self._outcome()
+
+    def wind_down(self) -> int:
+        """Ctrl-C: let the running iteration finish and write a final checkpoint.
+
+        A second Ctrl-C aborts at once (exit status 130).
+        """
+        self.get_logger().info('stopping: finishing the iteration, then a final checkpoint '
+                               '(Ctrl-C again to abort)')
+        self.stop_requested.set()
         try:
-            return self.get_parameter(name).value
-        except ParameterUninitializedException:
-            return None
+            self.done.wait()
+        except KeyboardInterrupt:
+            return 130
+        return self._outcome()
+
+    def _outcome(self) -> int:
+        if self.error:
+            raise TrainingFailed(self.error)
+        return 0
+
+    def deliver_checkpoint(self, linger: float = 3.0) -> None:
+        """Give the last checkpoint announcement up to ``linger`` s to reach its subscribers.
+
+        ``~/checkpoint`` is transient-local, which only helps while this process lives: a
+        policy node whose discovery of the learner is not complete when training ends would
+        otherwise never hear of the final checkpoint. Wait until some subscriber has matched,
+        then until every matched one has acknowledged; never longer than ``linger`` in all.
+        """
+        if self._published in (None, 0):
+            return
+        deadline = time.monotonic() + linger
+        pub = self.checkpoint_pub
+        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        left = deadline - time.monotonic()
+        if left > 0 and pub.get_subscription_count() > 0:
+            try:
+                pub.wait_for_all_acked(Duration(seconds=left))
+            except Exception:  # noqa: BLE001 - an rmw without acknowledgements: best effort
+                time.sleep(min(left, 0.2))
 
     # -- worker thread ------------------------------------------------------------
     def _train(self) -> None:
@@ -223,67 +248,15 @@ def dataclasses_replace_progress(cfg: Any) -> Any:
     return dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, progress=False))
 
 
-def _raise_interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
-
-
 def main(args: Optional[List[str]] = None) -> int:
     argv = sys.argv if args is None else args
     build_parser().parse_args(node_args('learner', argv))
     limit_torch_threads()
-
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
-    node = None
-    code = 0
-    try:
-        node = LearnerNode()
-        node.worker.start()
-        while not node.done.is_set():
-            rclpy.spin_once(node, timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        if node is not None:
-            node.get_logger().info('stopping: finishing the iteration, then a final checkpoint '
-                                   '(Ctrl-C again to abort)')
-            node.stop_requested.set()
-            try:
-                node.done.wait()
-            except KeyboardInterrupt:
-                code = 130
-    except ValueError as err:
-        sys.stderr.write(f'learner: {err}\n')
-        code = 2
-    finally:
-        if node is not None:
-            if node.error:
-                sys.stderr.write(f'learner: {node.error}\n')
-                code = 2
-            _deliver_checkpoint(node)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
-
-
-def _deliver_checkpoint(node: Any, linger: float = 3.0) -> None:
-    """Give the last checkpoint announcement up to ``linger`` s to reach its subscribers.
-
-    ``~/checkpoint`` is transient-local, which only helps while this process lives: a policy
-    node whose discovery of the learner is not complete when training ends would otherwise
-    never hear of the final checkpoint. Wait until some subscriber has matched, then until
-    every matched one has acknowledged; never longer than ``linger`` in all.
-    """
-    if getattr(node, '_published', None) in (None, 0):
-        return
-    deadline = time.monotonic() + linger
-    pub = node.checkpoint_pub
-    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-        time.sleep(0.05)
-    left = deadline - time.monotonic()
-    if left > 0 and pub.get_subscription_count() > 0:
-        try:
-            pub.wait_for_all_acked(Duration(seconds=left))
-        except Exception:  # noqa: BLE001 - an rmw without acknowledgements: best effort
-            time.sleep(min(left, 0.2))
+    # SIGTERM stops as Ctrl-C does (finish the iteration, a final checkpoint), with the ROS
+    # context still up to announce that checkpoint.
+    return run_node('learner', LearnerNode, argv, spin=LearnerNode.spin_until_done,
+                    on_interrupt=LearnerNode.wind_down, on_exit=LearnerNode.deliver_checkpoint,
+                    stop_signals=(signal.SIGTERM,), errors=(ValueError, TrainingFailed))
 
 
 if __name__ == '__main__':

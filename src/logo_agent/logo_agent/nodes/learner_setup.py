@@ -19,7 +19,7 @@ import dataclasses
 import math
 import os
 import time
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Sequence, Tuple
 
 from logo_agent.core.config import ConfigError, ExperimentConfig, from_dict, load_config, to_dict
 from logo_agent.core.paths import config_dir, pretrained
@@ -193,7 +193,3 @@ def iteration_line(row: Dict[str, Any], iterations: int) -> str:
         parts.append(f"entropy {num('policy_entropy', '{:.2f}')}")
     parts.append(f"{num('wall_time', '{:.0f}')} s")
     return ', '.join(parts)
-
-
-def as_tuple(values: Optional[Sequence[str]]) -> Tuple[str, ...]:
-    return tuple(str(v) for v in (values or ()))

@@ -68,7 +68,6 @@ without a shutdown (SIGKILL, power), nothing of it stops the robot, which is wha
 multiplexer with a timeout and a zero publisher in front of the robot is for.
 """
 import argparse
-import array
 import json
 import math
 import os
@@ -77,8 +76,10 @@ import sys
 import time
 from typing import Dict, List, Optional, Set, Tuple
 
+from demo_recorder.node_skeleton import (
+    declare_parameters, EndpointNames, node_args, node_parser, NUMBERS, run_node,
+)
 from demo_recorder.reader import yaw_from_quaternion
-from demo_recorder.rosargs import node_args
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from logo_agent.core.inference import InferenceError, NumpyPolicy
 from logo_agent.core.paths import pretrained
@@ -88,22 +89,17 @@ from logo_agent.tasks.controller import (
 )
 from logo_agent.tasks.odom_watch import OdomWatch, OdomWatchConfig
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import ParameterDescriptor
-import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, qos_check_compatible, qos_profile_sensor_data,
     QoSCompatibility, QoSProfile, ReliabilityPolicy,
 )
 from rclpy.qos_overriding_options import QoSOverridingOptions
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
-import yaml
 
 
 def default_checkpoint(task: str) -> str:
@@ -115,11 +111,8 @@ def default_checkpoint(task: str) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    return argparse.ArgumentParser(
-        prog='ros2 run logo_agent policy',
-        description='Drive a robot with a trained policy: odom, scan, goal_pose in; cmd_vel '
-                    'out. Parameters via --ros-args -p name:=value or --params-file '
-                    'config/policy.yaml (node name: policy).')
+    return node_parser('ros2 run logo_agent policy', 'Drive a robot with a trained policy: '
+                       'odom, scan, goal_pose in; cmd_vel out.', 'config/policy.yaml', 'policy')
 
 
 def _stamp_ns(stamp) -> int:
@@ -147,30 +140,11 @@ def _qos_text(qos) -> str:
     return f'{name(qos.reliability)}/{name(qos.durability)}'
 
 
-# How long an endpoint may stay without a discovered node name before it is reported as such
-# (DDS announces an endpoint before its participant's ROS node names, so a check in between
-# sees the rmw's placeholder name).
-NAME_GRACE = 5.0
-_UNKNOWN_NAMES = ('', '_NODE_NAME_UNKNOWN_')
-
-
-def _node_text(info, unnamed_since: Dict[bytes, float], now: float) -> Optional[str]:
-    """Return 'namespace/name' of an endpoint's node, or None while it may still be learnt.
-
-    ``unnamed_since``: when each endpoint (by GID) was first seen without a name.
-    """
-    if info.node_name not in _UNKNOWN_NAMES:
-        return f'{info.node_namespace.rstrip("/")}/{info.node_name}'
-    if now - unnamed_since.setdefault(bytes(info.endpoint_gid), now) < NAME_GRACE:
-        return None
-    return 'an endpoint whose node is unknown (not a ROS node?)'
-
-
-#: The node's parameters and their defaults (None: a list of numbers, empty by default).
+#: The node's parameters and their defaults.
 #: With no params file these are what runs, so every safety stop is on by default.
 PARAMETERS = {
     'checkpoint': '', 'task': 'waypoint', 'control_rate': 10.0, 'trigger': 'timer',
-    'sensor_timeout': 0.5, 'waypoints': None, 'goal_tolerance': 0.0, 'goal_timeout': 60.0,
+    'sensor_timeout': 0.5, 'waypoints': NUMBERS, 'goal_tolerance': 0.0, 'goal_timeout': 60.0,
     'max_linear': 0.22, 'max_angular': 2.84, 'stop_distance': 0.18, 'stop_half_angle': 30.0,
     'odom_frame': 'odom', 'cmd_vel_stamped': True, 'cmd_vel_frame_id': '',
     'cmd_vel_topic': 'cmd_vel', 'robot_cmd_vel_topic': '', 'mux_timeout': 0.5,
@@ -179,59 +153,12 @@ PARAMETERS = {
 }
 
 
-def coerce_parameter(name: str, value, default):
-    """Return a ROS parameter value as its default's kind, or raise a one-line ValueError.
-
-    Integers pass as numbers (``-p control_rate:=10``); None (unset) gives the default; a
-    default of None is a list of numbers (``[]`` reads as unset), also given as its YAML text
-    (``'[1, 0]'``: what a launch file passes, so integers and mixed lists work there too).
-    """
-    if value is None:
-        return [] if default is None else default
-    if default is None:
-        if isinstance(value, str):
-            try:
-                value = yaml.safe_load(value) if value.strip() else []
-            except yaml.YAMLError:
-                pass  # reported below as not a list of numbers
-            if value is None:
-                return []
-        items = list(value) if isinstance(value, (list, tuple, array.array)) else None
-        if items is None or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                    for v in items):
-            raise ValueError(f'parameter {name}: expected a list of numbers such as '
-                             f'[1.0, 0.5, 2.0, 0.0], got {value!r}')
-        return [float(v) for v in items]
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise ValueError(f'parameter {name}: expected true or false, got {value!r}')
-        return value
-    if isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f'parameter {name}: expected a number, got {value!r}')
-        return float(value)
-    if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ValueError(f'parameter {name}: expected an integer, got {value!r}')
-        return value
-    if not isinstance(value, str):
-        raise ValueError(f'parameter {name}: expected a string, got {value!r}')
-    return value
-
-
 class PolicyNode(Node):
     """Thin plumbing around PolicyController."""
 
-    def _declare(self, name: str, default):
-        descriptor = ParameterDescriptor(dynamic_typing=True)
-        value = self.declare_parameter(name, default, descriptor).value
-        return coerce_parameter(name, value, default)
-
     def __init__(self) -> None:
         super().__init__('policy')
-        # Any type is accepted on the command line and coerced here, so that `-p
-        # waypoints:=[1, 2]` or `-p control_rate:=10` work and a wrong type is one clear line.
-        params = {name: self._declare(name, default) for name, default in PARAMETERS.items()}
+        params = declare_parameters(self, PARAMETERS)
 
         self.task = load_task(params['task'])
         self.odom_watch = OdomWatch(OdomWatchConfig(
@@ -263,6 +190,10 @@ class PolicyNode(Node):
         if not (math.isfinite(graph_period) and graph_period > 0):
             raise ValueError(f'parameter graph_check_period: expected positive seconds, got '
                              f'{graph_period}')
+        #: The last decision (None until the first control tick).
+        self.decision: Optional[Decision] = None
+        #: The stamp of the last odom: the commands that answer it carry it (None before any).
+        self._odom_stamp = None
         self.policy_path = ''
         self.reloads = 0
         self.last_error = ''
@@ -271,7 +202,7 @@ class PolicyNode(Node):
         self._stop_sent = False  # the one zero command of the current stop went out
         self._warned_no_scan = False
         self._graph_problems: Set[str] = set()
-        self._unnamed_since: Dict[bytes, float] = {}
+        self._names = EndpointNames()
         self.graph_errors: List[str] = []
         self.load_policy(params['checkpoint'] or default_checkpoint(
             self.task.config.name))
@@ -464,7 +395,7 @@ class PolicyNode(Node):
 
     def _owner(self, info) -> Optional[str]:
         """Return the endpoint's node as text, or None until its name is discovered."""
-        return _node_text(info, self._unnamed_since, time.monotonic())
+        return self._names.owner(info)
 
     def graph_problems(self) -> List[str]:
         """Return one line per endpoint on cmd_vel, odom or scan that cannot talk to us."""
@@ -581,9 +512,8 @@ class PolicyNode(Node):
             # and state exactly by header stamps. Before any odom (the stop sent at start)
             # it answers no state: a zero stamp, never the node clock, which may not be the
             # odom's clock (a simulator's time without use_sim_time).
-            stamp = getattr(self, '_odom_stamp', None)
-            if stamp is not None:
-                msg.header.stamp = stamp
+            if self._odom_stamp is not None:
+                msg.header.stamp = self._odom_stamp
             msg.header.frame_id = self.frame_id
             twist = msg.twist
         else:
@@ -669,14 +599,14 @@ class PolicyNode(Node):
             reason = 'scan stale'
         elif self.trigger == 'odom':
             decision = self.decide()
-            previous = getattr(self, 'decision', None)
+            previous = self.decision
             if decision.driving and previous is not None and not previous.driving:
                 # What the last odom's tick lacked (a scan, say) arrived after it: drive
                 # now. Otherwise a lockstep sim, which steps only on a command, waits.
                 self.tick()
             return
         if reason is None:
-            previous = getattr(self, 'decision', None)
+            previous = self.decision
             if previous is not None and previous.driving and self._output_problem():
                 self.tick()  # the mux went away between two control ticks: stop now
             return
@@ -713,7 +643,7 @@ class PolicyNode(Node):
                 time.sleep(0.1)
 
     def publish_status(self, force: bool = False) -> None:
-        decision = getattr(self, 'decision', None)
+        decision = self.decision
         status = {
             'state': 'driving' if decision is not None and decision.driving else 'stopped',
             'reason': decision.reason if decision is not None else 'starting',
@@ -735,40 +665,13 @@ STOP_REPEAT = 0.15
 OWN_ECHO = 0.1
 
 
-def _raise_interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
-
-
 def main(args: Optional[List[str]] = None) -> int:
     argv = sys.argv if args is None else args
     build_parser().parse_args(node_args('policy', argv))
-
-    # Our own SIGINT/SIGTERM handling, so the context is still alive to send the final stop.
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
-    signal.signal(signal.SIGHUP, _raise_interrupt)  # its terminal closed: stop the robot too
-    node = None
-    code = 0
-    try:
-        node = PolicyNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as err:
-        sys.stderr.write(f'policy: {err}\n')
-        code = 2
-    finally:
-        # The terminal and ros2 launch may both deliver a signal: none may cut the stop short.
-        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-            signal.signal(sig, signal.SIG_IGN)
-        if node is not None:
-            try:
-                node.stop()
-            except Exception:  # noqa: BLE001 - best effort on the way out
-                pass
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    # SIGTERM and SIGHUP (its terminal closed) stop the robot as Ctrl-C does, with the ROS
+    # context still up for the final zero (PolicyNode.stop).
+    return run_node('policy', PolicyNode, argv, on_exit=PolicyNode.stop,
+                    stop_signals=(signal.SIGTERM, signal.SIGHUP))
 
 
 if __name__ == '__main__':

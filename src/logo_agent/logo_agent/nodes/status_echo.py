@@ -9,8 +9,7 @@ import signal
 import sys
 from typing import List, Optional
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
+from demo_recorder.node_skeleton import run_node
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import String
@@ -30,22 +29,8 @@ class StatusEcho(Node):
         sys.stdout.flush()
 
 
-def _raise_interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
-
-
 def main(args: Optional[List[str]] = None) -> int:
-    rclpy.init(args=sys.argv if args is None else args)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
-    node = StatusEcho()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node('status_echo', StatusEcho, args, stop_signals=(signal.SIGTERM,))
 
 
 if __name__ == '__main__':
