@@ -31,7 +31,7 @@ from logo_agent.training.demos import generate_demonstrations
 from logo_agent.training.evaluation import evaluate, for_json, summarize
 from logo_agent.training.rollout import make_env
 from logo_agent.training.rundir import load_run_config, TrainError
-from logo_agent.training.trainer import train
+from logo_agent.training.trainer import EVAL_SEED_OFFSET, train
 import numpy as np
 
 LOG = logging.getLogger('logo')
@@ -100,7 +100,9 @@ def _add_eval(sub) -> None:
     p.add_argument('target', help='run directory (uses checkpoints/best.pt) or checkpoint')
     p.add_argument('--episodes', type=int, default=10, help='episodes (default 10)')
     p.add_argument('--env', help='Gymnasium id to evaluate on (default: from the checkpoint)')
-    p.add_argument('--seed', type=int, default=100000, help='seed of the first episode')
+    p.add_argument('--seed', type=int, default=EVAL_SEED_OFFSET,
+                   help='seed of the first episode (default %(default)s: the episodes a run '
+                        'of train.seed 0 evaluates on)')
     p.set_defaults(func=_cmd_eval)
 
 

@@ -44,11 +44,20 @@ class TrainError(RuntimeError):
 
 
 class RunDir:
-    """The files of one run under ``path`` (config.yaml, metrics.csv, the learning curve)."""
+    """The files of one run under ``path`` (config.yaml, metrics.csv, the learning curve).
+
+    It stands for its path wherever one is taken (``os.fspath``, ``str``).
+    """
 
     def __init__(self, path: str) -> None:
         self.path = os.path.abspath(path)
         self.metrics_path = os.path.join(self.path, 'metrics.csv')
+
+    def __fspath__(self) -> str:
+        return self.path
+
+    def __str__(self) -> str:
+        return self.path
 
     def write_config(self, cfg: ExperimentConfig) -> None:
         """Write the resolved ``cfg`` to config.yaml."""

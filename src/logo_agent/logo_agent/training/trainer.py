@@ -54,6 +54,21 @@ from tqdm import tqdm
 
 LOG = logging.getLogger(__name__)
 
+#: Seed strides of the training batches. Iteration k's n-th collection (n = 0: pi_k's batch;
+#: n = 1: a second batch of the iteration, such as the guidance step's with ``guidance.batch:
+#: fresh``) resets env i
+#: with ``train.seed + ITERATION_SEED_STRIDE * k + COLLECTION_SEED_STRIDE * n + i``. Both are
+#: primes (the 1000th and the 10000th), so no two batches of a run start an env from the same
+#: seed (two iterations' seeds lie 7919 apart, an iteration's two collections at least 1782
+#: apart modulo 7919: more than any env count), and a resumed run re-seeds as it would have.
+ITERATION_SEED_STRIDE = 7919
+COLLECTION_SEED_STRIDE = 104729
+#: Evaluation episode j resets with ``train.seed + EVAL_SEED_OFFSET + j``, in every
+#: evaluation of a run (so each compares the policies on the same episodes); no training
+#: batch starts an env from these seeds for fewer than 2900 evaluation episodes (between the
+#: batches of iterations 12 and 13).
+EVAL_SEED_OFFSET = 100000
+
 #: ``train.finish_episodes`` steps on at most this many batches' lengths per env.
 FINISH_LIMIT = 10
 #: The algorithms whose guidance or reward comes from the discriminator B.
@@ -147,9 +162,9 @@ class Trainer:
 
     def __init__(self, cfg: ExperimentConfig, run_dir: str, resume: bool = False) -> None:
         self.cfg = cfg
-        self.run_dir = os.path.abspath(run_dir)
-        self.ckpt_dir = os.path.join(self.run_dir, 'checkpoints')
-        self.rundir = RunDir(self.run_dir)
+        #: The run directory (a path-like object that also writes the run's files).
+        self.run_dir = RunDir(run_dir)
+        self.ckpt_dir = os.path.join(self.run_dir.path, 'checkpoints')
         latest = os.path.join(self.ckpt_dir, 'latest.pt')
         if resume and not os.path.isfile(latest):
             raise TrainError(f'{self.run_dir}: nothing to resume (no checkpoints/latest.pt)')
@@ -230,7 +245,7 @@ class Trainer:
         #: An iteration whose update is done and whose evaluation is in flight.
         self._ahead: Optional[_Pending] = None
         self._running: Optional[int] = None
-        self.rundir.write_config(cfg)
+        self.run_dir.write_config(cfg)
         if resume:
             self._resume(latest)
         else:
@@ -244,14 +259,14 @@ class Trainer:
                                                    self.steps_per_env, self.generator)
                 self.learner.warm_up_normalizer(batch.raw_obs)
                 LOG.info('observation statistics warmed up on %d steps of pi_0', batch.size)
-        self.writer = self.rundir.tensorboard_writer(tr.tensorboard)
+        self.writer = self.run_dir.tensorboard_writer(tr.tensorboard)
 
     # ------------------------------------------------------------------------ persistence
     def _write_header(self) -> None:
-        self.rundir.write_header()
+        self.run_dir.write_header()
 
     def _append_metrics(self, row: Dict[str, Any]) -> None:
-        self.rundir.append_metrics(row)
+        self.run_dir.append_metrics(row)
 
     def _state(self, copy: bool) -> '_State':
         """Return what a checkpoint records: the live objects, or (``copy``) copies of them."""
@@ -285,8 +300,8 @@ class Trainer:
         self.checkpoint_iteration = self.iteration
         if self._t_start is not None:  # restored mid-run: the clock goes on from the checkpoint
             self._t_start = time.perf_counter()
-        self.rollout.reseed(self.cfg.train.seed + 7919 * self.iteration)
-        self.rundir.truncate_metrics(self.iteration)
+        self.rollout.reseed(self.cfg.train.seed + ITERATION_SEED_STRIDE * self.iteration)
+        self.run_dir.truncate_metrics(self.iteration)
         LOG.info('resumed %s at iteration %d', self.run_dir, self.iteration)
 
     def _wall(self) -> float:
@@ -499,7 +514,8 @@ class Trainer:
             # the delta_k test compares, and a resumed run re-seeds exactly as it would have.
             nonlocal rollout_time, collects
             t = time.perf_counter()
-            self.rollout.reseed(tr.seed + 7919 * k + 104729 * collects)
+            self.rollout.reseed(tr.seed + ITERATION_SEED_STRIDE * k
+                                + COLLECTION_SEED_STRIDE * collects)
             collects += 1
             batch, finished, extra = self.rollout.collect(policy, self.obs_rms,
                                                           self.steps_per_env, self.generator)
@@ -520,7 +536,7 @@ class Trainer:
                'rollout_time': rollout_time, **extras[0], **stats}  # extras of pi_k's batch
         pending = _Pending(k, row, env_steps)
         if (k + 1) % tr.eval_every == 0 or k + 1 == tr.iterations:
-            seed = tr.seed + 100000
+            seed = tr.seed + EVAL_SEED_OFFSET
             if self.evaluator is not None:
                 pending.job = self.evaluator.submit(policy, self.obs_rms, tr.eval_episodes,
                                                     seed)
@@ -579,7 +595,7 @@ class Trainer:
 
     def plot(self) -> None:
         """Write learning_curve.png (eval and train return vs env steps) atomically."""
-        self.rundir.plot(self.cfg.name)
+        self.run_dir.plot(self.cfg.name)
 
     def close(self) -> None:
         """Close the envs and the workers (an iteration still in flight is dropped)."""
