@@ -105,18 +105,18 @@ def default_alignment(bags: Sequence[PathLike], topics: TopicNames = TopicNames(
 class GoalEpisode:
     """One goal episode of a bag, as training reads it."""
 
+    #: Episode index within the bag.
     index: int
-    '''Episode index within the bag.'''
+    #: Goal position (odom frame) [m].
     goal: Tuple[float, float]
-    '''Goal position (odom frame) [m].'''
+    #: Samples (non-zero commands paired with an odom).
     samples: int
-    '''Samples (non-zero commands paired with an odom).'''
+    #: Distance [m] from the goal at the first sample.
     start_distance: float
-    '''Distance [m] from the goal at the first sample.'''
+    #: Distance [m] from the goal at the last sample.
     end_distance: float
-    '''Distance [m] from the goal at the last sample.'''
+    #: REACHED, NOT_REACHED or STARTS_AT_GOAL.
     outcome: str
-    '''REACHED, NOT_REACHED or STARTS_AT_GOAL.'''
 
 
 def goal_episodes(bag: PathLike, params: TaskParameters, topics: TopicNames = TopicNames(),

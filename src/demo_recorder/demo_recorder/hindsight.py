@@ -77,24 +77,24 @@ class TaskFileError(ValueError):
 class TaskParameters:
     """What hindsight segmentation and action mapping need of a robot task."""
 
+    #: Task name (waypoint, obstacle).
     name: str
-    '''Task name (waypoint, obstacle).'''
+    #: The discrete action table: rows of (v [m/s], omega [rad/s]).
     actions: Tuple[Tuple[float, float], ...]
-    '''The discrete action table: rows of (v [m/s], omega [rad/s]).'''
+    #: Per-axis reach tolerance [m].
     goal_tolerance: float = 0.05
-    '''Per-axis reach tolerance [m].'''
+    #: Episode length [s] (truncation).
     episode_seconds: float = 20.0
-    '''Episode length [s] (truncation).'''
+    #: Seconds per action.
     control_period: float = 0.1
-    '''Seconds per action.'''
+    #: x_w of a waypoint in the task frame [m].
     waypoint_x_range: Tuple[float, float] = (-1.0, 1.0)
-    '''x_w of a waypoint in the task frame [m].'''
+    #: y_w of a waypoint in the task frame [m].
     waypoint_y: float = 1.0
-    '''y_w of a waypoint in the task frame [m].'''
+    #: Whether the observation needs a scan (lidar_sectors > 0).
     uses_lidar: bool = False
-    '''Whether the observation needs a scan (lidar_sectors > 0).'''
+    #: The robot's start (x, y, yaw) in the task frame (the paper's: the origin facing +x).
     start_pose: Tuple[float, float, float] = (0.0, 0.0, 0.0)
-    '''The robot's start (x, y, yaw) in the task frame (the paper's: the origin facing +x).'''
 
     def _offset(self, x_w: float) -> Tuple[float, float]:
         return x_w - self.start_pose[0], self.waypoint_y - self.start_pose[1]
@@ -242,49 +242,49 @@ class HindsightRules:
     TurtleBot3 facts (odom at 20 Hz, teleop at 10 Hz, at most 0.22 m/s and 2.84 rad/s).
     """
 
+    #: A still robot for this long [s] ends a segment (a person's pause at a goal).
     stop_seconds: float = 1.0
-    '''A still robot for this long [s] ends a segment (a person's pause at a goal).'''
+    #: Still: within this distance [m] of where the robot stopped.
     still_distance: float = 0.01
-    '''Still: within this distance [m] of where the robot stopped.'''
+    #: Still: within this heading change [rad] of where the robot stopped.
     still_angle: float = 0.05
-    '''Still: within this heading change [rad] of where the robot stopped.'''
+    #: No odom for this long [s] splits the drive (5 periods of a 10 Hz odom).
     gap_seconds: float = 0.5
-    '''No odom for this long [s] splits the drive (5 periods of a 10 Hz odom).'''
+    #: Consecutive odom poses farther apart [m] split the drive: a reset or teleport (a Burger
+    #: covers at most 0.11 m in gap_seconds).
     jump_distance: float = 0.15
-    '''Consecutive odom poses farther apart [m] split the drive: a reset or teleport (a
-    Burger covers at most 0.11 m in gap_seconds).'''
+    #: ... or turned more than this [rad] (2.84 rad/s x 0.5 s = 1.42).
     jump_angle: float = 1.5
-    '''... or turned more than this [rad] (2.84 rad/s x 0.5 s = 1.42).'''
+    #: A command older than this [s] is stale (5 periods of a 10 Hz teleop); raise it, or use inf,
+    #: for a teleop that publishes only on a key press.
     command_timeout: float = 0.5
-    '''A command older than this [s] is stale (5 periods of a 10 Hz teleop); raise it, or
-    use inf, for a teleop that publishes only on a key press.'''
+    #: A scan older than this [s] is stale (the policy node's sensor timeout).
     scan_timeout: float = 0.5
-    '''A scan older than this [s] is stale (the policy node's sensor timeout).'''
+    #: One sample per this many seconds (the task's control period); 0 keeps every odom.
     sample_period: float = 0.1
-    '''One sample per this many seconds (the task's control period); 0 keeps every odom.'''
+    #: Samples within this distance [m] of the goal on both axes of the piece's start frame are
+    #: dropped (the task's success square and tolerance).
     goal_tolerance: float = 0.05
-    '''Samples within this distance [m] of the goal on both axes of the piece's start frame
-    are dropped (the task's success square and tolerance).'''
+    #: Cut when the robot is this far [m] from the piece's start in the direction ``reach_bearing``
+    #: (the task's distance to its waypoint line).
     reach_distance: float = 1.0
-    '''Cut when the robot is this far [m] from the piece's start in the direction
-    ``reach_bearing`` (the task's distance to its waypoint line).'''
+    #: That direction [rad, CCW from the start's heading]: the task's waypoint bearing (pi/2: to
+    #: the left, for the shipped tasks; 0: straight ahead), the centre of its waypoint cone.
     reach_bearing: float = math.pi / 2
-    '''That direction [rad, CCW from the start's heading]: the task's waypoint bearing (pi/2:
-    to the left, for the shipped tasks; 0: straight ahead), the centre of its waypoint cone.'''
+    #: Half-width [rad] of the task's waypoint cone (the episode frame's anchor rule).
     cone_half_width: float = math.pi / 4
-    '''Half-width [rad] of the task's waypoint cone (the episode frame's anchor rule).'''
+    #: The task's start heading in its own frame [rad] (the square's axes).
     start_yaw: float = 0.0
-    '''The task's start heading in its own frame [rad] (the square's axes).'''
+    #: Cut when it is this far [m] from the start (the task's farthest waypoint).
     max_distance: float = math.sqrt(2.0)
-    '''Cut when it is this far [m] from the start (the task's farthest waypoint).'''
+    #: Cut after this long [s] (the task's episode length).
     max_seconds: float = 20.0
-    '''Cut after this long [s] (the task's episode length).'''
+    #: Drop a segment whose goal is nearer [m] (half the task's nearest waypoint, 1 m).
     min_distance: float = 0.5
-    '''Drop a segment whose goal is nearer [m] (half the task's nearest waypoint, 1 m).'''
+    #: Drop a segment with fewer samples (1 s of control periods).
     min_samples: int = 10
-    '''Drop a segment with fewer samples (1 s of control periods).'''
+    #: The task observes the lidar: samples need a fresh scan.
     needs_scan: bool = False
-    '''The task observes the lidar: samples need a fresh scan.'''
 
     def __post_init__(self) -> None:
         for name in ('stop_seconds', 'still_distance', 'still_angle', 'gap_seconds',
@@ -319,22 +319,22 @@ class HindsightRules:
 class Segment:
     """One hindsight episode: a start pose, the goal where the robot got to, the samples."""
 
+    #: Segment number in the bag (kept segments only).
     index: int
-    '''Segment number in the bag (kept segments only).'''
+    #: Drive it belongs to (drives split at gaps and jumps).
     drive: int
-    '''Drive it belongs to (drives split at gaps and jumps).'''
+    #: (3,) odom pose where the segment starts (its task frame's anchor).
     start: np.ndarray
-    '''(3,) odom pose where the segment starts (its task frame's anchor).'''
+    #: (3,) odom pose where it ends: the goal.
     goal: np.ndarray
-    '''(3,) odom pose where it ends: the goal.'''
+    #: The kept samples, in time order.
     samples: Tuple[OdomSample, ...]
-    '''The kept samples, in time order.'''
     start_time: float
     end_time: float
+    #: Distance driven [m].
     path_length: float
-    '''Distance driven [m].'''
+    #: Why it ends: stop, gap, jump, end of bag, or a cut (reach, distance, time, halves).
     end: str
-    '''Why it ends: stop, gap, jump, end of bag, or a cut (reach, distance, time, halves).'''
 
     @property
     def seconds(self) -> float:
@@ -356,14 +356,14 @@ class HindsightReport:
     """What :func:`segment_drive` made of one bag."""
 
     segments: List[Segment]
+    #: Odom messages dropped, per reason in DROP_REASONS.
     dropped: Dict[str, int]
-    '''Odom messages dropped, per reason in DROP_REASONS.'''
     odom_messages: int
     drives: int
+    #: Kept samples whose command is more than FAR_ACTION_STEPS from every action.
     far_commands: int = 0
-    '''Kept samples whose command is more than FAR_ACTION_STEPS from every action.'''
+    #: Kept samples per action-table row.
     action_counts: Optional[np.ndarray] = None
-    '''Kept samples per action-table row.'''
 
     @property
     def samples(self) -> int:

@@ -49,16 +49,16 @@ class BagError(Exception):
 class TopicNames:
     """Topics of a demonstration; relative names resolve against ``namespace``."""
 
+    #: nav_msgs/Odometry: pose and measured twist.
     odom: str = 'odom'
-    '''nav_msgs/Odometry: pose and measured twist.'''
+    #: sensor_msgs/LaserScan (optional in the bag).
     scan: str = 'scan'
-    '''sensor_msgs/LaserScan (optional in the bag).'''
+    #: geometry_msgs/Twist or TwistStamped: the demonstrated action.
     cmd_vel: str = 'cmd_vel'
-    '''geometry_msgs/Twist or TwistStamped: the demonstrated action.'''
+    #: geometry_msgs/PoseStamped (optional in the bag).
     goal: str = 'goal_pose'
-    '''geometry_msgs/PoseStamped (optional in the bag).'''
+    #: Namespace of relative names, e.g. ``robot1``.
     namespace: str = ''
-    '''Namespace of relative names, e.g. ``robot1``.'''
 
     def __post_init__(self) -> None:
         for field in ('odom', 'scan', 'cmd_vel', 'goal'):
@@ -79,67 +79,67 @@ class TopicNames:
 class AlignedSample:
     """One demonstrated decision: the command and the latest state received before it."""
 
+    #: Time of the command [s] (bag receive time, or header stamp with alignment='header').
     time: float
-    '''Time of the command [s] (bag receive time, or header stamp with alignment='header').'''
+    #: (3,) x [m], y [m], yaw [rad] from the latest odom.
     pose: np.ndarray
-    '''(3,) x [m], y [m], yaw [rad] from the latest odom.'''
+    #: (2,) measured v [m/s], omega [rad/s] from that odom.
     twist: np.ndarray
-    '''(2,) measured v [m/s], omega [rad/s] from that odom.'''
+    #: (beams,) float32 ranges [m] of the latest scan, as recorded, or None.
     scan: Optional[np.ndarray]
-    '''(beams,) float32 ranges [m] of the latest scan, as recorded, or None.'''
+    #: (3,) x, y, yaw of the latest goal_pose, or None before the first goal.
     goal: Optional[np.ndarray]
-    '''(3,) x, y, yaw of the latest goal_pose, or None before the first goal.'''
+    #: (2,) commanded v [m/s], omega [rad/s] of this cmd_vel.
     command: np.ndarray
-    '''(2,) commanded v [m/s], omega [rad/s] of this cmd_vel.'''
+    #: Episode index within the bag: a new goal (or a gap, see episode_gap) starts one.
     episode: int = 0
-    '''Episode index within the bag: a new goal (or a gap, see episode_gap) starts one.'''
+    #: (angle_min, angle_increment, range_min, range_max) of that scan, or None.
     scan_geometry: Optional[Tuple[float, float, float, float]] = None
-    '''(angle_min, angle_increment, range_min, range_max) of that scan, or None.'''
+    #: (3,) odom pose the episode started at (hindsight segments of a goal-less drive, see
+    #: :mod:`demo_recorder.hindsight`), or None (goal_pose bags: the odom frame).
     start: Optional[np.ndarray] = None
-    '''(3,) odom pose the episode started at (hindsight segments of a goal-less drive,
-    see :mod:`demo_recorder.hindsight`), or None (goal_pose bags: the odom frame).'''
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class OdomSample:
     """One odom message with the latest command, scan and goal received before it."""
 
+    #: Receive time of the odom [s] (bag timestamp).
     time: float
-    '''Receive time of the odom [s] (bag timestamp).'''
+    #: (3,) x [m], y [m], yaw [rad].
     pose: np.ndarray
-    '''(3,) x [m], y [m], yaw [rad].'''
+    #: (2,) measured v [m/s], omega [rad/s].
     twist: np.ndarray
-    '''(2,) measured v [m/s], omega [rad/s].'''
+    #: (2,) v, omega of the latest cmd_vel received before this odom, or None.
     command: Optional[np.ndarray]
-    '''(2,) v, omega of the latest cmd_vel received before this odom, or None.'''
+    #: Seconds since that command was received (inf without one).
     command_age: float
-    '''Seconds since that command was received (inf without one).'''
+    #: (beams,) float32 ranges of the latest scan, or None.
     scan: Optional[np.ndarray] = None
-    '''(beams,) float32 ranges of the latest scan, or None.'''
+    #: (angle_min, angle_increment, range_min, range_max) of that scan, or None.
     scan_geometry: Optional[Tuple[float, float, float, float]] = None
-    '''(angle_min, angle_increment, range_min, range_max) of that scan, or None.'''
+    #: Seconds since that scan was received (inf without one).
     scan_age: float = math.inf
-    '''Seconds since that scan was received (inf without one).'''
+    #: (3,) x, y, yaw of the latest goal_pose, or None.
     goal: Optional[np.ndarray] = None
-    '''(3,) x, y, yaw of the latest goal_pose, or None.'''
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Dataset:
     """State-action arrays for the discriminator (or behaviour cloning)."""
 
+    #: (N, d) float32 observations, after the projection.
     observations: np.ndarray
-    '''(N, d) float32 observations, after the projection.'''
+    #: (N,) int64 rows of the action table, or (N, 2) float32 (v, omega).
     actions: np.ndarray
-    '''(N,) int64 rows of the action table, or (N, 2) float32 (v, omega).'''
+    #: (N,) int64 episode index, unique across all bags read.
     episode_ids: np.ndarray
-    '''(N,) int64 episode index, unique across all bags read.'''
+    #: (N, 2) float32 recorded (v, omega), whatever ``actions`` holds.
     commands: np.ndarray
-    '''(N, 2) float32 recorded (v, omega), whatever ``actions`` holds.'''
+    #: (N,) float64 command time [s].
     times: np.ndarray
-    '''(N,) float64 command time [s].'''
+    #: Bag paths read, in order.
     sources: Tuple[str, ...] = ()
-    '''Bag paths read, in order.'''
 
     def __len__(self) -> int:
         return int(self.observations.shape[0])

@@ -32,28 +32,28 @@ def _require(cond: bool, key: str, msg: str) -> None:
 class EnvConfig:
     """Training and evaluation environments (Gymnasium ids, after ``register_all()``)."""
 
-    # Training env id (sparse or delayed reward).
+    #: Training env id (sparse or delayed reward).
     id: str = 'DelayedInvertedDoublePendulum-v5'  # noqa: A003
-    # Keyword arguments for ``gymnasium.make(id, **kwargs)``.
+    #: Keyword arguments for ``gymnasium.make(id, **kwargs)``.
     kwargs: Dict[str, Any] = dataclasses.field(default_factory=dict)
-    # Evaluation env id (the dense env); None = the training env.
+    #: Evaluation env id (the dense env); None = the training env.
     eval_id: Optional[str] = None
     eval_kwargs: Dict[str, Any] = dataclasses.field(default_factory=dict)
-    # Parallel copies stepped in lock-step (batched policy forward).
+    #: Parallel copies stepped in lock-step (batched policy forward).
     num_envs: int = 8
-    # Worker processes the num_envs envs are spread over: 0 = all in the trainer's process;
-    # N (1..num_envs) = N processes, each stepping its share while the others step theirs
-    # (same batches bit for bit). Pays off when an env step costs more than a pipe round trip
-    # (benchmarks/results/rollout_workers.md); ROS envs always step in the trainer's process.
+    #: Worker processes the num_envs envs are spread over: 0 = all in the trainer's process;
+    #: N (1..num_envs) = N processes, each stepping its share while the others step theirs
+    #: (same batches bit for bit). Pays off when an env step costs more than a pipe round trip
+    #: (benchmarks/results/rollout_workers.md); ROS envs always step in the trainer's process.
     workers: int = 0
-    # With workers >= 1: each worker collects its whole share of the batch with its own copy
-    # of the policy (one message per batch instead of one per step), and every env draws
-    # its actions from a stream of its own, seeded from the run's. Other batches than with
-    # false (one stream for all envs), the same statistics; the policy's forward pass on a
-    # share of the envs rounds differently from one on all, so the batch depends on the
-    # share sizes. Pays off where one env step is cheap next to a pipe round trip (MuJoCo).
+    #: With workers >= 1: each worker collects its whole share of the batch with its own copy
+    #: of the policy (one message per batch instead of one per step), and every env draws
+    #: its actions from a stream of its own, seeded from the run's. Other batches than with
+    #: false (one stream for all envs), the same statistics; the policy's forward pass on a
+    #: share of the envs rounds differently from one on all, so the batch depends on the
+    #: share sizes. Pays off where one env step is cheap next to a pipe round trip (MuJoCo).
     collect_in_workers: bool = False
-    # Task name written into checkpoints (robot tasks); None for MuJoCo.
+    #: Task name written into checkpoints (robot tasks); None for MuJoCo.
     task: Optional[str] = None
 
     def __post_init__(self) -> None:
@@ -72,86 +72,86 @@ class EnvConfig:
 class AlgoConfig:
     """TRPO machinery and the choice of algorithm (paper, appendix "Implementation Details")."""
 
-    # One of logo, trpo (also expert TRPO on a dense env), gail, pofd, bc, bc_trpo, dapg.
+    #: One of logo, trpo (also expert TRPO on a dense env), gail, pofd, bc, bc_trpo, dapg.
     name: str = 'logo'
-    # false (default): raw observations reach every network unchanged, as in the authors'
-    # code (delayed IDP, 3 seeds: LOGO best 100% of the dense expert in all raw, 2 of 3 seeds
-    # stalled at 3-4% normalised; benchmarks/results/idp_ablations.md; sparse Hopper, 1M
-    # steps, 3 seeds: 1131 +- 885 raw vs 1629 +- 800 normalised, within the spread;
-    # hopper_normalizer.md; both measured with the inputs clipped to +-10).
-    # true: running statistics warmed up on one batch of pi_0 (not counted in env_steps),
-    # then updated once per iteration before the trust-region steps with every net
-    # re-expressed (no policy changes but the steps'); BC-initialised policies keep the
-    # demonstrations' statistics.
+    #: false (default): raw observations reach every network unchanged, as in the authors'
+    #: code (delayed IDP, 3 seeds: LOGO best 100% of the dense expert in all raw, 2 of 3 seeds
+    #: stalled at 3-4% normalised; benchmarks/results/idp_ablations.md; sparse Hopper, 1M
+    #: steps, 3 seeds: 1131 +- 885 raw vs 1629 +- 800 normalised, within the spread;
+    #: hopper_normalizer.md; both measured with the inputs clipped to +-10).
+    #: true: running statistics warmed up on one batch of pi_0 (not counted in env_steps),
+    #: then updated once per iteration before the trust-region steps with every net
+    #: re-expressed (no policy changes but the steps'); BC-initialised policies keep the
+    #: demonstrations' statistics.
     normalize_obs: bool = False
-    # Clip every (normalised) network input to [-obs_clip, obs_clip]; null: no clip (the
-    # authors' code). It reaches the policy, V_R, V_C and the discriminator's inputs (the
-    # demonstrations' too), and travels in checkpoints to the policy node.
+    #: Clip every (normalised) network input to [-obs_clip, obs_clip]; null: no clip (the
+    #: authors' code). It reaches the policy, V_R, V_C and the discriminator's inputs (the
+    #: demonstrations' too), and travels in checkpoints to the policy node.
     obs_clip: Optional[float] = None
     gamma: float = 0.99
     gae_lambda: float = 0.95
-    # delta: trust region of the policy-improvement step.
+    #: delta: trust region of the policy-improvement step.
     max_kl: float = 0.01
-    # Added to the Fisher matrix in conjugate gradient (F + damping I).
+    #: Added to the Fisher matrix in conjugate gradient (F + damping I).
     damping: float = 0.01
     cg_iters: int = 10
     backtrack_iters: int = 10
-    # Step fraction per backtrack; null: the line search's own (ours 0.8, official 0.5 as in
-    # the authors' code). A value given is used with either rule.
+    #: Step fraction per backtrack; null: the line search's own (ours 0.8, official 0.5 as in
+    #: the authors' code). A value given is used with either rule.
     backtrack_coeff: Optional[float] = None
-    # Line-search acceptance: ours (mean KL <= bound and the surrogate improves) or official
-    # (the authors' code: surrogate improvement > 0.1 of the linear prediction, no KL check).
+    #: Line-search acceptance: ours (mean KL <= bound and the surrogate improves) or official
+    #: (the authors' code: surrogate improvement > 0.1 of the linear prediction, no KL check).
     line_search: str = 'ours'
-    # Fisher-vector product: analytic (J^T M J by hand on one kept forward pass; about half
-    # the time of hessian) or hessian (double back-prop of the mean KL). Both equal the KL
-    # Hessian (tests).
+    #: Fisher-vector product: analytic (J^T M J by hand on one kept forward pass; about half
+    #: the time of hessian) or hessian (double back-prop of the mean KL). Both equal the KL
+    #: Hessian (tests).
     fvp: str = 'analytic'
-    # Estimate the Fisher matrix on every k-th time step of the batch (all envs at each):
-    # conjugate gradient then costs about 1/k. 1: the whole batch (the authors' code); OpenAI
-    # Baselines' TRPO uses every 5th sample. The line search checks the KL bound on the
-    # whole batch either way. Keep 2500 samples or more in F: measured, the step is then
-    # within cosine 0.985 of the whole batch's (1000 samples: 0.89, and a full step past
-    # the bound; benchmarks/results/update_value_iters.md).
+    #: Estimate the Fisher matrix on every k-th time step of the batch (all envs at each):
+    #: conjugate gradient then costs about 1/k. 1: the whole batch (the authors' code); OpenAI
+    #: Baselines' TRPO uses every 5th sample. The line search checks the KL bound on the
+    #: whole batch either way. Keep 2500 samples or more in F: measured, the step is then
+    #: within cosine 0.985 of the whole batch's (1000 samples: 0.89, and a full step past
+    #: the bound; benchmarks/results/update_value_iters.md).
     fisher_stride: int = 1
-    # L-BFGS iterations per value fit.
+    #: L-BFGS iterations per value fit.
     value_iters: int = 25
     value_l2: float = 1e-3
-    # Fit V_R and V_C on their own threads as soon as their returns are known, beside the
-    # trust-region steps, which read neither (a second core does the fits; the numbers are
-    # bit-identical to fitting them one after the other).
+    #: Fit V_R and V_C on their own threads as soon as their returns are known, beside the
+    #: trust-region steps, which read neither (a second core does the fits; the numbers are
+    #: bit-identical to fitting them one after the other).
     overlap_value_fits: bool = True
     normalize_advantages: bool = True
     hidden: Tuple[int, ...] = (128, 128)
     activation: str = 'tanh'
     log_std_init: float = 0.0
-    # float32 (default: ~2x faster updates) or float64 (the authors' code, and the MuJoCo
-    # configs'). On delayed IDP every method learns slower in plain float32: conjugate
-    # gradient on its ill-conditioned Fisher matrices loses precision (see direction_dtype).
+    #: float32 (default: ~2x faster updates) or float64 (the authors' code, and the MuJoCo
+    #: configs'). On delayed IDP every method learns slower in plain float32: conjugate
+    #: gradient on its ill-conditioned Fisher matrices loses precision (see direction_dtype).
     dtype: str = 'float32'
-    # Precision of the trust-region step direction F^-1 g (the Fisher products on a copy of
-    # the policy, and conjugate gradient); null: the same as dtype. float64 with dtype
-    # float32: on delayed IDP batches the step is then 1.8% from float64's (median; 32% in
-    # plain float32), and float32 runs learn as float64 ones do
-    # (benchmarks/results/update_value_iters.md).
+    #: Precision of the trust-region step direction F^-1 g (the Fisher products on a copy of
+    #: the policy, and conjugate gradient); null: the same as dtype. float64 with dtype
+    #: float32: on delayed IDP batches the step is then 1.8% from float64's (median; 32% in
+    #: plain float32), and float32 runs learn as float64 ones do
+    #: (benchmarks/results/update_value_iters.md).
     direction_dtype: Optional[str] = None
-    # POfD: weight of the discriminator reward added to the environment reward (0.1: the
-    # default reward_coeff of the public POfD reimplementation on OpenAI baselines' GAIL).
+    #: POfD: weight of the discriminator reward added to the environment reward (0.1: the
+    #: default reward_coeff of the public POfD reimplementation on OpenAI baselines' GAIL).
     pofd_lambda: float = 0.1
-    # DAPG: the demonstrations enter the augmented gradient with advantage
-    # lambda_0 * lambda_1 ** k against the policy's advantages normalised to unit spread, as
-    # mjrl's DAPG applies them (hand_dapg's dapg.txt: lam_0 0.01, lam_1 0.95; the DAPG
-    # paper's text scales lambda_0 by the batch's max advantage, which its code does not).
+    #: DAPG: the demonstrations enter the augmented gradient with advantage
+    #: lambda_0 * lambda_1 ** k against the policy's advantages normalised to unit spread, as
+    #: mjrl's DAPG applies them (hand_dapg's dapg.txt: lam_0 0.01, lam_1 0.95; the DAPG
+    #: paper's text scales lambda_0 by the batch's max advantage, which its code does not).
     dapg_lambda_0: float = 0.01
     dapg_lambda_1: float = 0.95
     bc_epochs: int = 50
     bc_lr: float = 1e-3
     bc_batch_size: int = 64
-    # The Gaussian policy's std under behavior cloning: keep (the std stays exp(log_std_init),
-    # 1.0: the LOGO authors' saved BC models), demonstrations (set to the demonstrations'
-    # per-dimension action spread, as DAPG's code does), fit (learned with the mean by
-    # maximum likelihood; it shrinks to the demonstrations' residual, 0.11-0.13 on the
-    # authors' Hopper data). With keep and demonstrations the mean is fitted by squared error
-    # (mjrl's BC loss). null: the method's reference (dapg: demonstrations; bc, bc_trpo: keep).
+    #: The Gaussian policy's std under behavior cloning: keep (the std stays exp(log_std_init),
+    #: 1.0: the LOGO authors' saved BC models), demonstrations (set to the demonstrations'
+    #: per-dimension action spread, as DAPG's code does), fit (learned with the mean by
+    #: maximum likelihood; it shrinks to the demonstrations' residual, 0.11-0.13 on the
+    #: authors' Hopper data). With keep and demonstrations the mean is fitted by squared error
+    #: (mjrl's BC loss). null: the method's reference (dapg: demonstrations; bc, bc_trpo: keep).
     bc_std: Optional[str] = None
 
     def __post_init__(self) -> None:
@@ -219,47 +219,47 @@ DATASET_PREFIXES = ('minari:',)
 class GuidanceConfig:
     """Where pi_b or its demonstrations come from, and the delta_k schedule."""
 
-    # none, policy (known pi_b from a checkpoint) or demonstrations (discriminator).
+    #: none, policy (known pi_b from a checkpoint) or demonstrations (discriminator).
     type: str = 'none'  # noqa: A003
-    # type policy: checkpoint of pi_b (its observation is o(s)), or an SB3 model.zip.
+    #: type policy: checkpoint of pi_b (its observation is o(s)), or an SB3 model.zip.
     checkpoint: Optional[str] = None
-    # type demonstrations: .npz (observations, actions), a bag (demo_recorder) or
-    # minari:DATASET_ID (a local Minari dataset).
+    #: type demonstrations: .npz (observations, actions), a bag (demo_recorder) or
+    #: minari:DATASET_ID (a local Minari dataset).
     path: Optional[str] = None
-    # o(s): observation indices pi_b / the demonstrations see; None = all (full observation).
+    #: o(s): observation indices pi_b / the demonstrations see; None = all (full observation).
     projection: Optional[List[int]] = None
     delta_0: float = 0.2
     alpha: float = 0.9
-    # No decay for k <= k_delta; -1: delta_k stays delta_0 (the authors' code).
+    #: No decay for k <= k_delta; -1: delta_k stays delta_0 (the authors' code).
     k_delta: int = 5
-    # Guidance stops once a decay takes delta_k to this or below (the authors' code guides
-    # while delta_k > 6e-7).
+    #: Guidance stops once a decay takes delta_k to this or below (the authors' code guides
+    #: while delta_k > 6e-7).
     floor: float = 6e-7
     window: int = 10
-    # Guidance step samples: reuse pi_k's batch (authors' code) or fresh from pi_{k+1/2}.
+    #: Guidance step samples: reuse pi_k's batch (authors' code) or fresh from pi_{k+1/2}.
     batch: str = 'reuse'
     discriminator_lr: float = 3e-4
-    # Full-batch Adam steps per iteration (the authors' code: 1).
+    #: Full-batch Adam steps per iteration (the authors' code: 1).
     discriminator_updates: int = 1
     discriminator_hidden: Tuple[int, ...] = (128, 128)
-    # C from the discriminator: log_one_minus_b (log(1 - B) <= 0, the authors' code),
-    # neg_log_b (-log B >= 0, the paper's text) or logit (log((1 - B) / B)); GAIL and POfD
-    # use the reward -C. A negative C is a survival bonus: right where episodes end in
-    # failure (MuJoCo), wrong where they end in success (robot tasks: neg_log_b). See README.
+    #: C from the discriminator: log_one_minus_b (log(1 - B) <= 0, the authors' code),
+    #: neg_log_b (-log B >= 0, the paper's text) or logit (log((1 - B) / B)); GAIL and POfD
+    #: use the reward -C. A negative C is a survival bonus: right where episodes end in
+    #: failure (MuJoCo), wrong where they end in success (robot tasks: neg_log_b). See README.
     discriminator_cost: str = 'log_one_minus_b'
-    # Terminated episodes move to an absorbing state whose cost B learns and the returns
-    # carry (Discriminator-Actor-Critic): ending an episode is then not free of C, so a
-    # positive C no longer pays for ending early, nor a negative one for lasting. Needs the
-    # demonstrations' episode ends (bags: every episode; .npz: a `terminals` array).
+    #: Terminated episodes move to an absorbing state whose cost B learns and the returns
+    #: carry (Discriminator-Actor-Critic): ending an episode is then not free of C, so a
+    #: positive C no longer pays for ending early, nor a negative one for lasting. Needs the
+    #: demonstrations' episode ends (bags: every episode; .npz: a `terminals` array).
     absorbing: bool = True
-    # Demonstration episodes to learn from: all, or only those that reached their goal
-    # (reached: a behavior that times out demonstrates what it did instead of the task, e.g.
-    # waiting in front of an obstacle). Bags with goals: the goal episodes at their goal;
-    # hindsight segments all reach theirs; .npz: episodes ending in terminals code 1.
+    #: Demonstration episodes to learn from: all, or only those that reached their goal
+    #: (reached: a behavior that times out demonstrates what it did instead of the task, e.g.
+    #: waiting in front of an obstacle). Bags with goals: the goal episodes at their goal;
+    #: hindsight segments all reach theirs; .npz: episodes ending in terminals code 1.
     demo_episodes: str = 'all'
-    # Keep only the first max_demos demonstration samples.
+    #: Keep only the first max_demos demonstration samples.
     max_demos: Optional[int] = None
-    # Keep the first N observation columns of the file (official -v2 IDP arrays: 11 -> 9).
+    #: Keep the first N observation columns of the file (official -v2 IDP arrays: 11 -> 9).
     demo_obs_columns: Optional[int] = None
 
     def __post_init__(self) -> None:
@@ -293,34 +293,34 @@ class TrainConfig:
     """Budget, seeding, evaluation and checkpointing."""
 
     iterations: int = 40
-    # Environment steps per iteration (across all envs).
+    #: Environment steps per iteration (across all envs).
     batch_size: int = 5000
     seed: int = 0
-    # Deterministic evaluation every N iterations (and after the last).
+    #: Deterministic evaluation every N iterations (and after the last).
     eval_every: int = 1
     eval_episodes: int = 5
-    # true: evaluate in a worker process while the next iteration collects and updates (the
-    # same numbers and metrics rows as evaluating in between; ROS envs always evaluate in
-    # between). Off by default: on the shared 2-core machine a 40-iteration delayed-IDP run
-    # took 8% longer with it (no idle core: the worker slowed the next rollout by more
-    # than the evaluation time it hid; benchmarks/results/rollout_workers.md). The robot
-    # configs turn it on: there it saves 16-28% of an iteration on an idle 2-core machine.
+    #: true: evaluate in a worker process while the next iteration collects and updates (the
+    #: same numbers and metrics rows as evaluating in between; ROS envs always evaluate in
+    #: between). Off by default: on the shared 2-core machine a 40-iteration delayed-IDP run
+    #: took 8% longer with it (no idle core: the worker slowed the next rollout by more
+    #: than the evaluation time it hid; benchmarks/results/rollout_workers.md). The robot
+    #: configs turn it on: there it saves 16-28% of an iteration on an idle 2-core machine.
     eval_worker: bool = False
-    # The returns that decide delta_k and make train_return: true, every episode pi_k's
-    # batch started, those the batch cut each run on to its end with pi_k (the authors'
-    # sampler finishes every episode it starts); false, only those that ended inside the
-    # batch, which over-weights short episodes (sparse Hopper after one BC-TRPO iteration:
-    # 0.040 against 0.181; benchmarks/episode_bias.py). The extra steps train nothing and
-    # are not in env_steps; metrics.csv counts them in finish_steps.
+    #: The returns that decide delta_k and make train_return: true, every episode pi_k's
+    #: batch started, those the batch cut each run on to its end with pi_k (the authors'
+    #: sampler finishes every episode it starts); false, only those that ended inside the
+    #: batch, which over-weights short episodes (sparse Hopper after one BC-TRPO iteration:
+    #: 0.040 against 0.181; benchmarks/episode_bias.py). The extra steps train nothing and
+    #: are not in env_steps; metrics.csv counts them in finish_steps.
     finish_episodes: bool = True
     checkpoint_every: int = 1
-    # Also keep checkpoints/iter_XXXX.pt every N iterations (0 = never); for behavior data.
+    #: Also keep checkpoints/iter_XXXX.pt every N iterations (0 = never); for behavior data.
     snapshot_every: int = 0
     progress: bool = True
     tensorboard: bool = True
     plot: bool = True
-    # Seconds between redraws of learning_curve.png while training (about 0.35 s a draw); it
-    # is always drawn after the last iteration and on a stop. null: only then.
+    #: Seconds between redraws of learning_curve.png while training (about 0.35 s a draw); it
+    #: is always drawn after the last iteration and on a stop. null: only then.
     plot_interval: Optional[float] = 20.0
 
     def __post_init__(self) -> None:

@@ -80,10 +80,10 @@ class TaskPlan:
     method_seeds: Dict[str, Tuple[int, ...]]  # methods with fewer seeds
     overrides: Tuple[str, ...] = ()       # for every run of the task
     method_overrides: Dict[str, Tuple[str, ...]] = dataclasses.field(default_factory=dict)
-    # Methods with their own iteration budget (the others train ``iterations``).
+    #: Methods with their own iteration budget (the others train ``iterations``).
     method_iterations: Dict[str, int] = dataclasses.field(default_factory=dict)
     demo_episodes: int = 10
-    # The waypoint sequence of this task's trajectory plot (None: the preset's).
+    #: The waypoint sequence of this task's trajectory plot (None: the preset's).
     trajectory_waypoints: Optional[Tuple[Tuple[float, float], ...]] = None
 
     def runs(self) -> List[Tuple[str, int]]:
