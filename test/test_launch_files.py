@@ -68,7 +68,8 @@ EXTERNAL_COMMANDS = {'ros2'}
 # declares from).
 PARAMETER_SOURCES = {
     ('logo_agent', 'policy'): ['src/logo_agent/logo_agent/nodes/policy_node.py'],
-    ('logo_agent', 'learner'): ['src/logo_agent/logo_agent/nodes/learner_node.py'],
+    ('logo_agent', 'learner'): ['src/logo_agent/logo_agent/nodes/learner_node.py',
+                                'src/logo_agent/logo_agent/nodes/learner_setup.py'],
     ('turtlebot_sim', 'sim'): ['src/turtlebot_sim/turtlebot_sim/sim_node.py',
                                'src/turtlebot_sim/turtlebot_sim/node_config.py'],
     ('demo_recorder', 'record'): ['src/demo_recorder/demo_recorder/record_node.py'],

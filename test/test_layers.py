@@ -6,7 +6,8 @@ including the ones no test happens to import:
 * ``logo_agent``'s layers, lowest first: core (``core``, ``tasks``, ``algo``), ``envs``,
   ``training``, ``experiments``, then ``nodes`` and ``cli``. A module imports only its own
   layer or lower ones. ``turtlebot_sim`` and ``demo_recorder`` sit below all of them and never
-  import ``logo_agent``.
+  import ``logo_agent``; ``demo_recorder`` (bag IO and the node skeleton every node runs on)
+  sits below ``turtlebot_sim`` and never imports it.
 * No import cycle among the workspace's modules, counting imports inside functions.
 * rclpy and ROS message packages only in the modules that are ROS nodes or the ROS backend.
 * Ray (and Optuna) only in the experiments layer: never in the core, envs, training, nodes.
@@ -24,6 +25,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ('logo_agent', 'turtlebot_sim', 'demo_recorder')
+#: The packages, lowest first: a module imports only its own package or lower ones.
+PACKAGE_RANK = {'demo_recorder': 0, 'turtlebot_sim': 1, 'logo_agent': 2}
 
 #: logo_agent's layers, lowest first (a sub-package or top-level module -> rank).
 LAYERS: Dict[str, int] = {
@@ -165,8 +168,8 @@ def check(modules: Dict[str, Path]) -> List[str]:
                 continue
             graph[module].add(target)
             (src_pkg, src_rank), (dst_pkg, dst_rank) = layer_of(module), layer_of(target)
-            if src_pkg != 'logo_agent' and dst_pkg == 'logo_agent':
-                problems.append(f'{imp}: {src_pkg} must not depend on logo_agent')
+            if PACKAGE_RANK[dst_pkg] > PACKAGE_RANK[src_pkg]:
+                problems.append(f'{imp}: {src_pkg} must not depend on {dst_pkg}')
             elif src_pkg == dst_pkg == 'logo_agent' and dst_rank > src_rank:
                 problems.append(f'{imp}: upward import (layer {src_rank} -> {dst_rank})')
     for cycle in cycles(graph):
@@ -289,3 +292,19 @@ def test_ray_below_the_experiments_layer_is_found(tmp_path):
                                'logo_agent/experiments/plan.py': 'from ray import tune\n'})
     problems = check(modules)
     assert len(problems) == 1 and 'logo_agent.core.config:1 imports ray' in problems[0]
+
+
+def test_a_package_that_imports_a_higher_one_is_found(tmp_path):
+    for rel, text in {'demo_recorder/demo_recorder/__init__.py': '',
+                      'demo_recorder/demo_recorder/reader.py':
+                          'from turtlebot_sim.types import ConfigError\n',
+                      'turtlebot_sim/turtlebot_sim/__init__.py': '',
+                      'turtlebot_sim/turtlebot_sim/types.py':
+                          'from demo_recorder.reader import BagError\n'}.items():
+        path = tmp_path / 'src' / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text, encoding='utf-8')
+    problems = check(module_files(tmp_path / 'src'))
+    assert any('demo_recorder.reader:1 imports turtlebot_sim.types' in p
+               and 'demo_recorder must not depend on turtlebot_sim' in p for p in problems)
+    assert not any('turtlebot_sim must not depend' in p for p in problems)

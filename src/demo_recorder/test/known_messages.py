@@ -119,49 +119,50 @@ def main() -> int:
                            ReliabilityPolicy)
     from sensor_msgs.msg import LaserScan
 
-    rclpy.init()
-    node = rclpy.create_node('known_publisher')
-    reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-    latched = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    pubs = {
-        'odom': node.create_publisher(Odometry, 'odom', reliable),
-        'scan': node.create_publisher(LaserScan, 'scan', qos_profile_sensor_data),
-        'cmd_vel': node.create_publisher(Twist, 'cmd_vel', reliable),
-        'cmd_vel_stamped': node.create_publisher(TwistStamped, 'cmd_vel_stamped', reliable),
-        'goal_pose': node.create_publisher(PoseStamped, 'goal_pose', latched),
-    }
-    deadline = time.monotonic() + options.wait
-    while not all(p.get_subscription_count() for p in pubs.values()):
-        if time.monotonic() > deadline:
-            sys.stderr.write('known_publisher: no recorder subscribed\n')
-            return 1
-        rclpy.spin_once(node, timeout_sec=0.05)
-    time.sleep(0.3)  # let the recorder's matching settle on every topic
-    expected = expected_messages(options.count)
-    goal_steps = {0, options.count // 2}
-    goal_iter = iter(expected['goal_pose'])
-    period = 1.0 / options.rate
-    start = time.monotonic()
-    for step in range(options.count):
-        if step in goal_steps:
-            pubs['goal_pose'].publish(next(goal_iter))
-        pubs['odom'].publish(make_odom(step))
-        if step % SCAN_EVERY == 0:
-            pubs['scan'].publish(make_scan(step))
-        time.sleep(0.002)  # the command follows the state it answers
-        pubs['cmd_vel'].publish(make_twist(step))
-        pubs['cmd_vel_stamped'].publish(make_twist_stamped(step))
-        delay = start + (step + 1) * period - time.monotonic()
-        if delay > 0:
-            time.sleep(delay)
-    print(f'done {options.count}', flush=True)
-    end = time.monotonic() + options.idle
-    while time.monotonic() < end:
-        rclpy.spin_once(node, timeout_sec=0.05)
-    node.destroy_node()
-    rclpy.try_shutdown()
-    return 0
+    from demo_recorder.node_skeleton import run_node
+
+    def drive(node) -> None:
+        reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        latched = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        pubs = {
+            'odom': node.create_publisher(Odometry, 'odom', reliable),
+            'scan': node.create_publisher(LaserScan, 'scan', qos_profile_sensor_data),
+            'cmd_vel': node.create_publisher(Twist, 'cmd_vel', reliable),
+            'cmd_vel_stamped': node.create_publisher(TwistStamped, 'cmd_vel_stamped', reliable),
+            'goal_pose': node.create_publisher(PoseStamped, 'goal_pose', latched),
+        }
+        deadline = time.monotonic() + options.wait
+        while not all(p.get_subscription_count() for p in pubs.values()):
+            if time.monotonic() > deadline:
+                sys.stderr.write('known_publisher: no recorder subscribed\n')
+                return 1
+            rclpy.spin_once(node, timeout_sec=0.05)
+        time.sleep(0.3)  # let the recorder's matching settle on every topic
+        expected = expected_messages(options.count)
+        goal_steps = {0, options.count // 2}
+        goal_iter = iter(expected['goal_pose'])
+        period = 1.0 / options.rate
+        start = time.monotonic()
+        for step in range(options.count):
+            if step in goal_steps:
+                pubs['goal_pose'].publish(next(goal_iter))
+            pubs['odom'].publish(make_odom(step))
+            if step % SCAN_EVERY == 0:
+                pubs['scan'].publish(make_scan(step))
+            time.sleep(0.002)  # the command follows the state it answers
+            pubs['cmd_vel'].publish(make_twist(step))
+            pubs['cmd_vel_stamped'].publish(make_twist_stamped(step))
+            delay = start + (step + 1) * period - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+        print(f'done {options.count}', flush=True)
+        end = time.monotonic() + options.idle
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+
+    return run_node('known_messages', lambda: rclpy.create_node('known_publisher'), sys.argv,
+                    spin=drive)
 
 
 if __name__ == '__main__':

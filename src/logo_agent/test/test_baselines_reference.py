@@ -299,9 +299,12 @@ DAPG = {'max_kl': 0.025, 'damping': 1e-4, 'cg_iters': 10, 'dapg_lambda_0': 0.01,
 
 
 def _shipped():
+    """Every shipped experiment; a bag recipe (``*_demos.yaml``) with the bag it needs."""
     paths = sorted(glob.glob(str(EXPERIMENTS / '*.yaml')))
     assert len(paths) > 40
-    return [(os.path.basename(p)[:-5], load_config(p)) for p in paths]
+    return [(os.path.basename(p)[:-5],
+             load_config(p, ['guidance.path=bag'] if p.endswith('_demos.yaml') else []))
+            for p in paths]
 
 
 def test_the_shipped_configs_hold_the_papers_and_the_authors_hyperparameters():
