@@ -29,7 +29,7 @@ bootstrap:
 build: bootstrap
 
 lint: bootstrap
-	@$(ENV) && flake8 src test benchmarks conftest.py && echo 'lint: ok'
+	@$(ENV) && flake8 src test benchmarks conftest.py scripts/doc_tables.py && echo 'lint: ok'
 
 # Tests without ROS run in parallel (pytest-xdist, PYTEST_WORKERS processes; the tests of one
 # xdist_group, such as the Ray tests that share one local cluster, on one worker), then the ROS

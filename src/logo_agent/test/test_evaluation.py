@@ -1,13 +1,13 @@
-"""training.evaluation: the one evaluation loop reproduces the three loops it replaced.
+"""training.evaluation: the one evaluation loop reproduces three reference loops.
 
-The expected numbers were computed with the loops themselves, at main f9c5295 (before they
-were merged): ``trainer.evaluate`` (torch policy + normaliser, mean action), the ship CLI's
-``evaluate_policy`` and the pipeline's ``evaluate`` (NumpyPolicy, argmax or sampled with a
-generator per episode seeded (seed, episode)), on the shipped policies, seeds 1000.. unless
-noted. Two figures of the ship CLI are not reproduced on purpose: its path length skipped the
-first step's displacement (it started from the pose after step 1; now every loop starts from
-the task's start pose, as the pipeline's did), and its sampled actions came from one generator
-shared by all episodes (now one per episode, as the pipeline's).
+The expected numbers were computed with the reference loops: ``trainer.evaluate`` (torch policy
++ normaliser, mean action), the ship CLI's ``evaluate_policy`` and the pipeline's ``evaluate``
+(NumpyPolicy, argmax or sampled with a generator per episode seeded (seed, episode)), on the
+shipped policies, seeds 1000.. unless noted. Two figures of the ship CLI are not reproduced on
+purpose: its path length skipped the first step's displacement (it started from the pose after
+step 1; now every loop starts from the task's start pose, as the pipeline's did), and its
+sampled actions came from one generator shared by all episodes (now one per episode, as the
+pipeline's).
 """
 import math
 
@@ -66,7 +66,7 @@ def test_the_trainers_numbers_on_a_continuous_policy_without_task_info():
         expected = _trainer_returns(policy, rms, env, 5, 7)
     finally:
         env.close()
-    # MuJoCo amplifies the last bit of a CPU's float arithmetic over an episode (f9c5295's
+    # MuJoCo amplifies the last bit of a CPU's float arithmetic over an episode (the reference
     # 95.11899439247402 / 20.993641459253393 are 95.1189943... / 20.9936415... on another
     # CPU), so the trainer's loop runs here, on this machine, for the comparison.
     assert out['return'] == pytest.approx(np.mean(expected), rel=1e-12)
@@ -78,7 +78,7 @@ def test_the_trainers_numbers_on_a_continuous_policy_without_task_info():
 
 
 def _trainer_returns(policy, rms, env, episodes, seed):
-    """Run the trainer's evaluation loop as it was at f9c5295 (mean action, clipped)."""
+    """Run the reference trainer evaluation loop (mean action, clipped)."""
     dtype = next(policy.parameters()).dtype
     low, high = env.action_space.low, env.action_space.high
     returns = []
@@ -96,8 +96,8 @@ def _trainer_returns(policy, rms, env, episodes, seed):
     return returns
 
 
-#: The PyBullet physics step at f9c5295 (1/120 s; the default is 1/60 s since): with it the
-#: loops give the numbers they gave then, bit for bit.
+#: The physics step the reference numbers were computed at (1/120 s; the default is 1/60 s):
+#: with it the loop gives them bit for bit.
 PHYSICS_THEN = {'backend_kwargs': {'physics_timestep': 1.0 / 120.0}}
 
 

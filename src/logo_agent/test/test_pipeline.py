@@ -161,7 +161,7 @@ LONG = PRESET.format(name='long', seeds=[0, 1], iterations=500, methods='[trpo]'
 
 
 def test_a_pipeline_killed_with_sigterm_leaves_no_run_training(tmp_path):
-    """Its pool workers, each minutes into a run, die with it (they used to train on)."""
+    """Its pool workers, each minutes into a run, die with it rather than train on."""
     (tmp_path / 'long.yaml').write_text(LONG)
     workers: list = []
     proc = subprocess.Popen(

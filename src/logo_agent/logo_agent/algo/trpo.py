@@ -125,8 +125,8 @@ def fisher_vector_product(policy: Policy, obs: torch.Tensor, damping: float = 0.
     (``mlp_jvp`` then ``mlp_vjp``: four (N x 128) x (128 x 128) products per call for the
     128x128 net); ``method='hessian'`` differentiates the KL twice instead (same value).
     Measured, set-up plus 10 products on 5000 samples of the 128x128 net, one thread, shared
-    machine: analytic 15 ms vs hessian 34 ms in float32, 32 vs 63 ms in float64 (the
-    ``torch.func.jvp`` version this replaced: 23 and 55 ms).
+    machine: analytic 15 ms vs hessian 34 ms in float32, 32 vs 63 ms in float64
+    (``torch.func.jvp``: 23 and 55 ms).
     """
     params = list(policy.parameters())
     if method == 'hessian':

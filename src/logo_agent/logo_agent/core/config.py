@@ -248,7 +248,7 @@ class GuidanceConfig:
     discriminator_cost: str = 'log_one_minus_b'
     # Terminated episodes move to an absorbing state whose cost B learns and the returns
     # carry (Discriminator-Actor-Critic): ending an episode is then not free of C, so a
-    # positive C no longer pays for ending early, nor a negative one for lasting. Needs the
+    # positive C does not pay for ending early, nor a negative one for lasting. Needs the
     # demonstrations' episode ends (bags: every episode; .npz: a `terminals` array).
     absorbing: bool = True
     # Demonstration episodes to learn from: all, or only those that reached their goal
