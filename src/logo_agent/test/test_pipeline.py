@@ -7,6 +7,7 @@ import importlib.util
 import json
 import os
 from pathlib import Path
+import shutil
 import signal
 import subprocess
 import sys
@@ -112,6 +113,21 @@ def test_a_rerun_skips_complete_runs(tiny_run):
     again = pipeline.run_pipeline(preset, str(out))
     assert os.path.getmtime(ckpt) == before  # not retrained
     assert again['tasks'] == summary['tasks']  # evaluations are cached and deterministic
+
+
+def test_a_copied_work_directory_keeps_its_evaluations(tiny_run, tmp_path):
+    # A preset run in chunks moves its run directories (a commit, a clone, another
+    # machine): every file gets a new path and a new time stamp, and must not be evaluated
+    # again, at 100 episodes twice per run.
+    preset, out, summary = tiny_run
+    work = tmp_path / 'work'
+    shutil.copytree(out / 'work', work, copy_function=shutil.copyfile)  # new time stamps
+    cached = sorted(work.glob('runs/*/*/seed*/pipeline_eval.json'))
+    assert cached
+    stamps = [p.stat().st_mtime_ns for p in cached]
+    again = pipeline.run_pipeline(preset, str(tmp_path / 'out'), work=str(work))
+    assert [p.stat().st_mtime_ns for p in cached] == stamps   # read, not redone
+    assert again['tasks'] == summary['tasks']
 
 
 def test_bad_presets_are_one_line_errors(tmp_path):

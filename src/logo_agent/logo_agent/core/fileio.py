@@ -7,6 +7,7 @@ the target with ``os.replace``. On any error the temporary file is removed and t
 untouched.
 """
 import contextlib
+import hashlib
 import json
 import os
 import tempfile
@@ -61,3 +62,16 @@ def read_json(path: PathLike) -> Any:
             return json.load(stream)
     except (OSError, ValueError):
         return None
+
+
+def file_digest(path: PathLike) -> str:
+    """Return the SHA-256 of a file's bytes (hex): a cache key that survives a copy or a clone.
+
+    A modification time does not: a fresh checkout of committed run directories stamps every
+    file anew, and would have every cached evaluation redone.
+    """
+    digest = hashlib.sha256()
+    with open(path, 'rb') as f:
+        for block in iter(lambda: f.read(1 << 20), b''):
+            digest.update(block)
+    return digest.hexdigest()

@@ -26,7 +26,7 @@ from demo_recorder.reader import iter_aligned_samples, TopicNames
 from demo_recorder.recipe import (
     last_line, node_command, RecorderProcess, start_process, stop_processes,
 )
-from logo_agent.core.fileio import write_json
+from logo_agent.core.fileio import file_digest, write_json
 from logo_agent.tasks import load_task_config
 
 
@@ -48,9 +48,8 @@ def deploy(policy: str, waypoints: Sequence[Sequence[float]], work: Path,
     if result_path.is_file():
         with open(result_path, encoding='utf-8') as f:
             done = json.load(f)
-        if done.get('policy') == os.path.abspath(policy) and done.get('mtime') == \
-                os.path.getmtime(policy) and done.get('waypoints') == [list(map(float, w))
-                                                                       for w in waypoints]:
+        if done.get('sha256') == file_digest(policy) and done.get('waypoints') == [
+                list(map(float, w)) for w in waypoints]:
             return done
     bag = work / 'bag'
     if bag.exists():
@@ -103,7 +102,7 @@ def deploy(policy: str, waypoints: Sequence[Sequence[float]], work: Path,
         path.append([float(sample.pose[0]), float(sample.pose[1])])
         moving += int(abs(sample.command[0]) > 0 or abs(sample.command[1]) > 0)
     result = {
-        'policy': os.path.abspath(policy), 'mtime': os.path.getmtime(policy),
+        'policy': os.path.abspath(policy), 'sha256': file_digest(policy),
         'waypoints': [list(map(float, w)) for w in waypoints], 'mode': 'realtime',
         'reached': int(final.get('goal_index', 0)), 'reason': final.get('reason'),
         'wall_seconds': seconds, 'commands': len(path), 'driving_commands': moving,

@@ -48,7 +48,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from logo_agent.core.checkpoint import load_checkpoint
 from logo_agent.core.config import load_config
-from logo_agent.core.fileio import read_json, write_json
+from logo_agent.core.fileio import file_digest, read_json, write_json
 from logo_agent.core.inference import NumpyPolicy
 from logo_agent.core.paths import PRETRAINED_DIR
 from logo_agent.envs.robot import register
@@ -218,8 +218,11 @@ def _eval_job(policy_path: str, task: str, episodes: int, seed: int, out: str
               ) -> Dict[str, Any]:
     os.environ.setdefault('OMP_NUM_THREADS', '1')
     cached = read_json(Path(out))
-    key = {'policy': policy_path, 'episodes': episodes, 'seed': seed,
-           'mtime': os.path.getmtime(policy_path), 'actions': ['argmax', 'sample']}
+    # Keyed by the policy's bytes, not its path or time stamp: run directories move between
+    # machines and checkouts (a preset run in chunks), and an unchanged policy keeps its
+    # evaluation.
+    key = {'sha256': file_digest(policy_path), 'episodes': episodes, 'seed': seed,
+           'actions': ['argmax', 'sample']}
     if cached and cached.get('key') == key:
         return cached
     sampled = evaluate(policy_path, task, episodes, seed, 'sample')
@@ -539,7 +542,7 @@ def ship_logo(preset: Preset, runs, evals, out_dir: Path,
         stem.parent.mkdir(parents=True, exist_ok=True)
         source = best / 'checkpoints' / 'latest.pt'
         marker = stem.with_suffix('.source')
-        stamp = f'{source} {source.stat().st_mtime} {selection}'
+        stamp = f'{file_digest(source)} {selection}'
         if not (marker.is_file() and marker.read_text() == stamp
                 and stem.with_suffix('.npz').is_file()):
             ship_policy(str(source), str(stem), task.name, action_selection=selection)
