@@ -97,3 +97,23 @@ def test_without_the_front_stop_the_bag_holds_the_behaviors_own_drive(tmp_path):
                                waypoints=[[0.0, 1.0]], front_stop=front_stop, timeout=120)
         outcomes[front_stop] = summary['results'][0]['outcome']
     assert outcomes == {True: 'timeout', False: 'collision'}
+
+
+def test_in_a_world_without_the_cylinder_the_behavior_reaches_the_goal_behind_it(tmp_path):
+    """The obstacle task's demonstrations where its behavior policy learned to drive.
+
+    The same goal as above, recorded in the empty world: the behavior drives straight
+    through where the cylinder stands and reaches it, and the bag reads as 9-dimensional
+    obstacle-task observations with nothing in the lidar's range.
+    """
+    from logo_agent.core.demos import load_demonstration_set
+    from logo_agent.experiments.record_demos import record_demos
+
+    out = tmp_path / 'empty'
+    summary = record_demos(str(out), 'obstacle', 1, waypoints=[[0.0, 1.0]], world='empty',
+                           timeout=120)
+    assert summary['world'] == 'empty'
+    assert summary['results'][0]['outcome'] == 'reached'
+    demos = load_demonstration_set(str(out), task='obstacle')
+    assert demos.observations.shape[1] == 9
+    assert np.all(demos.observations[:, 3:] == 3.5)

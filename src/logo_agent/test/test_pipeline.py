@@ -140,6 +140,10 @@ def test_bad_presets_are_one_line_errors(tmp_path):
     bad.write_text(TINY.replace('{trpo: 2}', '{gail: 2}'))
     with pytest.raises(pipeline.PipelineError, match=r'method_iterations.gail: expected'):
         pipeline.load_preset(str(bad))
+    bad.write_text(TINY + '    demo_world: moon\n')
+    with pytest.raises(pipeline.PipelineError,
+                       match=r"tasks.waypoint.demo_world .*: unknown world 'moon' \(known: "):
+        pipeline.load_preset(str(bad))
 
 
 def test_shipped_presets_load():

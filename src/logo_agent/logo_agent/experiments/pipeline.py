@@ -123,10 +123,11 @@ def record_bags(task: TaskPlan, behavior: Dict[str, Any], work: Path) -> Path:
     if out.exists():
         shutil.rmtree(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    LOG.info('recording %d %s demonstration episodes (sim node + policy node + recorder)',
-             task.demo_episodes, task.name)
+    LOG.info('recording %d %s demonstration episodes (sim node + policy node + recorder)%s',
+             task.demo_episodes, task.name,
+             f' in the world {task.demo_world}' if task.demo_world else '')
     summary = record_demos(str(out), task.name, task.demo_episodes, seed=7,
-                           policy=behavior['npz'][task.name])
+                           policy=behavior['npz'][task.name], world=task.demo_world)
     write_json(done, summary)
     return out
 

@@ -81,6 +81,8 @@ class TaskPlan:
     # Methods with their own iteration budget (the others train ``iterations``).
     method_iterations: Dict[str, int] = dataclasses.field(default_factory=dict)
     demo_episodes: int = 10
+    # The turtlebot_sim world the demonstration bag is recorded in (None: the task's own).
+    demo_world: Optional[str] = None
     # The waypoint sequence of this task's trajectory plot (None: the preset's).
     trajectory_waypoints: Optional[Tuple[Tuple[float, float], ...]] = None
 
@@ -130,6 +132,15 @@ def trajectory_waypoints(preset: 'Preset', task: TaskPlan) -> Tuple[Tuple[float,
     return task.trajectory_waypoints or preset.trajectory_waypoints
 
 
+def _world(name: Optional[str], where: str) -> Optional[str]:
+    if name is None:
+        return None
+    known = sorted(p.stem for p in (config_root() / 'worlds').glob('*.yaml'))
+    if str(name) not in known:
+        raise PipelineError(f'{where}: unknown world {name!r} (known: {", ".join(known)})')
+    return str(name)
+
+
 def load_preset(name_or_path: str) -> Preset:
     """Load config/pipeline/NAME.yaml (or a YAML path); one-line PipelineError when invalid."""
     path = Path(name_or_path)
@@ -171,6 +182,7 @@ def load_preset(name_or_path: str) -> Preset:
                                                            or {}).items()},
                 method_iterations=method_iterations,
                 demo_episodes=int(t.get('demo_episodes', 10)),
+                demo_world=_world(t.get('demo_world'), f'tasks.{tname}.demo_world {where}'),
                 trajectory_waypoints=_waypoints(t['trajectory_waypoints'])
                 if t.get('trajectory_waypoints') else None))
         ev = data.get('eval') or {}

@@ -45,7 +45,8 @@ class RecordError(RuntimeError):
 def record_demos(out: str, task: str = 'waypoint', episodes: int = 20, seed: int = 0,
                  policy: Optional[str] = None, storage: str = 'mcap',
                  timeout: float = 600.0, waypoints: Optional[List[List[float]]] = None,
-                 mode: str = 'lockstep', front_stop: bool = True) -> Dict[str, Any]:
+                 mode: str = 'lockstep', front_stop: bool = True,
+                 world: Optional[str] = None) -> Dict[str, Any]:
     """Record ``episodes`` episodes into the bag ``out``; return the cycler's summary.
 
     ``waypoints`` fixes the goals (odom frame) instead of drawing them from ``seed``;
@@ -53,7 +54,10 @@ def record_demos(out: str, task: str = 'waypoint', episodes: int = 20, seed: int
     ``front_stop`` False sets the policy node's ``stop_distance`` to 0, so the bag holds the
     policy's own commands (a behavior that drives into an obstacle then collides, and the
     episode ends) instead of the node's safety edits of them (waiting and turning on the
-    spot in front of the obstacle).
+    spot in front of the obstacle). ``world`` records in that turtlebot_sim world instead of
+    the task's (the obstacle task's behavior policy, which never saw the cylinder, drives as
+    it learned in the world without it; the bag's observations then carry that world's
+    lidar, which a censored demonstration set drops).
     """
     cfg = load_task_config(task)
     if os.path.exists(out):
@@ -66,7 +70,7 @@ def record_demos(out: str, task: str = 'waypoint', episodes: int = 20, seed: int
     lidar = cfg.uses_lidar
     # The bag's odom poses are read as task-frame poses: start the robot in the task's frame.
     sim = node_command('turtlebot_sim.sim_node', namespace, {
-        'mode': mode, 'world': cfg.world, 'lidar': lidar, 'publish_clock': False,
+        'mode': mode, 'world': world or cfg.world, 'lidar': lidar, 'publish_clock': False,
         'cmd_vel_stamped': True, 'start_pose': list(cfg.start_pose)})
     trigger = {'trigger': 'odom'} if mode == 'lockstep' else {'trigger': 'timer',
                                                               'control_rate': 10.0}
@@ -125,7 +129,8 @@ def record_demos(out: str, task: str = 'waypoint', episodes: int = 20, seed: int
         os.unlink(plan.name)
     if status != 0:
         raise RecordError(f'recorder exited with {status}: {recorder.log.splitlines()[-1:]}')
-    summary.update(out=os.path.abspath(out), policy=os.path.abspath(policy), task=task)
+    summary.update(out=os.path.abspath(out), policy=os.path.abspath(policy), task=task,
+                   world=world or cfg.world)
     return summary
 
 
@@ -150,6 +155,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--no-front-stop', dest='front_stop', action='store_false',
                         help="record the policy's own commands: the policy node's front stop "
                         'off (stop_distance 0)')
+    parser.add_argument('--world', help='turtlebot_sim world to record in (default: the '
+                        "task's; e.g. empty for a behavior policy that never saw the "
+                        'obstacle)')
 
 
 def run_cli(args: argparse.Namespace) -> Dict[str, Any]:
@@ -157,7 +165,8 @@ def run_cli(args: argparse.Namespace) -> Dict[str, Any]:
     if args.episodes < 1:
         raise RecordError(f'--episodes must be >= 1, got {args.episodes}')
     return record_demos(args.out, args.task, args.episodes, args.seed, args.policy,
-                        args.storage, args.timeout, front_stop=args.front_stop)
+                        args.storage, args.timeout, front_stop=args.front_stop,
+                        world=args.world)
 
 
 if __name__ == '__main__':
