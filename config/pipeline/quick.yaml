@@ -12,13 +12,15 @@
 # - waypoint LOGO from the demonstration bags, one seed (20 iterations): the bag path end to
 #   end; one seed decides nothing, so its target stays inconclusive here (paper.yaml judges it).
 # No obstacle TRPO, BC-TRPO, GAIL, POfD, expert TRPO or obstacle runs from bags: those are in
-# paper.yaml. 20 evaluation episodes per seed (paper hyperparameters otherwise).
+# paper.yaml. 20 evaluation episodes per seed; 100 for the behavior policy, one policy whose
+# collision rate gets a binomial interval over episodes (20 leave it inconclusive). Paper
+# hyperparameters otherwise.
 name: quick
 expected_minutes: 10
 workers: 2
 seeds: [0, 1, 2, 3, 4]
 behavior_config: experiments/behavior_waypoint.yaml
-eval: {episodes: 20, seed: 1000}
+eval: {episodes: 20, behavior_episodes: 100, seed: 1000}
 trajectory_waypoints: [[0.5, 1.0], [-0.3, 1.9], [0.6, 2.6]]
 deployment: true
 tasks:

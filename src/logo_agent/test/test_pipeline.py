@@ -31,7 +31,7 @@ PRESET = '''
 name: {name}
 workers: 2
 seeds: {seeds}
-eval: {{episodes: 2, seed: 1000}}
+eval: {{episodes: 2, behavior_episodes: 4, seed: 1000}}
 trajectory_waypoints: [[0.3, 1.0]]
 deployment: false
 tasks:
@@ -69,6 +69,9 @@ def test_summary_and_report(tiny_run):
         assert 0.0 <= methods[name]['success_rate'] <= 1.0
         # Also evaluated with actions drawn from the policy.
         assert 0.0 <= methods[name]['sampled']['success_rate'] <= 1.0
+    # The behavior policy (one policy, a binomial interval) has its own episode count.
+    assert (methods['behavior']['episodes'], methods['logo']['episodes']) == (4, 2)
+    assert data['eval']['behavior_episodes'] == 4
     # The shipped behavior policy reaches most waypoints; evaluated on the same seeds.
     assert methods['behavior']['success_rate'] >= 0.5
     assert methods['behavior']['sampled']['success_rate'] >= 0.5

@@ -423,8 +423,10 @@ def run_pipeline(preset: Preset, out: str, workers: Optional[int] = None,
 
         def judge(key: Tuple[Any, ...], policy: str, out_json: Path) -> None:
             task = key[0]
+            episodes = preset.behavior_episodes if key[1] == 'behavior' \
+                else preset.eval_episodes
             jobs.add(jobs.URGENT, ('eval',) + key, _eval_job, policy, task,
-                     preset.eval_episodes, preset.eval_seed, str(out_json))
+                     episodes, preset.eval_seed, str(out_json))
             if key in drive:
                 jobs.add(jobs.URGENT, ('drive',) + key, drive_sequence, policy, task,
                          trajectory_waypoints(preset, tasks[task]))

@@ -107,12 +107,21 @@ class Preset:
     tasks: Tuple[TaskPlan, ...]
     behavior_config: str
     eval_episodes: int = 30
+    # The behavior policy's evaluation episodes (None: eval_episodes). It is one policy, so
+    # its rates get a binomial interval over episodes, not a bootstrap over seeds: more
+    # episodes are what narrow it, at the cost of one evaluation per task.
+    behavior_eval_episodes: Optional[int] = None
     eval_seed: int = 1000
     trajectory_waypoints: Tuple[Tuple[float, float], ...] = (
         (0.5, 1.0), (-0.3, 1.9), (0.6, 2.6))
     deployment: bool = True
     expected_minutes: Optional[float] = None
     workers: int = 2
+
+    @property
+    def behavior_episodes(self) -> int:
+        """Return the behavior policy's evaluation episodes."""
+        return self.behavior_eval_episodes or self.eval_episodes
 
 
 def config_root() -> Path:
@@ -191,6 +200,8 @@ def load_preset(name_or_path: str) -> Preset:
             behavior_config=str(data.get('behavior_config',
                                          'experiments/behavior_waypoint.yaml')),
             eval_episodes=int(ev.get('episodes', 30)), eval_seed=int(ev.get('seed', 1000)),
+            behavior_eval_episodes=(int(ev['behavior_episodes'])
+                                    if ev.get('behavior_episodes') is not None else None),
             trajectory_waypoints=_waypoints(data.get('trajectory_waypoints',
                                                      Preset.trajectory_waypoints)),
             deployment=bool(data.get('deployment', True)),

@@ -533,6 +533,7 @@ def write_report(preset, out_dir: Path, runs, evals, paths, behavior, bags, ship
         'behavior_policy': dict({k: behavior[k] for k in ('source', 'fingerprint')},
                                 checkpoint=display_path(behavior['checkpoint'], out_dir)),
         'eval': {'episodes': preset.eval_episodes, 'seed': preset.eval_seed,
+                 'behavior_episodes': preset.behavior_episodes,
                  'actions': 'argmax', 'sampled': 'actions drawn from the policy',
                  'env': 'PyBullet (logo_agent/Bullet*-v0), sparse'},
         'shipped_policies': {k: os.path.relpath(v, out_dir) for k, v in shipped.items()},
@@ -559,9 +560,9 @@ def write_report(preset, out_dir: Path, runs, evals, paths, behavior, bags, ship
              f"Behavior policy pi_b: {behavior['source']} "
              f"`{os.path.basename(behavior['checkpoint'])}` (TRPO, dense reward, kinematic "
              f"simulator; config fingerprint {behavior['fingerprint']}). Evaluation: "
-             f'{preset.eval_episodes} episodes per policy, waypoint seeds {preset.eval_seed}..'
-             f'{preset.eval_seed + preset.eval_episodes - 1} (the same waypoints for every '
-             'policy) in PyBullet, twice: with deterministic (argmax) actions, and with '
+             f'{preset.eval_episodes} episodes per policy ({preset.behavior_episodes} for the '
+             f'behavior policy), waypoint seeds {preset.eval_seed}.. (the same waypoints for '
+             'every policy) in PyBullet, twice: with deterministic (argmax) actions, and with '
              "actions sampled from the policy's distribution, the policy the algorithms "
              'optimise. A shipped policy is stamped with the one it does best with, which '
              'the policy node uses by default (`action_selection: auto`). The targets are '
