@@ -39,7 +39,9 @@ guidance:
   # `reached`; 12% and 0% with all episodes).
   demo_episodes: reached
 train:
-  iterations: 80
+  # Where LOGO's argmax policy has stopped arcing into the cylinder (80 iterations leave it
+  # nearly uniform; config/pipeline/paper.yaml gives the measurement).
+  iterations: 160
   batch_size: 2048
   eval_every: 1
   eval_episodes: 10

@@ -1,15 +1,10 @@
 # `logo pipeline --preset paper`: every method of the paper's TurtleBot experiments, 10 seeds
-# (0-9) per method, the experiment configs' full budgets (waypoint: 8 methods x 60
-# iterations, LOGO from bags 120; obstacle: 5 methods x 80 iterations), 30 demonstration
-# episodes per task, 100 evaluation episodes per seed. Measured at 3 seeds: 66.9 min wall, 125.4 min CPU with 2
-# workers on a nearly idle 2-core machine (79.5 / 138.2 min on one shared with other work for
-# its first 15 min; 92.4 / 145.7 min from a fresh clone, with the obstacle LOGO-from-bags runs
-# at K_delta 30, on one shared for about 25 min); 10 seeds train 10/3 as many runs (about 7 h
-# CPU, 3.5-4 h wall on 2 cores, estimated from the 3-seed runs). Resumable: re-running
-# continues, so it may run in chunks (`--seeds 0-2`, then `--seeds 0-5`, ... reuse the runs
-# done). Results: results/paper/.
+# (0-9) per method, 30 demonstration episodes per task, 100 evaluation episodes per seed.
+# Budgets: waypoint 8 methods x 60 iterations (LOGO from bags 120), obstacle 5 methods x 160.
+# About 9 CPU-hours; it resumes, so it runs in chunks: re-running continues from the runs
+# done (`--seeds 0-2`, then `--seeds 0-9`, ... reuse them too). Results: results/paper/.
 name: paper
-expected_minutes: 230
+expected_minutes: 300
 workers: 2
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
 behavior_config: experiments/behavior_waypoint.yaml
@@ -30,7 +25,12 @@ tasks:
     demo_episodes: 30
   obstacle:
     base: experiments/logo_obstacle.yaml      # delta_0 0.008, alpha 0.9, K_delta 5, batch 2048
-    iterations: 80
+    # The paper gives no TurtleBot budget. At 80 iterations LOGO's policies are still nearly
+    # uniform (entropy 2.0-2.3 of 2.71 nats): sampled, they reach 90% and more, but their argmax
+    # arcs into the cylinder or dithers on the spot (argmax success, 10 seeds: IQM 69%
+    # [49, 89], collisions 15% [0, 40]). The same runs continued to 160: 96% [77, 100], and
+    # collisions 0% [0, 3.5]; every obstacle method trains 160.
+    iterations: 160
     methods: [logo, logo_demos, trpo, gail, pofd]
     demo_episodes: 30
     # Through the obstacle's line: the behavior policy, which never saw it, drives into it.
