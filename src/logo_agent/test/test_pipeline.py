@@ -7,6 +7,7 @@ import importlib.util
 import json
 import os
 from pathlib import Path
+import shutil
 import signal
 import subprocess
 import sys
@@ -30,7 +31,7 @@ PRESET = '''
 name: {name}
 workers: 2
 seeds: {seeds}
-eval: {{episodes: 2, seed: 1000}}
+eval: {{episodes: 2, behavior_episodes: 4, seed: 1000}}
 trajectory_waypoints: [[0.3, 1.0]]
 deployment: false
 tasks:
@@ -68,6 +69,9 @@ def test_summary_and_report(tiny_run):
         assert 0.0 <= methods[name]['success_rate'] <= 1.0
         # Also evaluated with actions drawn from the policy.
         assert 0.0 <= methods[name]['sampled']['success_rate'] <= 1.0
+    # The behavior policy (one policy, a binomial interval) has its own episode count.
+    assert (methods['behavior']['episodes'], methods['logo']['episodes']) == (4, 2)
+    assert data['eval']['behavior_episodes'] == 4
     # The shipped behavior policy reaches most waypoints; evaluated on the same seeds.
     assert methods['behavior']['success_rate'] >= 0.5
     assert methods['behavior']['sampled']['success_rate'] >= 0.5
@@ -114,6 +118,21 @@ def test_a_rerun_skips_complete_runs(tiny_run):
     assert again['tasks'] == summary['tasks']  # evaluations are cached and deterministic
 
 
+def test_a_copied_work_directory_keeps_its_evaluations(tiny_run, tmp_path):
+    # A preset run in chunks moves its run directories (a commit, a clone, another
+    # machine): every file gets a new path and a new time stamp, and must not be evaluated
+    # again, at 100 episodes twice per run.
+    preset, out, summary = tiny_run
+    work = tmp_path / 'work'
+    shutil.copytree(out / 'work', work, copy_function=shutil.copyfile)  # new time stamps
+    cached = sorted(work.glob('runs/*/*/seed*/pipeline_eval.json'))
+    assert cached
+    stamps = [p.stat().st_mtime_ns for p in cached]
+    again = pipeline.run_pipeline(preset, str(tmp_path / 'out'), work=str(work))
+    assert [p.stat().st_mtime_ns for p in cached] == stamps   # read, not redone
+    assert again['tasks'] == summary['tasks']
+
+
 def test_bad_presets_are_one_line_errors(tmp_path):
     with pytest.raises(pipeline.PipelineError, match='no such preset'):
         pipeline.load_preset('nonexistent')
@@ -123,6 +142,10 @@ def test_bad_presets_are_one_line_errors(tmp_path):
         pipeline.load_preset(str(bad))
     bad.write_text(TINY.replace('{trpo: 2}', '{gail: 2}'))
     with pytest.raises(pipeline.PipelineError, match=r'method_iterations.gail: expected'):
+        pipeline.load_preset(str(bad))
+    bad.write_text(TINY + '    demo_world: moon\n')
+    with pytest.raises(pipeline.PipelineError,
+                       match=r"tasks.waypoint.demo_world .*: unknown world 'moon' \(known: "):
         pipeline.load_preset(str(bad))
 
 

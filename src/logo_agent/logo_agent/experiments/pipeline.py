@@ -48,7 +48,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from logo_agent.core.checkpoint import load_checkpoint
 from logo_agent.core.config import load_config
-from logo_agent.core.fileio import read_json, write_json
+from logo_agent.core.fileio import file_digest, read_json, write_json
 from logo_agent.core.inference import NumpyPolicy
 from logo_agent.core.paths import PRETRAINED_DIR
 from logo_agent.envs.robot import register
@@ -123,10 +123,11 @@ def record_bags(task: TaskPlan, behavior: Dict[str, Any], work: Path) -> Path:
     if out.exists():
         shutil.rmtree(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    LOG.info('recording %d %s demonstration episodes (sim node + policy node + recorder)',
-             task.demo_episodes, task.name)
+    LOG.info('recording %d %s demonstration episodes (sim node + policy node + recorder)%s',
+             task.demo_episodes, task.name,
+             f' in the world {task.demo_world}' if task.demo_world else '')
     summary = record_demos(str(out), task.name, task.demo_episodes, seed=7,
-                           policy=behavior['npz'][task.name])
+                           policy=behavior['npz'][task.name], world=task.demo_world)
     write_json(done, summary)
     return out
 
@@ -218,8 +219,11 @@ def _eval_job(policy_path: str, task: str, episodes: int, seed: int, out: str
               ) -> Dict[str, Any]:
     os.environ.setdefault('OMP_NUM_THREADS', '1')
     cached = read_json(Path(out))
-    key = {'policy': policy_path, 'episodes': episodes, 'seed': seed,
-           'mtime': os.path.getmtime(policy_path), 'actions': ['argmax', 'sample']}
+    # Keyed by the policy's bytes, not its path or time stamp: run directories move between
+    # machines and checkouts (a preset run in chunks), and an unchanged policy keeps its
+    # evaluation.
+    key = {'sha256': file_digest(policy_path), 'episodes': episodes, 'seed': seed,
+           'actions': ['argmax', 'sample']}
     if cached and cached.get('key') == key:
         return cached
     sampled = evaluate(policy_path, task, episodes, seed, 'sample')
@@ -419,8 +423,10 @@ def run_pipeline(preset: Preset, out: str, workers: Optional[int] = None,
 
         def judge(key: Tuple[Any, ...], policy: str, out_json: Path) -> None:
             task = key[0]
+            episodes = preset.behavior_episodes if key[1] == 'behavior' \
+                else preset.eval_episodes
             jobs.add(jobs.URGENT, ('eval',) + key, _eval_job, policy, task,
-                     preset.eval_episodes, preset.eval_seed, str(out_json))
+                     episodes, preset.eval_seed, str(out_json))
             if key in drive:
                 jobs.add(jobs.URGENT, ('drive',) + key, drive_sequence, policy, task,
                          trajectory_waypoints(preset, tasks[task]))
@@ -539,7 +545,7 @@ def ship_logo(preset: Preset, runs, evals, out_dir: Path,
         stem.parent.mkdir(parents=True, exist_ok=True)
         source = best / 'checkpoints' / 'latest.pt'
         marker = stem.with_suffix('.source')
-        stamp = f'{source} {source.stat().st_mtime} {selection}'
+        stamp = f'{file_digest(source)} {selection}'
         if not (marker.is_file() and marker.read_text() == stamp
                 and stem.with_suffix('.npz').is_file()):
             ship_policy(str(source), str(stem), task.name, action_selection=selection)

@@ -83,6 +83,8 @@ class TaskPlan:
     #: Methods with their own iteration budget (the others train ``iterations``).
     method_iterations: Dict[str, int] = dataclasses.field(default_factory=dict)
     demo_episodes: int = 10
+    #: The turtlebot_sim world the demonstration bag is recorded in (None: the task's own).
+    demo_world: Optional[str] = None
     #: The waypoint sequence of this task's trajectory plot (None: the preset's).
     trajectory_waypoints: Optional[Tuple[Tuple[float, float], ...]] = None
 
@@ -107,12 +109,21 @@ class Preset:
     tasks: Tuple[TaskPlan, ...]
     behavior_config: str
     eval_episodes: int = 30
+    #: The behavior policy's evaluation episodes (None: eval_episodes). It is one policy, so
+    #: its rates get a binomial interval over episodes, not a bootstrap over seeds: more
+    #: episodes are what narrow it, at the cost of one evaluation per task.
+    behavior_eval_episodes: Optional[int] = None
     eval_seed: int = 1000
     trajectory_waypoints: Tuple[Tuple[float, float], ...] = (
         (0.5, 1.0), (-0.3, 1.9), (0.6, 2.6))
     deployment: bool = True
     expected_minutes: Optional[float] = None
     workers: int = 2
+
+    @property
+    def behavior_episodes(self) -> int:
+        """Return the behavior policy's evaluation episodes."""
+        return self.behavior_eval_episodes or self.eval_episodes
 
 
 def config_root() -> Path:
@@ -130,6 +141,15 @@ def _waypoints(rows) -> Tuple[Tuple[float, float], ...]:
 def trajectory_waypoints(preset: 'Preset', task: TaskPlan) -> Tuple[Tuple[float, float], ...]:
     """Return the waypoint sequence of ``task``'s trajectory plot."""
     return task.trajectory_waypoints or preset.trajectory_waypoints
+
+
+def _world(name: Optional[str], where: str) -> Optional[str]:
+    if name is None:
+        return None
+    known = sorted(p.stem for p in (config_root() / 'worlds').glob('*.yaml'))
+    if str(name) not in known:
+        raise PipelineError(f'{where}: unknown world {name!r} (known: {", ".join(known)})')
+    return str(name)
 
 
 def load_preset(name_or_path: str) -> Preset:
@@ -173,6 +193,7 @@ def load_preset(name_or_path: str) -> Preset:
                                                            or {}).items()},
                 method_iterations=method_iterations,
                 demo_episodes=int(t.get('demo_episodes', 10)),
+                demo_world=_world(t.get('demo_world'), f'tasks.{tname}.demo_world {where}'),
                 trajectory_waypoints=_waypoints(t['trajectory_waypoints'])
                 if t.get('trajectory_waypoints') else None))
         ev = data.get('eval') or {}
@@ -181,6 +202,8 @@ def load_preset(name_or_path: str) -> Preset:
             behavior_config=str(data.get('behavior_config',
                                          'experiments/behavior_waypoint.yaml')),
             eval_episodes=int(ev.get('episodes', 30)), eval_seed=int(ev.get('seed', 1000)),
+            behavior_eval_episodes=(int(ev['behavior_episodes'])
+                                    if ev.get('behavior_episodes') is not None else None),
             trajectory_waypoints=_waypoints(data.get('trajectory_waypoints',
                                                      Preset.trajectory_waypoints)),
             deployment=bool(data.get('deployment', True)),
