@@ -253,6 +253,28 @@ def render_task_geometry(path: Path) -> str:
                                    'never reached', 'area under the success curve'), rows)
 
 
+@renderer('obstacle-budget')
+def render_obstacle_budget(path: Path) -> str:
+    """The obstacle task's runs at each training budget (benchmarks/obstacle_budget.py)."""
+    data = _load(path)
+
+    def cell(entry: Dict[str, Any]) -> str:
+        text = f"{_pct(entry['estimate'])} [{_pct(entry['ci'][0])}, {_pct(entry['ci'][1])}]"
+        return text + (f" **{entry['verdict']}**" if 'verdict' in entry else '')
+    rows = [(label, budget, len(row['seeds']), cell(row['success_rate']),
+             cell(row['collision_rate']), cell(row['sampled_success_rate']),
+             cell(row['sampled_collision_rate']), _num(row['entropy']['estimate'], 2))
+            for label, budgets in data.items() for budget, row in budgets.items()]
+    head = ('100 evaluation episodes per seed. IQM over seeds [95% stratified-bootstrap '
+            'interval]; verdicts against success >= 90% and collisions <= 5%, argmax actions '
+            '(fewer than 5 seeds: inconclusive). Entropy: of the final policy, at most 2.71 nats '
+            '(15 actions).')
+    return head + '\n\n' + _table(('runs', 'iterations', 'seeds', 'success, argmax',
+                                   'collisions, argmax', 'success, sampled',
+                                   'collisions, sampled', 'entropy [nats]'), rows,
+                                  'lrrllllr')
+
+
 @renderer('ray-vs-pool')
 def render_ray_vs_pool(path: Path) -> str:
     """Render the quick preset on the local process pool and on a local Ray cluster."""
