@@ -15,7 +15,7 @@ algorithm:
   gamma: 0.99
 train:
   iterations: 9         # partial on purpose: ~88% success, 2.4x the time to goal of a
-                        # fully trained policy in PyBullet (src/logo_agent/README.md)
+                        # fully trained policy in PyBullet (benchmarks/results/behavior_waypoint_bullet.json)
   batch_size: 2048      # paper: 2048 for the TurtleBot tasks
   seed: 0
   eval_every: 1

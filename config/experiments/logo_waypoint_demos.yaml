@@ -9,6 +9,6 @@ guidance:
   checkpoint: null
 train:
   # At 60 iterations the argmax of one seed in three still misses far-left waypoints (76%);
-  # at 120 every seed measured reached 100% (src/logo_agent/README.md, "How long LOGO from
+  # at 120 every seed measured reached 100% (docs/ALGORITHM.md, "How long LOGO from
   # bags trains").
   iterations: 120

@@ -19,7 +19,7 @@ tasks:
     # LOGO from the bags trains 120 iterations: its sampled policy reaches ~97% by 60, but
     # the argmax of one seed in three still drives past far-left waypoints there (76%, 69%
     # in two runs); from 60 to 120 the entropy falls from ~0.8 to ~0.4 nats and every seed
-    # measured reached 100% argmax (src/logo_agent/README.md, "How long LOGO from bags
+    # measured reached 100% argmax (docs/ALGORITHM.md, "How long LOGO from bags
     # trains on the waypoint task").
     method_iterations: {logo_demos: 120}
     demo_episodes: 30

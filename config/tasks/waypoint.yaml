@@ -11,7 +11,7 @@ task:
   # The paper's geometry: the robot at the origin facing +x (Gazebo's spawn, a real robot's
   # odometry), so the waypoints (x_w, 1) lie 45-135 degrees to its left, some behind it.
   # [0, 0, 1.5707963267948966] (facing +y) puts every waypoint within 45 degrees ahead: an
-  # easier exploration problem (config/tasks/README.md gives both measured).
+  # easier exploration problem (benchmarks/results/task_geometry.md measures both).
   start_pose: [0.0, 0.0, 0.0]
   waypoint_x_range: [-1.0, 1.0]                # x_w ~ U[-1, 1]
   waypoint_y: 1.0                              # y_w = 1

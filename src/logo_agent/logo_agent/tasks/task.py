@@ -5,7 +5,7 @@ facing +x (Gazebo's spawn, and a real robot's odometry at power-on), and must re
 (x_w, y_w) with x_w ~ U[-1, 1], y_w = 1 within ``goal_tolerance`` on both axes: 1 m to its
 left, 45 to 135 degrees off its heading, up to 1 m behind it. ``start_pose`` sets the start
 heading; (0, 0, pi/2) puts every waypoint within 45 degrees ahead, an easier exploration
-problem (see config/tasks/README.md).
+problem (benchmarks/results/task_geometry.md measures both).
 
 State (3 dims): s = ((x - x_w) / G, (y - y_w) / G, wrap(theta - theta_w)), theta_w the heading
 of the ray from the robot to the waypoint. Obstacle avoidance appends the minimum lidar range of
