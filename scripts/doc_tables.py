@@ -255,7 +255,7 @@ def render_task_geometry(path: Path) -> str:
 
 @renderer('obstacle-budget')
 def render_obstacle_budget(path: Path) -> str:
-    """The obstacle task's runs at each training budget (benchmarks/obstacle_budget.py)."""
+    """Render the obstacle task's runs at each training budget (benchmarks/obstacle_budget.py)."""
     data = _load(path)
 
     def cell(entry: Dict[str, Any]) -> str:
