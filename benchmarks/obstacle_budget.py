@@ -24,8 +24,9 @@ from pathlib import Path
 import sys
 from typing import Any, Dict, List
 
-from logo_agent.core.fileio import file_digest, read_json, write_json, write_text
+from logo_agent.core.fileio import read_json, write_json, write_text
 from logo_agent.experiments import stats
+from logo_agent.experiments.pipeline import eval_key
 from logo_agent.training.rundir import read_metrics
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -35,14 +36,6 @@ RECORDS = RESULTS / 'obstacle_budget_runs.json'
 TARGETS = {'success_rate': (0.9, '>='), 'collision_rate': (0.05, '<=')}
 
 
-def _of_latest(run: Path, key: Dict[str, Any]) -> bool:
-    """Whether a cached evaluation is of the run's final checkpoint (not of an earlier one)."""
-    latest = run / 'checkpoints' / 'latest.pt'
-    if 'sha256' in key:
-        return key['sha256'] == file_digest(latest)
-    return key.get('mtime') == os.path.getmtime(latest)  # (caches written before the digest)
-
-
 def record(runs: Path, label: str) -> Dict[str, Any]:
     """Add every evaluated seed under ``runs`` (``seed*/``) to the records; return them."""
     data = read_json(RECORDS) or {}
@@ -50,7 +43,10 @@ def record(runs: Path, label: str) -> Dict[str, Any]:
     for run in sorted(runs.glob('seed*')):
         evaluation = read_json(run / 'pipeline_eval.json')
         rows = read_metrics(str(run))
-        if not evaluation or not rows or not _of_latest(run, evaluation.get('key') or {}):
+        # Only an evaluation of the run's final checkpoint, not one left from a shorter budget.
+        if not evaluation or not rows or evaluation.get('key') != eval_key(
+                str(run / 'checkpoints' / 'latest.pt'), evaluation['episodes'],
+                evaluation['seed']):
             continue
         seed = run.name[len('seed'):]
         budget = str(len(rows))

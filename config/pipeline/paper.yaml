@@ -26,10 +26,9 @@ tasks:
   obstacle:
     base: experiments/logo_obstacle.yaml      # delta_0 0.008, alpha 0.9, K_delta 5, batch 2048
     # The paper gives no TurtleBot budget. At 80 iterations LOGO's policies are still nearly
-    # uniform (entropy 2.0-2.3 of 2.71 nats): sampled, they reach 90% and more, but their argmax
-    # arcs into the cylinder or dithers on the spot (argmax success, 10 seeds: IQM 69%
-    # [49, 89], collisions 15% [0, 40]). The same runs continued to 160: 96% [77, 100], and
-    # collisions 0% [0, 3.5]; every obstacle method trains 160.
+    # uniform: sampled, they reach the goal, but their argmax arcs into the cylinder or
+    # dithers on the spot; at 160 it has caught up (benchmarks/results/obstacle_budget.md).
+    # Every obstacle method trains 160.
     iterations: 160
     methods: [logo, logo_demos, trpo, gail, pofd]
     demo_episodes: 30

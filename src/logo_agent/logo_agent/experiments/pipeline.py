@@ -215,15 +215,22 @@ def evaluate(policy_path: str, task: str, episodes: int, seed: int,
             **evaluation.summarize(rows)}
 
 
+def eval_key(policy_path: str, episodes: int, seed: int) -> Dict[str, Any]:
+    """Return the key a cached evaluation (``pipeline_eval.json``) of this policy carries.
+
+    Keyed by the policy's bytes, not its path or time stamp: run directories move between
+    machines and checkouts (a preset run in chunks), and an unchanged policy keeps its
+    evaluation.
+    """
+    return {'sha256': file_digest(policy_path), 'episodes': episodes, 'seed': seed,
+            'actions': ['argmax', 'sample']}
+
+
 def _eval_job(policy_path: str, task: str, episodes: int, seed: int, out: str
               ) -> Dict[str, Any]:
     os.environ.setdefault('OMP_NUM_THREADS', '1')
     cached = read_json(Path(out))
-    # Keyed by the policy's bytes, not its path or time stamp: run directories move between
-    # machines and checkouts (a preset run in chunks), and an unchanged policy keeps its
-    # evaluation.
-    key = {'sha256': file_digest(policy_path), 'episodes': episodes, 'seed': seed,
-           'actions': ['argmax', 'sample']}
+    key = eval_key(policy_path, episodes, seed)
     if cached and cached.get('key') == key:
         return cached
     sampled = evaluate(policy_path, task, episodes, seed, 'sample')

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from logo_agent.core.paths import config_dir
+from turtlebot_sim.worlds import available_worlds
 import yaml
 
 DEMOS = ['guidance.type=demonstrations', 'guidance.path={bags}', 'guidance.checkpoint=null']
@@ -146,7 +147,7 @@ def trajectory_waypoints(preset: 'Preset', task: TaskPlan) -> Tuple[Tuple[float,
 def _world(name: Optional[str], where: str) -> Optional[str]:
     if name is None:
         return None
-    known = sorted(p.stem for p in (config_root() / 'worlds').glob('*.yaml'))
+    known = available_worlds()
     if str(name) not in known:
         raise PipelineError(f'{where}: unknown world {name!r} (known: {", ".join(known)})')
     return str(name)
