@@ -224,8 +224,42 @@ NodeT = TypeVar('NodeT')
 _ENDING = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
-def _raise_interrupt(signum: int, frame: Any) -> None:
-    raise KeyboardInterrupt
+class _StopRequest:
+    """A stop signal's handler that never raises where the signal lands.
+
+    Python runs a signal handler wherever the main thread is between two bytecodes, which
+    includes rclpy's C++ code converting a message it takes (pybind11 turns an exception
+    raised there into ``RuntimeError: Unable to convert call argument``, a traceback and
+    exit status 1 instead of the node's stop). So the handler only notes the signal and
+    wakes the executor through a guard condition; the guard's callback, which the executor
+    runs as plain Python, raises KeyboardInterrupt out of spin. A signal after that one
+    (a second Ctrl-C while the learner finishes its iteration) raises at once: the node is
+    then waiting in Python, not spinning.
+    """
+
+    def __init__(self) -> None:
+        self.signum: Optional[int] = None
+        self.delivered = False
+        self.guard: Any = None
+
+    def __call__(self, signum: int, frame: Any) -> None:
+        if self.delivered:
+            raise KeyboardInterrupt
+        self.signum = signum
+        if self.guard is not None:
+            self.guard.trigger()
+
+    def attach(self, node: Any) -> bool:
+        """Wake ``node``'s executor on a stop signal; True if one came while it was made."""
+        if self.signum is not None:
+            self.delivered = True
+            return True
+        self.guard = node.create_guard_condition(self.deliver)
+        return False
+
+    def deliver(self) -> None:
+        self.delivered = True
+        raise KeyboardInterrupt
 
 
 def run_node(prog: str, make_node: Callable[[], NodeT], args: Optional[Sequence[str]] = None,
@@ -251,10 +285,11 @@ def run_node(prog: str, make_node: Callable[[], NodeT], args: Optional[Sequence[
     """
     argv = list(sys.argv if args is None else args)
     before = {sig: signal.getsignal(sig) for sig in _ENDING}
-    if stop_signals:
+    stop = _StopRequest() if stop_signals else None
+    if stop is not None:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-        for sig in stop_signals:
-            signal.signal(sig, _raise_interrupt)
+        for sig in (signal.SIGINT, *stop_signals):
+            signal.signal(sig, stop)
     else:
         rclpy.init(args=argv)
     node = None
@@ -262,7 +297,8 @@ def run_node(prog: str, make_node: Callable[[], NodeT], args: Optional[Sequence[
     try:
         try:
             node = make_node()
-            status = spin(node)
+            if stop is None or not stop.attach(node):
+                status = spin(node)
         except (KeyboardInterrupt, ExternalShutdownException):
             status = on_interrupt(node) if (on_interrupt and node is not None) else 0
     except errors as error:

@@ -106,7 +106,7 @@ def test_rcls_argument_errors_lose_their_source_locations():
 
 
 CHILD = textwrap.dedent('''
-    import signal, sys, time
+    import os, signal, sys, time
     import rclpy
     from demo_recorder.node_skeleton import run_node
     from std_msgs.msg import String
@@ -117,7 +117,16 @@ CHILD = textwrap.dedent('''
         node = rclpy.create_node('skeleton_child')
         node.pub = node.create_publisher(String, 'last_words', 10)
         node.create_timer(0.05, lambda: print('ready', flush=True))
+        if '--self-signal' in sys.argv:
+            node.create_timer(0.2, lambda: signal_self(node))
         return node
+
+    def signal_self(node):
+        # The handler runs here, inside a callback, as it may run inside rclpy's C++ code.
+        os.kill(os.getpid(), signal.SIGTERM)
+        for _ in range(100):  # the handler runs at the next bytecodes at the latest
+            pass
+        print('handler returned', flush=True)
 
     def last_words(node):
         node.pub.publish(String(data='bye'))  # raises if the context were shut down
@@ -154,6 +163,24 @@ def test_a_stop_signal_leaves_the_context_up_and_a_second_one_waits(tmp_path):
     finally:
         proc.kill()
     assert out.strip().splitlines()[-1] == 'done' and proc.returncode == 0, err
+
+
+@pytest.mark.ros
+def test_a_stop_signal_handler_returns_wherever_it_lands_and_spin_then_ends(tmp_path):
+    """The handler never raises where the signal lands; the executor ends the spin.
+
+    A handler that raised KeyboardInterrupt where it ran turned a signal landing in rclpy's
+    message conversion into a RuntimeError traceback and exit status 1 (the policy node, on
+    SIGHUP).
+    """
+    proc = _child(tmp_path, '--self-signal')
+    try:
+        out, err = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    lines = [line.strip() for line in out.splitlines() if line.strip() != 'ready']
+    assert lines == ['handler returned', 'context True', 'done'], (out, err)
+    assert proc.returncode == 0 and 'Traceback' not in err, err
 
 
 @pytest.mark.ros
