@@ -133,6 +133,25 @@ def test_a_copied_work_directory_keeps_its_evaluations(tiny_run, tmp_path):
     assert again['tasks'] == summary['tasks']
 
 
+def test_a_moved_run_resumes_with_the_plans_paths(tiny_run, tmp_path):
+    # A run stopped mid-way in one checkout resumes in another, where the behavior policy
+    # its config.yaml names does not exist: the plan's path is the one that counts.
+    preset, out, _ = tiny_run
+    task = preset.tasks[0]
+    moved = tmp_path / 'work'
+    shutil.copytree(out / 'work', moved)
+    run = moved / 'runs' / 'waypoint' / 'logo' / 'seed0'
+    behavior = pipeline.behavior_policy(preset, moved)
+    config = run / 'config.yaml'
+    text = config.read_text()
+    assert behavior['checkpoint'] in text
+    config.write_text(text.replace(behavior['checkpoint'], str(tmp_path / 'gone' / 'pi_b.pt')))
+    overrides = plan.run_overrides(task, 'logo', 0, behavior, None)
+    pipeline._train_job(plan.resolve(task.base), overrides, str(run), 2)
+    assert [r['iteration'] for r in read_metrics(str(run))] == [0.0, 1.0]
+    assert str(tmp_path / 'gone') not in config.read_text()
+
+
 def test_bad_presets_are_one_line_errors(tmp_path):
     with pytest.raises(pipeline.PipelineError, match='no such preset'):
         pipeline.load_preset('nonexistent')

@@ -159,6 +159,12 @@ def _worker_init() -> None:
             os._exit(1)
 
 
+#: The settings of a run that name a file of the work directory: a resumed run takes them
+#: from the plan, not from its config.yaml, whose paths are where the run started (another
+#: checkout or machine, for a preset run in chunks).
+RELOCATABLE = ('guidance.path', 'guidance.checkpoint')
+
+
 def _train_job(base: str, overrides: List[str], run_dir: str, iterations: int) -> str:
     """Train (or resume) one run in a worker process; return the run directory."""
     os.environ.setdefault('OMP_NUM_THREADS', '1')
@@ -166,7 +172,8 @@ def _train_job(base: str, overrides: List[str], run_dir: str, iterations: int) -
     logging.getLogger('logo_agent').setLevel(logging.WARNING)
     run = Path(run_dir)
     if (run / 'checkpoints' / 'latest.pt').is_file():
-        cfg = load_run_config(run_dir, [f'train.iterations={iterations}'])
+        paths = [o for o in overrides if o.split('=', 1)[0] in RELOCATABLE]
+        cfg = load_run_config(run_dir, [*paths, f'train.iterations={iterations}'])
         train(cfg, run_dir, resume=True)
     else:
         if run.exists():
