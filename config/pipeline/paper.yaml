@@ -32,5 +32,10 @@ tasks:
     iterations: 160
     methods: [logo, logo_demos, trpo, gail, pofd]
     demo_episodes: 30
+    # The demonstrations are the behavior policy's, recorded where it was made: a world
+    # without the cylinder (26 of 30 goals reached). Where the cylinder stands, 24 of 30
+    # episodes record the policy node's front stop holding the robot in front of it, which
+    # is the stop's doing, not what pi_b knows (the obstacle methods then learnt to dither).
+    demo_world: empty
     # Through the obstacle's line: the behavior policy, which never saw it, drives into it.
     trajectory_waypoints: [[0.0, 1.0], [-0.4, 1.9], [0.3, 2.7]]

@@ -3,6 +3,7 @@
 One LOGO and one TRPO run of a single 256-step iteration on the PyBullet waypoint task (no
 ROS: no demonstrations, no deployment); the real presets are config/pipeline/*.yaml.
 """
+import dataclasses
 import importlib.util
 import json
 import os
@@ -150,6 +151,31 @@ def test_a_moved_run_resumes_with_the_plans_paths(tiny_run, tmp_path):
     pipeline._train_job(plan.resolve(task.base), overrides, str(run), 2)
     assert [r['iteration'] for r in read_metrics(str(run))] == [0.0, 1.0]
     assert str(tmp_path / 'gone') not in config.read_text()
+
+
+def test_a_bag_of_other_recording_settings_is_recorded_again(tmp_path, monkeypatch):
+    # The recording itself (sim node, policy node, recorder) is test_e2e_bags_policy's; here
+    # only which bag the pipeline keeps.
+    calls = []
+
+    def record(out, task, episodes, seed, policy, world):
+        calls.append((task, episodes, world))
+        Path(out).mkdir(parents=True)
+        return {'episodes': episodes, 'reached': episodes, 'task': task, 'world': world}
+
+    monkeypatch.setattr(pipeline, 'record_demos', record)
+    task = plan.TaskPlan(name='obstacle', base='experiments/logo_obstacle.yaml',
+                         methods=('logo_demos',), seeds=(0,), method_seeds={}, iterations=1,
+                         demo_episodes=3, demo_world='empty')
+    behavior = {'npz': {'obstacle': 'pi_b.npz'}}
+    bag = pipeline.record_bags(task, behavior, tmp_path)
+    assert pipeline.record_bags(task, behavior, tmp_path) == bag
+    assert calls == [('obstacle', 3, 'empty')]  # the second call kept the bag
+    cylinder = dataclasses.replace(task, demo_world=None)  # the task's own world
+    pipeline.record_bags(cylinder, behavior, tmp_path)
+    assert calls[-1] == ('obstacle', 3, 'paper_obstacle') and len(calls) == 2
+    pipeline.record_bags(dataclasses.replace(cylinder, demo_episodes=4), behavior, tmp_path)
+    assert calls[-1] == ('obstacle', 4, 'paper_obstacle')
 
 
 def test_bad_presets_are_one_line_errors(tmp_path):

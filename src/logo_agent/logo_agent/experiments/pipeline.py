@@ -118,8 +118,16 @@ def record_bags(task: TaskPlan, behavior: Dict[str, Any], work: Path) -> Path:
     """Return the task's demonstration bag, recording it unless complete."""
     out = work / 'bags' / task.name
     done = out.with_suffix('.json')
+    world = task.demo_world or load_task_config(task.name).world
     if done.is_file() and out.is_dir():
-        return out
+        recorded = json.loads(done.read_text())
+        if (recorded.get('episodes'), recorded.get('world')) == (task.demo_episodes, world):
+            return out
+        # A bag of other settings: record it again (runs that learnt from the old one are
+        # the user's to remove; their run directories say which bag in config.yaml).
+        LOG.warning('the %s bag was recorded with %s episodes in the world %s; the preset '
+                    'asks for %d in %s: recording it again', task.name,
+                    recorded.get('episodes'), recorded.get('world'), task.demo_episodes, world)
     if out.exists():
         shutil.rmtree(out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -127,7 +135,7 @@ def record_bags(task: TaskPlan, behavior: Dict[str, Any], work: Path) -> Path:
              task.demo_episodes, task.name,
              f' in the world {task.demo_world}' if task.demo_world else '')
     summary = record_demos(str(out), task.name, task.demo_episodes, seed=7,
-                           policy=behavior['npz'][task.name], world=task.demo_world)
+                           policy=behavior['npz'][task.name], world=world)
     write_json(done, summary)
     return out
 
