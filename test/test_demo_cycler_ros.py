@@ -38,8 +38,11 @@ class SlowStopDriver:
     and the goals it saw.
     """
 
-    def __init__(self, node) -> None:
+    def __init__(self, node, lose_first_stop: bool = False) -> None:
         self.node, self.lock = node, threading.Lock()
+        #: Send nothing for the first reached goal, as a policy node whose cmd_vel publisher
+        #: has not yet matched the sim's subscription loses its answer.
+        self.lose_first_stop = lose_first_stop
         self.stamp, self.pose, self.goal, self.driving = None, None, None, False
         self.timeline, self.timers = [], []
         self.pub = node.create_publisher(TwistStamped, 'cmd_vel', 10)
@@ -76,6 +79,9 @@ class SlowStopDriver:
             self.timeline.append(('goal', None, self.goal))
             if self.reached():
                 self.driving = False
+                if self.lose_first_stop:
+                    self.lose_first_stop = False
+                    return
                 self.timers.append(threading.Timer(SLOW_STOP, self.late_stop))
                 self.timers[-1].start()
             else:
@@ -92,8 +98,8 @@ class SlowStopDriver:
             timer.join()
 
 
-@pytest.fixture
-def session(tmp_path):
+@pytest.fixture(params=[False])
+def session(request, tmp_path):
     from demo_recorder.recipe import node_command, start_process, stop_processes
     from logo_agent.tasks import load_task_config
 
@@ -108,7 +114,7 @@ def session(tmp_path):
     context = rclpy.Context()
     rclpy.init(context=context)
     node = rclpy.create_node('slow_driver', namespace=namespace, context=context)
-    driver = SlowStopDriver(node)
+    driver = SlowStopDriver(node, lose_first_stop=request.param)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     spinner = threading.Thread(target=executor.spin, daemon=True)
@@ -161,3 +167,13 @@ def test_a_late_stop_still_steps_the_sim_before_the_reset(session):
     (_, _, at_goal), (_, _, at_start) = between
     assert abs(at_goal[0] - GOAL[0]) <= 2 * TOLERANCE, between
     assert abs(at_start[0]) < 1e-3 and abs(at_start[1]) < 1e-3, between
+
+
+@pytest.mark.parametrize('session', [True], indirect=True)
+def test_a_lost_answer_to_the_first_stop_is_asked_again(session):
+    summary, driver = session
+    assert [r['outcome'] for r in summary['results']] == ['reached', 'reached']
+    with driver.lock:
+        goals = [event[2] for event in driver.timeline if event[0] == 'goal']
+    assert goals[0] == goals[1] != GOAL  # the stop goal, sent again
+    assert goals.count(GOAL) == 2, goals

@@ -11,7 +11,8 @@ episode's control periods have passed. It prints one JSON line with each episode
 With a lockstep sim (the default) the sim moves only on commands, so a bag is the same
 whatever the machine's load: before the reset and before each goal the cycler waits until the
 sim has stepped past the moment it acted (the policy node answers a new goal at once, with one
-zero command when it is already there) and then stood still for ``QUIET`` seconds. A fixed
+zero command when it is already there; a stop goal not answered within ``STOP_RETRY``
+seconds goes out again) and then stood still for ``QUIET`` seconds. A fixed
 pause instead let a slow answer to the stop arrive after the reset, which then stepped the
 robot once from its start pose before the episode began (seen on a loaded machine: the first
 of 30 recorded episodes differed). A realtime sim never stands still: there the cycler pauses
@@ -20,7 +21,7 @@ of 30 recorded episodes differed). A realtime sim never stands still: there the 
 import json
 import sys
 import time
-from typing import Any, Dict, List, Optional
+from typing import Any, Callable, Dict, List, Optional
 
 from demo_recorder.reader import yaw_from_quaternion
 from geometry_msgs.msg import PoseStamped
@@ -42,6 +43,12 @@ QUIET = 0.3
 STALL_SECONDS = 10.0
 #: Seconds to wait for the sim to step and settle, after a stop goal or a reset.
 SETTLE_TIMEOUT = 10.0
+#: Seconds without a step after which the stop goal is sent again. The policy node answers
+#: a goal at once, but its answer is lost while its cmd_vel publisher has not yet matched
+#: the sim's subscription (discovery on a loaded machine, before the first episode), and a
+#: lockstep sim without a command never moves again. Far above a normal answer (ms), so a
+#: slow answer is not doubled.
+STOP_RETRY = 2.0
 
 
 def _newer(stamp: Any, than: Any) -> bool:
@@ -92,18 +99,26 @@ def cycle(plan_path: str, ros_args: List[str]) -> int:  # noqa: C901 - one linea
         msg.pose.orientation.w = 1.0
         goal_pub.publish(msg)
 
-    def settle(since: Any, after: str) -> None:
+    def settle(since: Any, after: str, again: Optional[Callable[[], None]] = None) -> None:
         """Wait until the sim stepped past ``since`` (a stamp) and then stood still.
 
-        Lockstep only (a realtime sim never stands still: there, pause ``QUIET`` seconds).
+        ``again`` re-sends what should have stepped the sim while it has not, every
+        STOP_RETRY s. Lockstep only (a realtime sim never stands still: there, pause
+        ``QUIET`` seconds).
         """
         if not lockstep:
             spin_until(lambda: False, QUIET)
             return
-        if not spin_until(lambda: _newer(state['stamp'], since)
-                          and time.monotonic() - state['stepped'] >= QUIET, SETTLE_TIMEOUT):
-            raise RuntimeError(f'the sim did not step after {after} within '
-                               f'{SETTLE_TIMEOUT:.0f} s (is the policy node answering goals?)')
+        end = time.monotonic() + SETTLE_TIMEOUT
+        while time.monotonic() < end:
+            wait = min(STOP_RETRY, end - time.monotonic()) if again else end - time.monotonic()
+            if spin_until(lambda: _newer(state['stamp'], since)
+                          and time.monotonic() - state['stepped'] >= QUIET, wait):
+                return
+            if again is not None and not _newer(state['stamp'], since):
+                again()
+        raise RuntimeError(f'the sim did not step after {after} within '
+                           f'{SETTLE_TIMEOUT:.0f} s (is the policy node answering goals?)')
 
     results = []
     try:
@@ -119,9 +134,9 @@ def cycle(plan_path: str, ros_args: List[str]) -> int:  # noqa: C901 - one linea
             # Stop the robot where it is (a goal at its own position), then reset: the next
             # goal's tracking frame is anchored at the start pose, like the env's. Each only
             # once the sim has taken the step it causes and stands still (module docstring).
-            since = state['stamp']
-            publish_goal(*state['pose'][:2])
-            settle(since, 'the stop goal')
+            since, here = state['stamp'], state['pose'][:2]
+            publish_goal(*here)
+            settle(since, 'the stop goal', again=lambda: publish_goal(*here))
             since = state['stamp']
             future = reset.call_async(Empty.Request())
             if not spin_until(future.done, 10.0):
