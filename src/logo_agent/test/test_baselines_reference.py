@@ -26,11 +26,9 @@ import torch
 
 ROOT = pathlib.Path(__file__).resolve().parents[3]
 EXPERIMENTS = ROOT / 'config' / 'experiments'
-# The authors' arrays, where a checkout has them beside it (../shared, or ../../shared from a
-# worktree); else stand-ins of the same layout.
-OFFICIAL = next((p for p in (ROOT.parent / 'shared' / 'data' / 'logo_official_demos',
-                             ROOT.parent.parent / 'shared' / 'data' / 'logo_official_demos')
-                 if (p / 'Hopper.npz').is_file()), ROOT / 'no-official-demos')
+# The LOGO authors' demonstration arrays (Hopper.npz, ...), where LOGO_OFFICIAL_DEMOS names
+# their directory; else stand-ins of the same layout.
+OFFICIAL = pathlib.Path(os.environ.get('LOGO_OFFICIAL_DEMOS') or ROOT / 'no-official-demos')
 
 
 def _demos(tmp_path, task):
