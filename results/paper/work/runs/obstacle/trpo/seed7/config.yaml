@@ -63,7 +63,7 @@ guidance:
   max_demos: null
   demo_obs_columns: null
 train:
-  iterations: 80
+  iterations: 160
   batch_size: 2048
   seed: 7
   eval_every: 1000000
