@@ -8,7 +8,7 @@ guidance:
   type: demonstrations
   checkpoint: null
 train:
-  # At 60 iterations the argmax of one seed in three still misses far-left waypoints (76%);
-  # at 120 every seed measured reached 100% (docs/ALGORITHM.md, "How long LOGO from
-  # bags trains").
+  # Its policies narrow slowly, and a broad policy's argmax can drive past far-side goals;
+  # at 120 iterations all 10 seeds of the paper preset reach 100% (docs/ALGORITHM.md,
+  # "How long LOGO from bags trains").
   iterations: 120

@@ -16,11 +16,9 @@ tasks:
     base: experiments/logo_waypoint.yaml      # delta_0 0.01, alpha 0.95, K_delta 5, batch 2048
     iterations: 60
     methods: [logo, logo_demos, trpo, bc_trpo, dapg, gail, pofd, expert_trpo]
-    # LOGO from the bags trains 120 iterations: its sampled policy reaches ~97% by 60, but
-    # the argmax of one seed in three still drives past far-left waypoints there (76%, 69%
-    # in two runs); from 60 to 120 the entropy falls from ~0.8 to ~0.4 nats and every seed
-    # measured reached 100% argmax (docs/ALGORITHM.md, "How long LOGO from bags
-    # trains on the waypoint task").
+    # LOGO from the bags trains 120 iterations: its policies narrow slowly, and a broad
+    # policy's argmax can drive past far-side goals; at 120 all 10 seeds reach 100% argmax
+    # (docs/ALGORITHM.md, "How long LOGO from bags trains on the waypoint task").
     method_iterations: {logo_demos: 120}
     demo_episodes: 30
   obstacle:
