@@ -120,7 +120,7 @@ def record_bags(task: TaskPlan, behavior: Dict[str, Any], work: Path) -> Path:
     done = out.with_suffix('.json')
     world = task.demo_world or load_task_config(task.name).world
     if done.is_file() and out.is_dir():
-        recorded = json.loads(done.read_text())
+        recorded = read_json(done) or {}
         if (recorded.get('episodes'), recorded.get('world')) == (task.demo_episodes, world):
             return out
         # A bag of other settings: record it again (runs that learnt from the old one are
